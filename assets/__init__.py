@@ -1,0 +1,1 @@
+"""Demo assets (session scripts), shipped inside the package as poseapp.assets."""

@@ -1,0 +1,1 @@
+"""Pose grammars (ABNF), shipped inside the package as poseapp.grammars."""

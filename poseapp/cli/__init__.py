@@ -1,0 +1,62 @@
+"""Command line entry point. Each command group lives in its own module with ``register``.
+
+Command modules must import only the standard library at module level: heavy imports
+(numpy, sklearn, vosk, textual) belong inside the handlers, so ``--help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from poseapp import __version__
+
+#: Modules under poseapp.cli, each defining ``register(subparsers)``.
+COMMAND_MODULES = (
+    "demo",
+    "teach",
+    "recognize",
+    "simulate",
+    "frames",
+    "grammar",
+    "models",
+    "dataset",
+    "train",
+    "evaluate",
+    "model",
+)
+
+
+class CliError(Exception):
+    """A user-facing error: printed as one line, exit status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="poseapp",
+        description="Teach a computer body poses by voice, then recognise them live.",
+    )
+    parser.add_argument("--version", action="version", version=f"poseapp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        importlib.import_module(f"poseapp.cli.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func = getattr(args, "func", None)
+    if func is None:
+        parser.print_help()
+        return 0
+    try:
+        return int(func(args) or 0)
+    except CliError as exc:
+        print(f"poseapp: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        return 0

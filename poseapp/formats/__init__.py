@@ -1,0 +1,1 @@
+"""Frame file formats: native JSON Lines, CSV export, CAD-60 import."""

@@ -1,0 +1,1 @@
+"""Learning: trainer (frames + labels -> dataset), features, decision tree, model file, evaluation."""

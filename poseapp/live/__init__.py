@@ -1,0 +1,1 @@
+"""Recognition: per-user classifier with stable pose events, and the teller."""

@@ -1,0 +1,1 @@
+"""Sessions: teach and recognize, shared by the TUI and the headless runner."""

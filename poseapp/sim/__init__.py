@@ -1,0 +1,1 @@
+"""A kinematic human model that produces realistic skeleton frames."""

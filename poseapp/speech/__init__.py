@@ -1,0 +1,1 @@
+"""Speech: ABNF pose grammar, Vosk recognition, audio sources and the labeler."""
