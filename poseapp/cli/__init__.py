@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "teach",
     "recognize",
     "simulate",
+    "script",
     "frames",
     "grammar",
     "models",

@@ -1,9 +1,40 @@
-"""`poseapp demo` (to be written)."""
+"""`poseapp demo`: the whole loop on simulated people, needing nothing but the package."""
 
 from __future__ import annotations
 
 import argparse
 
+from poseapp.cli._common import interactive_terminal, notice
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add this module's commands to the parser (cheap: no heavy imports here)."""
+    p = sub.add_parser(
+        "demo",
+        help="teach, train and recognize on simulated people (no sensor, mic or model needed)",
+        description="A simulated teacher teaches six poses by voice, the tree is trained and "
+        "shown, then two other simulated people are recognized and their poses announced.",
+    )
+    p.add_argument("--headless", action="store_true", help="no TUI: print the steps as text")
+    p.add_argument("--json", action="store_true", help="with --headless: JSON lines instead")
+    p.add_argument("-o", "--out", metavar="DIR", help="keep the demo session in DIR")
+    voice = p.add_mutually_exclusive_group()
+    voice.add_argument("--voice-out", metavar="DIR", help="write announcements as WAV files")
+    voice.add_argument("--no-voice", action="store_true", help="print announcements only")
+    p.add_argument(
+        "--transcript-only",
+        action="store_true",
+        help="use the script's transcript even when a Vosk model is installed",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if not args.headless and interactive_terminal():
+        from poseapp.cli._frontends import demo_tui
+
+        return demo_tui(args)
+    if not args.headless:
+        notice("no terminal for the TUI: running the demo headless")
+    from poseapp.cli._frontends import demo_headless
+
+    return demo_headless(args)

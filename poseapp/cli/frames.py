@@ -1,9 +1,314 @@
-"""`poseapp frames` (to be written)."""
+"""`poseapp frames info|export-csv` and `poseapp convert cad60`: frame files on disk."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+#: How many skipped lines `frames info` lists by default.
+SHOW_SKIPPED = 5
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add this module's commands to the parser (cheap: no heavy imports here)."""
+    """Add `frames` and `convert` (cheap: no heavy imports here)."""
+    frames = sub.add_parser(
+        "frames",
+        help="inspect and export skeleton frame files",
+        description="Inspect skeleton frame files (.jsonl, .jsonl.gz, .csv) and export them.",
+    )
+    frames_sub = frames.add_subparsers(dest="frames_command", metavar="COMMAND", required=True)
+
+    info = frames_sub.add_parser(
+        "info",
+        help="frames, users, duration, rate, labels and skipped lines of a file",
+        description="Summarise a frame file: frames, users, duration, frame rate, label counts "
+        "and the lines that were skipped as malformed (with line numbers and reasons).",
+    )
+    info.add_argument("file", type=Path, help="a .jsonl, .jsonl.gz or .csv frame file")
+    info.add_argument("--json", action="store_true", help="print the summary as JSON")
+    info.add_argument(
+        "--show-skipped", type=int, default=SHOW_SKIPPED, metavar="N",
+        help=f"list the first N skipped lines (default {SHOW_SKIPPED})",
+    )
+    info.set_defaults(func=_info)
+
+    export = frames_sub.add_parser(
+        "export-csv",
+        help="write a frame file as CSV (Weka-style column names)",
+        description="Write frames as CSV: t, user, <joint>_pos_x ... <joint>_conf per joint, label.",
+    )
+    export.add_argument("file", type=Path, help="a .jsonl or .jsonl.gz frame file")
+    export.add_argument("-o", "--output", type=Path, required=True, help="the CSV file to write")
+    export.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
+    export.set_defaults(func=_export_csv)
+
+    convert = sub.add_parser(
+        "convert",
+        help="import skeleton recordings from other formats",
+        description="Convert skeleton recordings from other formats into poseapp frame files.",
+    )
+    convert_sub = convert.add_subparsers(dest="convert_format", metavar="FORMAT", required=True)
+    cad60 = convert_sub.add_parser(
+        "cad60",
+        help="CAD-60 / OpenNI-NITE skeleton text files -> .jsonl(.gz)",
+        description="Convert CAD-60 skeleton files (one frame per line, 171 values) into one "
+        "poseapp frame file. Several inputs are joined in time, GAP seconds apart.",
+    )
+    cad60.add_argument("inputs", nargs="+", type=Path, metavar="IN", help="CAD-60 .txt files")
+    cad60.add_argument(
+        "-o", "--output", type=Path, required=True, help="output .jsonl or .jsonl.gz file"
+    )
+    cad60.add_argument(
+        "--label", action="append", default=[], metavar="LABEL",
+        help="label for the frames: give it once for all inputs or once per input, in order",
+    )
+    cad60.add_argument(
+        "--gap", type=float, default=1.0, help="seconds between consecutive inputs (default 1)"
+    )
+    cad60.add_argument("--rate", type=float, default=30.0, help="frames per second (default 30)")
+    cad60.add_argument(
+        "--sides", choices=("mirror-x", "swap", "raw"), default="mirror-x",
+        help="how to bring NITE's left/right into poseapp's frame (default mirror-x: negate x, "
+        "keep names; swap: keep x, exchange left/right names; raw: as in the file)",
+    )
+    cad60.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
+    cad60.set_defaults(func=_convert_cad60)
+
+
+def _cli_error(message: str) -> Exception:
+    from poseapp.cli import CliError
+
+    return CliError(message)
+
+
+def _is_csv(path: Path) -> bool:
+    name = path.name.lower()
+    return name.endswith(".csv") or name.endswith(".csv.gz")
+
+
+def _check_output(path: Path, force: bool) -> None:
+    if path.exists() and not force:
+        raise _cli_error(f"{path} exists; use --force to overwrite it")
+    if not path.parent.exists():
+        raise _cli_error(f"directory {path.parent} does not exist")
+
+
+def summarise(path: Path) -> dict[str, Any]:
+    """Streamed statistics of a frame file (never holds all frames in memory)."""
+    import numpy as np
+
+    from poseapp.formats.jsonl import FrameFileError, FrameReader
+
+    skipped: list[tuple[int, str]] = []
+    users: dict[int, list[np.ndarray]] = {}
+    labels: dict[str, int] = {}
+    unlabelled = 0
+    frames = tracked = 0
+    header: dict[str, Any] = {}
+
+    def add(batch: Any) -> None:
+        nonlocal frames, tracked, unlabelled
+        frames += len(batch)
+        tracked += int(batch.tracked.sum())
+        for user in np.unique(batch.user):
+            users.setdefault(int(user), []).append(batch.t[batch.user == user])
+        for label in batch.labels:
+            if label is None:
+                unlabelled += 1
+            else:
+                labels[label] = labels.get(label, 0) + 1
+
+    try:
+        if _is_csv(path):
+            from poseapp.formats.csv import read_csv
+
+            add(read_csv(path))
+            kind = "csv"
+        else:
+            reader = FrameReader(path)
+            header = reader.header
+            for batch in reader.batches():
+                add(batch)
+            skipped = reader.skipped
+            kind = "jsonl"
+    except FrameFileError as exc:
+        raise _cli_error(str(exc)) from None
+
+    per_user: dict[str, dict[str, Any]] = {}
+    starts, ends, rates = [], [], []
+    for user, parts in sorted(users.items()):
+        t = np.concatenate(parts)
+        steps = np.diff(t)
+        steps = steps[steps > 0]
+        rate = None
+        if len(steps):
+            # Mean of the regular steps: robust to pauses and to the rounding of t.
+            median = np.median(steps)
+            regular = steps[(steps > 0.5 * median) & (steps < 1.5 * median)]
+            rate = float(1.0 / regular.mean())
+        per_user[str(user)] = {
+            "frames": len(t), "start": float(t[0]), "end": float(t[-1]), "rate": rate
+        }
+        starts.append(float(t[0]))
+        ends.append(float(t[-1]))
+        if rate is not None:
+            rates.append(rate)
+    return {
+        "path": str(path),
+        "kind": kind,
+        "header": header,
+        "frames": frames,
+        "tracked": tracked,
+        "lost": frames - tracked,
+        "users": per_user,
+        "start": min(starts) if starts else None,
+        "end": max(ends) if ends else None,
+        "duration": (max(ends) - min(starts)) if starts else 0.0,
+        "rate": float(np.median(rates)) if rates else None,
+        "labels": dict(sorted(labels.items())),
+        "unlabelled": unlabelled,
+        "skipped": len(skipped),
+        "skipped_lines": [[line, reason] for line, reason in skipped],
+    }
+
+
+def _info(args: argparse.Namespace) -> int:
+    summary = summarise(args.file)
+    if args.json:
+        print(json.dumps(summary, indent=2, ensure_ascii=False))
+        return 0
+    out = []
+    out.append(f"file:      {summary['path']} ({summary['kind']})")
+    out.append(
+        f"frames:    {summary['frames']} (tracked {summary['tracked']}, lost {summary['lost']})"
+    )
+    users = summary["users"]
+    out.append(f"users:     {len(users)}")
+    for user, info in users.items():
+        out.append(
+            f"  user {user}: {info['frames']} frames, {info['start']:.3f}-{info['end']:.3f} s"
+        )
+    out.append(f"duration:  {summary['duration']:.3f} s")
+    rate = summary["rate"]
+    out.append(f"rate:      {rate:.2f} frames/s" if rate else "rate:      -")
+    out.append(f"labels:    {len(summary['labels'])} ({summary['unlabelled']} frames unlabelled)")
+    width = max((len(label) for label in summary["labels"]), default=0)
+    for label, count in summary["labels"].items():
+        out.append(f"  {label:<{width}}  {count}")
+    out.append(f"skipped:   {summary['skipped']} lines")
+    shown = summary["skipped_lines"][: max(args.show_skipped, 0)]
+    for line, reason in shown:
+        out.append(f"  line {line}: {reason}")
+    if summary["skipped"] > len(shown):
+        out.append(f"  ... and {summary['skipped'] - len(shown)} more (--show-skipped N, --json)")
+    print("\n".join(out))
+    return 0
+
+
+def _export_csv(args: argparse.Namespace) -> int:
+    from poseapp.formats.csv import write_csv
+    from poseapp.formats.jsonl import FrameFileError, FrameReader
+
+    _check_output(args.output, args.force)
+    try:
+        reader = FrameReader(args.file)
+    except FrameFileError as exc:
+        raise _cli_error(str(exc)) from None
+    tmp = args.output.with_name(args.output.name + ".part")
+    try:
+        rows = write_csv(tmp, reader.batches())
+        os.replace(tmp, args.output)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise _cli_error(f"cannot write {args.output}: {exc.strerror or exc}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    print(f"wrote {rows} frames to {args.output}")
+    if reader.skipped:
+        line, reason = reader.skipped[0]
+        print(
+            f"poseapp: skipped {len(reader.skipped)} malformed lines of {args.file} "
+            f"(first: line {line}: {reason})",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _convert_cad60(args: argparse.Namespace) -> int:
+    from poseapp.formats.cad60 import read_cad60
+    from poseapp.formats.jsonl import FrameWriter
+
+    name = args.output.name.lower()
+    if not (name.endswith(".jsonl") or name.endswith(".jsonl.gz")):
+        raise _cli_error(f"output must end in .jsonl or .jsonl.gz: {args.output}")
+    labels: list[str | None]
+    if not args.label:
+        labels = [None] * len(args.inputs)
+    elif len(args.label) == 1:
+        labels = list(args.label) * len(args.inputs)
+    elif len(args.label) == len(args.inputs):
+        labels = list(args.label)
+    else:
+        raise _cli_error(
+            f"{len(args.label)} --label values for {len(args.inputs)} inputs: give one label "
+            "for all inputs or one per input"
+        )
+    if any(label is not None and not label.strip() for label in labels):
+        raise _cli_error("--label must not be empty")
+    if not args.rate > 0:
+        raise _cli_error(f"--rate must be positive, not {args.rate}")
+    if args.gap < 0:
+        raise _cli_error(f"--gap must not be negative, not {args.gap}")
+    for path in args.inputs:
+        if not path.is_file():
+            raise _cli_error(f"no such input file: {path}")
+    _check_output(args.output, args.force)
+
+    meta = {
+        "source": "CAD-60 (OpenNI/NITE)",
+        "sides": args.sides,
+        "inputs": [p.name for p in args.inputs],
+    }
+    suffix = ".gz" if name.endswith(".gz") else ""
+    tmp = args.output.with_name(args.output.name + ".part" + suffix)
+    t0 = 0.0
+    total = 0
+    report = []
+    try:
+        with FrameWriter(tmp, meta=meta) as writer:
+            for path, label in zip(args.inputs, labels, strict=True):
+                skipped: list[tuple[int, str]] = []
+                try:
+                    batch = read_cad60(
+                        path, label=label, t0=t0, rate=args.rate, sides=args.sides,
+                        skipped=skipped,
+                    )
+                except (OSError, UnicodeDecodeError) as exc:
+                    raise _cli_error(f"cannot read {path}: {exc}") from None
+                writer.write_batch(batch)
+                total += len(batch)
+                if len(batch):
+                    report.append(
+                        f"  {path.name}: {len(batch)} frames, {batch.t[0]:.3f}-{batch.t[-1]:.3f} s"
+                        f", label {label or '-'}, {len(skipped)} lines skipped"
+                    )
+                    t0 = float(batch.t[-1]) + 1.0 / args.rate + args.gap
+                else:
+                    report.append(f"  {path.name}: no frames ({len(skipped)} lines skipped)")
+                for line, reason in skipped[:3]:
+                    report.append(f"    line {line}: {reason}")
+        os.replace(tmp, args.output)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise _cli_error(f"cannot write {args.output}: {exc.strerror or exc}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    print(f"wrote {total} frames from {len(args.inputs)} files to {args.output}")
+    print("\n".join(report))
+    return 0

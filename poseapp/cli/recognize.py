@@ -1,9 +1,37 @@
-"""`poseapp recognize` (to be written)."""
+"""`poseapp recognize`: recognize poses live and say them."""
 
 from __future__ import annotations
 
 import argparse
 
+from poseapp.cli._common import interactive_terminal, notice
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add this module's commands to the parser (cheap: no heavy imports here)."""
+    p = sub.add_parser(
+        "recognize",
+        help="recognize poses with a trained model and announce them",
+        description="Classify every frame of every person and announce each pose change.",
+    )
+    p.add_argument("--headless", action="store_true", help="no TUI: one JSON line per pose event")
+    p.add_argument("--model", required=True, metavar="MODEL", help="a model from poseapp train")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--frames", metavar="FILE", help="skeleton frames (.jsonl or .jsonl.gz)")
+    src.add_argument("--script", metavar="SCRIPT", help="frames rendered from a session script")
+    voice = p.add_mutually_exclusive_group()
+    voice.add_argument("--voice-out", metavar="DIR", help="write each announcement as a WAV")
+    voice.add_argument("--no-voice", action="store_true", help="print only, do not speak")
+    p.add_argument("--realtime", action="store_true", help="replay at the recording's pace")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if not args.headless and interactive_terminal():
+        from poseapp.cli._frontends import recognize_tui
+
+        return recognize_tui(args)
+    if not args.headless:
+        notice("no terminal for the TUI: running headless")
+    from poseapp.cli._frontends import recognize_headless
+
+    return recognize_headless(args)

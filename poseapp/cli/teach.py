@@ -1,9 +1,50 @@
-"""`poseapp teach` (to be written)."""
+"""`poseapp teach`: teach poses by voice (TUI, or --headless from files)."""
 
 from __future__ import annotations
 
 import argparse
 
+from poseapp.cli import CliError
+from poseapp.cli._common import add_grammar_option, interactive_terminal, notice
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add this module's commands to the parser (cheap: no heavy imports here)."""
+    p = sub.add_parser(
+        "teach",
+        help="teach poses by saying their names",
+        description="Stand in a pose and say its name; 'cambio' marks a transition and 'para' "
+        "ends the session and trains the tree. Frames and speech share one clock.",
+    )
+    p.add_argument("--headless", action="store_true", help="no TUI: print JSON events")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--frames", metavar="FILE", help="skeleton frames (.jsonl or .jsonl.gz)")
+    src.add_argument(
+        "--script", metavar="SCRIPT", help="a session script: frames and words rendered from it"
+    )
+    speech = p.add_mutually_exclusive_group()
+    speech.add_argument("--audio", metavar="WAV", help="speech from a WAV file, through Vosk")
+    speech.add_argument("--transcript", metavar="TSV", help="START<TAB>END<TAB>TEXT lines")
+    speech.add_argument("--mic", action="store_true", help="speech from the microphone")
+    p.add_argument("--asr-model", metavar="PATH", help="Vosk model folder (see poseapp models)")
+    add_grammar_option(p)
+    p.add_argument("-o", "--out", metavar="SESSION_DIR", help="session folder to create")
+    p.add_argument("--settle", type=float, default=0.5, help="seconds after a label (0.5)")
+    p.add_argument(
+        "--features", default="auto", help="all | orientation | body | auto (default)"
+    )
+    p.add_argument("--realtime", action="store_true", help="replay at the recording's pace")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if not args.headless and interactive_terminal():
+        from poseapp.cli._frontends import teach_tui
+
+        return teach_tui(args)
+    if not args.headless:
+        notice("no terminal for the TUI: running headless")
+    from poseapp.cli._frontends import teach_headless
+
+    if args.out is None:
+        raise CliError("headless teaching needs -o SESSION_DIR")
+    return teach_headless(args)

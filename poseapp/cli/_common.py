@@ -1,0 +1,49 @@
+"""Helpers shared by the command modules (standard library only at import time)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from poseapp.cli import CliError
+
+
+def add_grammar_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--grammar",
+        default="es",
+        metavar="es|en|ko|FILE",
+        help="pose grammar: a built-in language or an .abnf file (default: es)",
+    )
+
+
+def load_grammar(name: str) -> Any:
+    from poseapp.speech.abnf import GrammarError
+    from poseapp.speech.grammar import Grammar
+
+    try:
+        return Grammar.load(name)
+    except (GrammarError, OSError, ValueError) as exc:
+        raise CliError(f"cannot load grammar {name!r}: {exc}") from None
+
+
+def open_frames(path: str) -> Any:
+    """A streaming frame reader, or a one-line error."""
+    from poseapp.formats.jsonl import FrameFileError, FrameReader
+
+    if not Path(path).exists():
+        raise CliError(f"no such frame file: {path}")
+    try:
+        return FrameReader(path)
+    except FrameFileError as exc:
+        raise CliError(str(exc)) from None
+
+
+def interactive_terminal() -> bool:
+    return sys.stdin.isatty() and sys.stdout.isatty()
+
+
+def notice(message: str) -> None:
+    print(f"poseapp: {message}", file=sys.stderr)

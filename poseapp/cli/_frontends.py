@@ -1,0 +1,284 @@
+"""Handlers behind `poseapp teach`, `recognize` and `demo`: build the inputs, run a front end.
+
+Imported only when one of those commands runs, so it may import the heavy modules.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+from poseapp.cli import CliError
+from poseapp.cli._common import load_grammar, notice, open_frames
+from poseapp.skeleton import Frame
+
+# -- inputs ------------------------------------------------------------------------------
+
+
+def frames_from_args(args: argparse.Namespace) -> tuple[Iterable[Frame], Any, Any]:
+    """(frames, reader or None, script or None) from --frames / --script."""
+    from poseapp.session.script import ScriptError, iter_script_frames, load_script
+
+    if getattr(args, "frames", None):
+        reader = open_frames(args.frames)
+        return reader, reader, None
+    if getattr(args, "script", None):
+        try:
+            script = load_script(args.script)
+        except ScriptError as exc:
+            raise CliError(str(exc)) from None
+        return iter_script_frames(script), None, script
+    raise CliError("no frames: give --frames FILE or --script SCRIPT")
+
+
+def speech_from_args(args: argparse.Namespace, grammar: Any, script: Any) -> tuple[Any, str]:
+    """(speech feed, description) from --audio / --transcript / --mic / the script."""
+    from poseapp.session.runner import AudioFeed, MicFeed, TranscriptFeed
+
+    if args.transcript:
+        from poseapp.speech.transcript import TranscriptError
+
+        try:
+            return TranscriptFeed.from_file(args.transcript), f"transcript {args.transcript}"
+        except (TranscriptError, OSError) as exc:
+            raise CliError(f"cannot read transcript: {exc}") from None
+    if args.audio or args.mic:
+        model_path = resolve_asr_model(args.asr_model, grammar)
+        from poseapp.speech.asr import AsrError, VoskRecognizer
+
+        try:
+            recognizer = VoskRecognizer(model_path, grammar)
+        except AsrError as exc:
+            raise CliError(str(exc)) from None
+        for word in recognizer.grammar_check.missing_words:
+            notice(f"the speech model does not know the grammar word {word!r}")
+        if args.audio:
+            from poseapp.speech.audio import WavError, read_wav
+
+            try:
+                samples = read_wav(args.audio)
+            except (WavError, OSError) as exc:
+                raise CliError(f"cannot read audio {args.audio}: {exc}") from None
+            return AudioFeed(recognizer, samples), f"audio {args.audio} via Vosk"
+        from poseapp.speech.audio import AudioUnavailable, MicSource
+
+        try:
+            mic = MicSource().open()
+        except AudioUnavailable as exc:
+            raise CliError(str(exc)) from None
+        return MicFeed(recognizer, mic), "microphone via Vosk"
+    if script is not None:
+        return TranscriptFeed(script.transcript()), "the script's transcript"
+    raise CliError("no speech: give --audio WAV, --transcript TSV or --mic")
+
+
+def resolve_asr_model(explicit: str | None, grammar: Any) -> Path:
+    from poseapp.speech.models import ModelNotFound, resolve_model
+
+    try:
+        return resolve_model(explicit, language=grammar.language)
+    except ModelNotFound as exc:
+        raise CliError(str(exc)) from None
+
+
+def load_model(path: str) -> Any:
+    from poseapp.learning.model import PoseModel
+    from poseapp.learning.modelfile import ModelFileError
+
+    try:
+        return PoseModel.load(path)
+    except ModelFileError as exc:
+        raise CliError(str(exc)) from None
+    except FileNotFoundError:
+        raise CliError(f"no such model file: {path}") from None
+
+
+def watch_skipped(frames: Iterable[Frame], reader: Any, warn: Any) -> Iterator[Frame]:
+    """Pass frames through, reporting each malformed line the reader skipped."""
+    seen = 0
+    for frame in frames:
+        if reader is not None and len(reader.skipped) > seen:
+            for line, why in reader.skipped[seen:]:
+                warn(f"skipped frame line {line}: {why}")
+            seen = len(reader.skipped)
+        yield frame
+    if reader is not None and len(reader.skipped) > seen:
+        for line, why in reader.skipped[seen:]:
+            warn(f"skipped frame line {line}: {why}")
+
+
+# -- headless ----------------------------------------------------------------------------
+
+
+def teach_headless(args: argparse.Namespace) -> int:
+    from poseapp.session.runner import json_printer, run_teach
+    from poseapp.session.store import SessionFolderError
+    from poseapp.session.teach import TeachSession, TeachSettings
+
+    grammar = load_grammar(args.grammar)
+    frames, reader, script = frames_from_args(args)
+    feed, how = speech_from_args(args, grammar, script)
+    settings = TeachSettings(settle=args.settle, features=args.features)
+    try:
+        session = TeachSession(
+            args.out,
+            grammar,
+            settings,
+            emit=json_printer(),
+            source={"frames": args.frames or args.script, "speech": how},
+        )
+    except SessionFolderError as exc:
+        raise CliError(str(exc)) from None
+    result = run_teach(session, watch_skipped(frames, reader, session.warn), feed, args.realtime)
+    if result.model_path is None:
+        notice(f"no model trained; the recording is kept in {result.out_dir}")
+        return 1
+    return 0
+
+
+def recognize_headless(args: argparse.Namespace) -> int:
+    from poseapp.live.classifier import IncompatibleStream
+    from poseapp.live.teller import Teller, make_backend
+    from poseapp.session.recognize import RecognizeSession
+    from poseapp.session.runner import json_printer, run_recognize
+
+    model = load_model(args.model)
+    frames, reader, _ = frames_from_args(args)
+    backend = make_backend(no_voice=args.no_voice, voice_out=args.voice_out, language=model.language)
+    teller = Teller(backend, language=model.language)
+    emit = json_printer()
+    session = RecognizeSession(model, teller=teller, emit=emit)
+
+    def warn(message: str) -> None:
+        emit({"event": "warning", "message": message})
+
+    try:
+        run_recognize(session, watch_skipped(frames, reader, warn), args.realtime)
+    except IncompatibleStream as exc:
+        teller.close()
+        raise CliError(f"these frames cannot be used with this model: {exc}") from None
+    summary: dict[str, Any] = {
+        "event": "summary",
+        "frames": session.frames_seen,
+        "pose_events": sum(1 for e in session.events if e["event"] == "pose"),
+        "spoken": [s.text for s in teller.spoken],
+    }
+    wavs = [str(s.path) for s in teller.spoken if s.path is not None]
+    if wavs:
+        summary["wavs"] = wavs
+    if teller.notice:
+        summary["notice"] = teller.notice
+    emit(summary)
+    return 0
+
+
+class DemoPrinter:
+    """Readable progress lines for the headless demo."""
+
+    def __init__(self, stream: Any = None) -> None:
+        self.out = stream or sys.stdout
+
+    def __call__(self, r: dict[str, Any]) -> None:
+        kind = r.get("event")
+        t = f"[{r.get('t', 0):6.1f}s]"
+        line = None
+        if kind == "session":
+            line = f"Teaching: a simulated teacher; speech from {r.get('speech')}"
+        elif kind == "utterance":
+            line = f"{t} heard  \u00ab{r['text']}\u00bb"
+        elif kind == "command":
+            if r["kind"] == "LABEL":
+                extra = " (position kept from before)" if r.get("position_inferred") else ""
+                line = f"{'':9} -> label {r['label']}{extra}"
+            elif r["kind"] in ("CHANGE", "STOP"):
+                line = f"{'':9} -> {r['kind']}"
+        elif kind == "rejected":
+            line = f"{'':9} -> not understood: {r['reason']}"
+        elif kind == "notice":
+            line = f"note: {r['message']}"
+        elif kind == "warning":
+            line = f"warning: {r['message']}"
+        elif kind == "trained":
+            acc = r.get("cv_accuracy")
+            acc_text = f", cross-validated accuracy {acc:.1%}" if acc is not None else ""
+            line = (
+                f"Trained a decision tree on {sum(r['frames_per_label'].values())} frames "
+                f"(features: {r['feature_set']}{acc_text})"
+            )
+        elif kind == "pose":
+            line = f"{t} person {r['user']}: {r['label']:<22} \u00ab{r['sentence']}\u00bb"
+        elif kind == "lost":
+            line = f"{t} person {r['user']} left"
+        if line is not None:
+            self.out.write(line + "\n")
+            self.out.flush()
+
+
+def show_tree(model: Any) -> None:
+    print("\nThe tree it learnt:\n")
+    print(model.describe())
+    print("\nRecognising two other simulated people:")
+
+
+def demo_headless(args: argparse.Namespace) -> int:
+    from poseapp.session.demo import run_demo
+    from poseapp.session.runner import json_printer
+
+    emit = json_printer() if args.json else DemoPrinter()
+    voice = "none" if args.no_voice else ("wav" if args.voice_out else "speak")
+    try:
+        result = run_demo(
+            args.out, voice=voice, voice_out=args.voice_out, emit=emit,
+            prefer_audio=not args.transcript_only,
+            on_trained=None if args.json else show_tree,
+        )
+    except FileExistsError as exc:
+        raise CliError(str(exc)) from None
+    for message in result.notices:
+        notice(message)
+    if result.model is None:
+        notice("the demo trained no model")
+        return 1
+    if args.json:
+        emit(
+            {
+                "event": "demo_result",
+                "session": str(result.out_dir),
+                "frame_accuracy": result.frame_accuracy,
+                "stable_accuracy": result.stable_accuracy,
+                "announcements": len(result.announcements),
+            }
+        )
+        return 0
+    if result.frame_accuracy is not None:
+        print(
+            f"\nCross-user accuracy: {result.frame_accuracy:.1%} of frames "
+            f"(stable announced pose right {result.stable_accuracy:.1%} of the time, "
+            "transitions included)"
+        )
+    print(f"Session folder: {result.out_dir}")
+    return 0
+
+
+# -- TUI ---------------------------------------------------------------------------------
+
+
+def teach_tui(args: argparse.Namespace) -> int:
+    from poseapp.tui.app import run_teach_tui
+
+    return int(run_teach_tui(args) or 0)
+
+
+def recognize_tui(args: argparse.Namespace) -> int:
+    from poseapp.tui.app import run_recognize_tui
+
+    return int(run_recognize_tui(args) or 0)
+
+
+def demo_tui(args: argparse.Namespace) -> int:
+    from poseapp.tui.app import run_demo_tui
+
+    return int(run_demo_tui(args) or 0)

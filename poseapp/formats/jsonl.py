@@ -1,0 +1,513 @@
+"""The native frame file: JSON Lines, plain (``.jsonl``) or gzip-compressed (``.jsonl.gz``).
+
+Line 1 is the header ``{"format": "poseapp-frames", "version": 1, "joints": [...], "units": "m"}``
+(extra keys are kept in ``FrameReader.header``); every other line is one frame
+``{"t": ..., "user": ..., "pos": [[x, y, z] x15], "orient": [[x, y, z, w] x15], "conf": [c x15]}``
+with an optional ``"label"``.
+
+Reading streams the file in chunks of lines (a 1 GB file is never loaded whole) and is
+forgiving per line: a malformed frame line is skipped and recorded as ``(line number, reason)``
+in ``.skipped``; a truncated gzip stream (a killed writer) yields every complete line and
+then records the truncation. A wrong or missing header refuses the whole file with
+``FrameFileError``. Compression is detected from the file's magic bytes, not its name.
+
+Writing rounds values (see the ``*_DECIMALS`` constants) and flushes after every frame, so a
+killed process leaves every written line readable. A file written by ``FrameWriter`` reads back
+without skipped lines, and writing what was read gives a byte-identical plain file.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import math
+import zlib
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from poseapp.skeleton import JOINTS, N_JOINTS, Frame, FrameBatch
+
+try:  # orjson parses about 1.5x faster; it is optional and json gives the same results
+    from orjson import loads as _fast_loads
+except ImportError:  # pragma: no cover - depends on the environment
+    _fast_loads = json.loads
+
+FORMAT_NAME = "poseapp-frames"
+FORMAT_VERSION = 1
+UNITS = "m"
+
+#: Decimals kept when writing: 0.1 mm, quaternion components to 1e-5, time to 0.1 ms.
+POS_DECIMALS = 4
+QUAT_DECIMALS = 5
+CONF_DECIMALS = 3
+T_DECIMALS = 4
+
+#: A quaternion with a norm below this is no rotation at all: the line is skipped.
+MIN_QUAT_NORM = 1e-6
+#: Quaternions whose norm is off by more than this are normalised on reading.
+QUAT_NORM_TOLERANCE = 1e-3
+
+#: Frame lines parsed and validated together (vectorised); bounds the memory of a stream.
+CHUNK_LINES = 256
+
+_GZIP_MAGIC = b"\x1f\x8b"
+_NOT_PARSED = object()
+_REQUIRED = ("t", "user", "pos", "orient", "conf")
+_SHAPES = {"pos": (N_JOINTS, 3), "orient": (N_JOINTS, 4), "conf": (N_JOINTS,)}
+
+
+class FrameFileError(Exception):
+    """The file is not a readable poseapp frame file (missing/bad header, unreadable)."""
+
+
+def header_dict(extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The header object of a version-1 file, with optional extra keys after the fixed ones."""
+    header: dict[str, Any] = {
+        "format": FORMAT_NAME,
+        "version": FORMAT_VERSION,
+        "joints": list(JOINTS),
+        "units": UNITS,
+    }
+    for key, value in (extra or {}).items():
+        if key not in header:
+            header[key] = value
+    return header
+
+
+def _open_binary(path: Path) -> IO[bytes]:
+    """Open for reading, decompressing when the file starts with the gzip magic bytes."""
+    raw = open(path, "rb")  # noqa: SIM115 - returned to the caller, closed there
+    magic = raw.read(2)
+    raw.seek(0)
+    if magic == _GZIP_MAGIC:
+        return gzip.GzipFile(fileobj=raw, mode="rb")  # type: ignore[return-value]
+    return raw
+
+
+def _check_header(line: bytes, path: Path) -> dict[str, Any]:
+    where = f"{path}: line 1"
+    if not line.strip():
+        raise FrameFileError(f"{path}: empty file or empty first line, expected a poseapp header")
+    try:
+        header = json.loads(line)
+    except ValueError:
+        raise FrameFileError(
+            f"{where} is not a poseapp-frames header (not JSON): is this a frame file?"
+        ) from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
+        raise FrameFileError(f'{where} is not a poseapp-frames header (no "format": "{FORMAT_NAME}")')
+    version = header.get("version")
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise FrameFileError(f"{where}: header has no integer version")
+    if version > FORMAT_VERSION:
+        raise FrameFileError(
+            f"{where}: file format version {version} is newer than this poseapp reads "
+            f"({FORMAT_VERSION}); upgrade poseapp"
+        )
+    if version != FORMAT_VERSION:
+        raise FrameFileError(f"{where}: unsupported file format version {version}")
+    if header.get("joints") != list(JOINTS):
+        raise FrameFileError(
+            f"{where}: header joints {header.get('joints')!r} do not match poseapp's 15 joints "
+            f"{list(JOINTS)!r}"
+        )
+    if header.get("units") != UNITS:
+        raise FrameFileError(f"{where}: units {header.get('units')!r} are not supported (only 'm')")
+    return header
+
+
+def _contains_bool(value: Any) -> bool:
+    if isinstance(value, bool):
+        return True
+    if isinstance(value, list):
+        return any(_contains_bool(v) for v in value)
+    return False
+
+
+def _as_array(value: Any, name: str) -> np.ndarray | str:
+    """A float array of the field's shape, or the reason it is not one."""
+    shape = _SHAPES[name]
+    if not isinstance(value, list):
+        return f"'{name}' is not a list"
+    try:
+        arr = np.array(value)
+    except (ValueError, TypeError):
+        return f"'{name}' is not a {'x'.join(map(str, shape))} array (ragged)"
+    if arr.shape != shape:
+        if arr.ndim >= 1 and arr.shape[0] != N_JOINTS:
+            return f"'{name}' has {arr.shape[0]} joints, expected {N_JOINTS}"
+        return f"'{name}' has shape {arr.shape}, expected {shape}"
+    if arr.dtype.kind not in "iuf" or _contains_bool(value):
+        return f"'{name}' has non-numeric values"
+    return arr.astype(np.float64)
+
+
+class _Chunk:
+    """Parsed, validated frame lines: column arrays plus the skipped lines, in line order."""
+
+    __slots__ = ("t", "user", "pos", "orient", "conf", "labels", "skipped")
+
+    def __init__(self) -> None:
+        self.skipped: list[tuple[int, str]] = []
+
+
+def _parse_chunk(
+    lines: list[tuple[int, bytes]], last_t: dict[int, float]
+) -> _Chunk:
+    """Validate a list of (line number, raw line); updates ``last_t`` (per-user clock)."""
+    chunk = _Chunk()
+    reasons: dict[int, str] = {}
+    numbers: list[int] = []
+    ts: list[float] = []
+    users: list[int] = []
+    labels: list[str | None] = []
+    pos_l: list[Any] = []
+    orient_l: list[Any] = []
+    conf_l: list[Any] = []
+    for number, raw in lines:
+        if not raw.strip():
+            reasons[number] = "empty line"
+            continue
+        try:
+            obj = _fast_loads(raw)
+        except ValueError:
+            obj = _NOT_PARSED
+        if obj is _NOT_PARSED:
+            # The stdlib parser decides (it also accepts NaN/Infinity, refused later).
+            try:
+                obj = json.loads(raw)
+            except ValueError as exc:
+                if not raw.endswith(b"\n"):
+                    reasons[number] = "incomplete last line (file cut off while writing?)"
+                else:
+                    reasons[number] = f"invalid JSON ({exc})"
+                continue
+        if not isinstance(obj, dict):
+            reasons[number] = "not a JSON object"
+            continue
+        missing = [key for key in _REQUIRED if key not in obj]
+        if missing:
+            reasons[number] = "missing field " + ", ".join(repr(m) for m in missing)
+            continue
+        t, user, label = obj["t"], obj["user"], obj.get("label")
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+            reasons[number] = "'t' is not a finite number"
+            continue
+        if isinstance(user, bool) or not isinstance(user, int) or user < 0:
+            reasons[number] = "'user' is not a non-negative integer"
+            continue
+        if label is not None and not isinstance(label, str):
+            reasons[number] = "'label' is not a string or null"
+            continue
+        numbers.append(number)
+        ts.append(float(t))
+        users.append(user)
+        labels.append(label)
+        pos_l.append(obj["pos"])
+        orient_l.append(obj["orient"])
+        conf_l.append(obj["conf"])
+
+    n = len(numbers)
+    arrays: dict[str, np.ndarray] = {}
+    fast = n > 0
+    if fast:
+        # One conversion per field for the whole chunk; any irregular line sends the
+        # chunk through the per-line path, which names the offending lines.
+        try:
+            for name, values in (("pos", pos_l), ("orient", orient_l), ("conf", conf_l)):
+                arr = np.array(values)
+                if arr.shape != (n, *_SHAPES[name]) or arr.dtype.kind not in "iuf":
+                    fast = False
+                    break
+                arrays[name] = arr.astype(np.float64, copy=False)
+        except (ValueError, TypeError):
+            fast = False
+        if fast:
+            raw_by_number = dict(lines)
+            if any(b"true" in raw_by_number[k] or b"false" in raw_by_number[k] for k in numbers):
+                fast = False
+    ok = np.ones(n, dtype=bool)
+    if not fast and n:
+        per_field = {"pos": pos_l, "orient": orient_l, "conf": conf_l}
+        for name, shape in _SHAPES.items():
+            arrays[name] = np.zeros((n, *shape))
+        for i in range(n):
+            for name in _SHAPES:
+                result = _as_array(per_field[name][i], name)
+                if isinstance(result, str):
+                    reasons[numbers[i]] = result
+                    ok[i] = False
+                    break
+                arrays[name][i] = result
+    if n:
+        pos, orient, conf = arrays["pos"], arrays["orient"], arrays["conf"]
+        checks = (
+            (np.isfinite(pos).all(axis=(1, 2)), "'pos' has NaN or infinite values"),
+            (np.isfinite(orient).all(axis=(1, 2)), "'orient' has NaN or infinite values"),
+            (np.isfinite(conf).all(axis=1), "'conf' has NaN or infinite values"),
+        )
+        for good, reason in checks:
+            for i in np.flatnonzero(ok & ~good):
+                reasons[numbers[i]] = reason
+                ok[i] = False
+        with np.errstate(invalid="ignore"):
+            norms = np.linalg.norm(orient, axis=2)
+            bad_quat = ~(norms >= MIN_QUAT_NORM).all(axis=1)
+            bad_conf = ~((conf >= 0.0) & (conf <= 1.0)).all(axis=1)
+        for i in np.flatnonzero(ok & bad_quat):
+            joint = JOINTS[int(np.argmin(norms[i]))]
+            reasons[numbers[i]] = f"'orient' of {joint} is a quaternion of zero norm"
+            ok[i] = False
+        for i in np.flatnonzero(ok & bad_conf):
+            reasons[numbers[i]] = "'conf' has values outside [0, 1]"
+            ok[i] = False
+        off = ok[:, None] & (np.abs(norms - 1.0) > QUAT_NORM_TOLERANCE)
+        if off.any():
+            orient[off] /= norms[off][:, None]
+        for i in np.flatnonzero(ok):
+            user, t = users[i], ts[i]
+            previous = last_t.get(user)
+            if previous is not None and t < previous:
+                reasons[numbers[i]] = f"time goes backwards for user {user} ({t} < {previous})"
+                ok[i] = False
+            else:
+                last_t[user] = t
+    keep = np.flatnonzero(ok)
+    chunk.t = np.array(ts, dtype=np.float64)[keep] if n else np.zeros(0)
+    chunk.user = np.array(users, dtype=np.int64)[keep] if n else np.zeros(0, dtype=np.int64)
+    if n:
+        chunk.pos, chunk.orient, chunk.conf = (arrays[k][keep] for k in ("pos", "orient", "conf"))
+    else:
+        empty = FrameBatch.empty()
+        chunk.pos, chunk.orient, chunk.conf = empty.pos, empty.orient, empty.conf
+    label_arr = np.empty(n, dtype=object)
+    label_arr[:] = labels
+    chunk.labels = label_arr[keep]
+    chunk.skipped = sorted(reasons.items())
+    return chunk
+
+
+class FrameReader:
+    """Stream the frames of a ``.jsonl`` / ``.jsonl.gz`` file.
+
+    The header is checked on construction (``FrameFileError`` if bad). Each iteration reads
+    the file afresh and resets ``skipped`` to that pass's ``(line number, reason)`` list.
+    """
+
+    def __init__(self, path: str | Path, chunk_lines: int = CHUNK_LINES) -> None:
+        self.path = Path(path)
+        self.chunk_lines = chunk_lines
+        self.skipped: list[tuple[int, str]] = []
+        with self._open() as stream:
+            self.header: dict[str, Any] = self._read_header(stream)
+
+    def _open(self) -> IO[bytes]:
+        try:
+            return _open_binary(self.path)
+        except FileNotFoundError:
+            raise FrameFileError(f"{self.path}: no such file") from None
+        except IsADirectoryError:
+            raise FrameFileError(f"{self.path}: is a directory, not a frame file") from None
+        except OSError as exc:
+            raise FrameFileError(f"{self.path}: cannot open ({exc.strerror or exc})") from None
+
+    def _read_header(self, stream: IO[bytes]) -> dict[str, Any]:
+        try:
+            first = stream.readline(1 << 20)
+        except (EOFError, OSError, zlib.error) as exc:
+            raise FrameFileError(f"{self.path}: unreadable compressed data ({exc})") from None
+        return _check_header(first, self.path)
+
+    def batches(self) -> Iterator[FrameBatch]:
+        """The frames as consecutive FrameBatch chunks (the fast way to stream a file)."""
+        self.skipped = []
+        last_t: dict[int, float] = {}
+        with self._open() as stream:
+            self._read_header(stream)
+            number = 1
+            pending: list[tuple[int, bytes]] = []
+            notice: tuple[int, str] | None = None
+            while True:
+                try:
+                    raw = stream.readline()
+                except EOFError:
+                    notice = (number + 1, "compressed stream is truncated (writer killed?): "
+                              "the frames before this line were read")
+                    raw = b""
+                except (OSError, zlib.error) as exc:
+                    notice = (number + 1, f"compressed data is corrupt from here on ({exc})")
+                    raw = b""
+                if raw:
+                    number += 1
+                    pending.append((number, raw))
+                if pending and (not raw or len(pending) >= self.chunk_lines):
+                    chunk = _parse_chunk(pending, last_t)
+                    pending = []
+                    self.skipped.extend(chunk.skipped)
+                    if len(chunk.t):
+                        yield FrameBatch(
+                            t=chunk.t, user=chunk.user, pos=chunk.pos, orient=chunk.orient,
+                            conf=chunk.conf, labels=chunk.labels,
+                        )
+                if not raw:
+                    break
+            if notice is not None:
+                self.skipped.append(notice)
+
+    def __iter__(self) -> Iterator[Frame]:
+        for batch in self.batches():
+            yield from batch
+
+
+def read_batch(path: str | Path) -> tuple[FrameBatch, list[tuple[int, str]]]:
+    """All frames of a file as one batch, with the skipped ``(line number, reason)`` list."""
+    reader = FrameReader(path)
+    batch = FrameBatch.concat(list(reader.batches()))
+    return batch, reader.skipped
+
+
+def _clean(values: np.ndarray, decimals: int) -> Any:
+    """Rounded values as (nested) lists; ``+ 0.0`` turns -0.0 into 0.0."""
+    return (np.round(values, decimals) + 0.0).tolist()
+
+
+def _line(t: float, user: int, pos: Any, orient: Any, conf: Any, label: str | None) -> bytes:
+    obj: dict[str, Any] = {"t": t, "user": user, "pos": pos, "orient": orient, "conf": conf}
+    if label is not None:
+        obj["label"] = label
+    return (json.dumps(obj, separators=(",", ":"), ensure_ascii=False) + "\n").encode("utf-8")
+
+
+def frame_line(frame: Frame) -> bytes:
+    """The compact JSON line (with newline) the writer stores for ``frame``."""
+    return _line(
+        round(float(frame.t), T_DECIMALS) + 0.0,
+        int(frame.user),
+        _clean(np.asarray(frame.pos), POS_DECIMALS),
+        _clean(np.asarray(frame.orient), QUAT_DECIMALS),
+        _clean(np.asarray(frame.conf), CONF_DECIMALS),
+        frame.label,
+    )
+
+
+def _check_arrays(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, t: np.ndarray) -> None:
+    """Raise ValueError for values the reader would refuse (leading axis: frames)."""
+    for name, arr in (("pos", pos), ("orient", orient), ("conf", conf)):
+        if arr.shape[1:] != _SHAPES[name]:
+            raise ValueError(f"frame {name} has shape {arr.shape[1:]}, expected {_SHAPES[name]}")
+        if not np.isfinite(arr).all():
+            raise ValueError(f"frame {name} has NaN or infinite values")
+    if not np.isfinite(t).all():
+        raise ValueError("frame time is not finite")
+    if (np.linalg.norm(orient, axis=2) < MIN_QUAT_NORM).any():
+        raise ValueError("frame has a quaternion of zero norm")
+    if (conf < 0).any() or (conf > 1).any():
+        raise ValueError("frame confidence outside [0, 1]")
+
+
+class FrameWriter:
+    """Write a frame file; ``.gz`` suffix means gzip. Use as a context manager.
+
+    Every ``write`` ends with a flush (for gzip a sync flush), so a killed process leaves a
+    file whose complete lines are all readable. Frames the reader would refuse (wrong shapes,
+    NaN, zero quaternions, confidence outside [0, 1], time going backwards for a user) raise
+    ``ValueError`` instead of being written.
+    """
+
+    def __init__(self, path: str | Path, meta: dict[str, Any] | None = None) -> None:
+        self.path = Path(path)
+        self.count = 0
+        self._last_t: dict[int, float] = {}
+        self._raw: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+        self._stream: IO[bytes]
+        if self.path.suffix == ".gz":
+            self._stream = gzip.GzipFile(  # type: ignore[assignment]
+                filename="", fileobj=self._raw, mode="wb", mtime=0, compresslevel=6
+            )
+        else:
+            self._stream = self._raw
+        header = header_dict(meta)
+        self._stream.write((json.dumps(header, separators=(",", ":")) + "\n").encode("utf-8"))
+        self.flush()
+
+    def flush(self) -> None:
+        self._stream.flush()
+        if self._stream is not self._raw:
+            self._raw.flush()
+
+    def _check_time(self, user: int, t: float) -> None:
+        previous = self._last_t.get(user)
+        if previous is not None and t < previous:
+            raise ValueError(f"time goes backwards for user {user}: {t} < {previous}")
+        self._last_t[user] = t
+
+    def write(self, frame: Frame, flush: bool = True) -> None:
+        """Append one frame line and flush it to disk."""
+        pos, orient, conf = (np.asarray(a, dtype=np.float64) for a in (frame.pos, frame.orient, frame.conf))
+        _check_arrays(pos[None], orient[None], conf[None], np.array([frame.t], dtype=np.float64))
+        line = frame_line(frame)
+        self._check_time(int(frame.user), round(float(frame.t), T_DECIMALS) + 0.0)
+        self._stream.write(line)
+        self.count += 1
+        if flush:
+            self.flush()
+
+    def write_batch(self, batch: FrameBatch | Iterable[Frame]) -> None:
+        """Append many frames (rounded together: fast); flushed once at the end."""
+        if not isinstance(batch, FrameBatch):
+            batch = FrameBatch.from_frames(batch)
+        if not len(batch):
+            return
+        _check_arrays(batch.pos, batch.orient, batch.conf, batch.t)
+        ts = _clean(batch.t, T_DECIMALS)
+        users = batch.user.tolist()
+        for user, t in zip(users, ts, strict=True):
+            self._check_time(user, t)
+        lines = map(
+            _line, ts, users, _clean(batch.pos, POS_DECIMALS), _clean(batch.orient, QUAT_DECIMALS),
+            _clean(batch.conf, CONF_DECIMALS), batch.labels.tolist(),
+        )
+        for line in lines:
+            self._stream.write(line)
+            self.count += 1
+        self.flush()
+
+    def close(self) -> None:
+        if self._raw.closed:
+            return
+        try:
+            if self._stream is not self._raw:
+                self._stream.close()
+        finally:
+            self._raw.close()
+
+    def __enter__(self) -> FrameWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def write_frames(
+    path: str | Path, frames: FrameBatch | Iterable[Frame], meta: dict[str, Any] | None = None
+) -> int:
+    """Write a whole file; returns the number of frames written."""
+    with FrameWriter(path, meta=meta) as writer:
+        writer.write_batch(frames)
+        return writer.count
+
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "FrameFileError",
+    "FrameReader",
+    "FrameWriter",
+    "frame_line",
+    "header_dict",
+    "read_batch",
+    "write_frames",
+]

@@ -1,0 +1,279 @@
+"""Feature sets: skeleton frames -> fixed-length float32 vectors for the decision tree.
+
+``all``
+    The thesis's 120 attributes (its models M1/M3): per joint, in the skeleton's joint
+    order, ``pos_x, pos_y, pos_z, orient_x, orient_y, orient_z, orient_w, conf``.
+``orientation``
+    Orientation and confidence only (the thesis's M2/M4): 15 x 5 = 75 values.
+``body``
+    Ours: body-relative geometry that does not change when the person walks around the
+    area or when somebody taller teaches. Lost joints (confidence 0) give NaN (missing),
+    which the tree routes like Weka's missing values.
+
+The body frame
+    Origin at the torso joint. ``right`` is the person's own right (from the left
+    shoulder/hip to the right shoulder/hip, made horizontal), ``up`` is the camera's y,
+    ``forward`` = right x up (where the chest points). Lengths are divided by the body's
+    size, the distance from the neck to the middle of the hips, so children and adults
+    give the same numbers.
+
+The sight frame and "turned"
+    TURNED LEFT/RIGHT/FORWARD is relative to the robot. A person standing off to the side
+    who faces the robot is turned *forward* even though their chest is not parallel to the
+    camera's z axis. So yaws are measured against the line of sight from the sensor to the
+    person (the sight frame is the camera frame rotated about the up axis until that line
+    is its z axis), never against the camera's z axis. 0 degrees = facing the sensor,
+    positive = turned towards the person's own left, in degrees in (-180, 180].
+
+Orientations in ``body`` are the joint quaternions re-expressed in the sight frame and made
+sign-free (q and -q are one rotation: flipped so that w >= 0). Hands and feet carry no
+orientation in OpenNI (identity quaternions), so they are left out.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, TORSO, Frame, FrameBatch
+
+FEATURE_SETS: tuple[str, ...] = ("all", "orientation", "body")
+
+_J = JOINT_INDEX
+_HEAD, _NECK = _J["head"], _J["neck"]
+_LSH, _RSH, _LHIP, _RHIP = _J["left_shoulder"], _J["right_shoulder"], _J["left_hip"], _J["right_hip"]
+_LHAND, _RHAND = _J["left_hand"], _J["right_hand"]
+_LKNEE, _RKNEE, _LFOOT, _RFOOT = _J["left_knee"], _J["right_knee"], _J["left_foot"], _J["right_foot"]
+
+#: Limbs whose unit direction (start -> end) is a feature, in the body frame.
+LIMBS: tuple[tuple[str, str, str], ...] = (
+    ("left_upper_arm", "left_shoulder", "left_elbow"),
+    ("left_forearm", "left_elbow", "left_hand"),
+    ("left_arm", "left_shoulder", "left_hand"),
+    ("right_upper_arm", "right_shoulder", "right_elbow"),
+    ("right_forearm", "right_elbow", "right_hand"),
+    ("right_arm", "right_shoulder", "right_hand"),
+    ("left_thigh", "left_hip", "left_knee"),
+    ("left_shin", "left_knee", "left_foot"),
+    ("right_thigh", "right_hip", "right_knee"),
+    ("right_shin", "right_knee", "right_foot"),
+)
+_LIMB_START = np.array([_J[s] for _, s, _ in LIMBS])
+_LIMB_END = np.array([_J[e] for _, _, e in LIMBS])
+
+#: Joints whose orientation the tracker measures (OpenNI gives none for hands and feet).
+ORIENTED_JOINTS: tuple[str, ...] = tuple(
+    j for j in JOINTS if not j.endswith("_hand") and not j.endswith("_foot")
+)
+_ORIENTED = np.array([_J[j] for j in ORIENTED_JOINTS])
+_ORIENTED_TORSO = ORIENTED_JOINTS.index("torso")
+_ORIENTED_HEAD = ORIENTED_JOINTS.index("head")
+_LIMB_NAMES = [limb for limb, _, _ in LIMBS]
+_THIGHS = [_LIMB_NAMES.index("left_thigh"), _LIMB_NAMES.index("right_thigh")]
+_SHINS = [_LIMB_NAMES.index("left_shin"), _LIMB_NAMES.index("right_shin")]
+_REL_JOINTS = np.array([i for i in range(N_JOINTS) if i != TORSO])
+_AXES = ("right", "up", "forward")
+
+_SCALARS: tuple[str, ...] = (
+    "torso_yaw",
+    "torso_orient_yaw",
+    "head_yaw",
+    "head_yaw_rel_torso",
+    "torso_pitch",
+    "left_hip_angle",
+    "right_hip_angle",
+    "left_knee_angle",
+    "right_knee_angle",
+    "left_hand_height_rel_shoulder",
+    "right_hand_height_rel_shoulder",
+    "hip_height_above_feet",
+)
+
+
+def _names_all() -> list[str]:
+    names = []
+    for j in JOINTS:
+        names += [f"{j}_pos_{a}" for a in "xyz"]
+        names += [f"{j}_orient_{a}" for a in "xyzw"]
+        names.append(f"{j}_conf")
+    return names
+
+
+def _names_orientation() -> list[str]:
+    names = []
+    for j in JOINTS:
+        names += [f"{j}_orient_{a}" for a in "xyzw"]
+        names.append(f"{j}_conf")
+    return names
+
+
+def _names_body() -> list[str]:
+    names = list(_SCALARS)
+    names += [f"{JOINTS[i]}_rel_{a}" for i in _REL_JOINTS for a in _AXES]
+    names += [f"{limb}_dir_{a}" for limb, _, _ in LIMBS for a in _AXES]
+    names += [f"{j}_orient_{a}" for j in ORIENTED_JOINTS for a in "xyzw"]
+    names += [f"{j}_conf" for j in JOINTS]
+    return names
+
+
+_NAMES: dict[str, tuple[str, ...]] = {
+    "all": tuple(_names_all()),
+    "orientation": tuple(_names_orientation()),
+    "body": tuple(_names_body()),
+}
+
+def feature_names(name: str) -> list[str]:
+    """Column names of a feature set (Weka-style, e.g. ``right_knee_orient_z``)."""
+    return list(_NAMES[check_feature_set(name)])
+
+
+def check_feature_set(name: str) -> str:
+    if name not in _NAMES:
+        raise ValueError(f"unknown feature set {name!r}: choose one of {', '.join(FEATURE_SETS)}")
+    return name
+
+
+def compute_features(name: str, batch: FrameBatch) -> np.ndarray:
+    """Feature matrix ``(n, d)`` float32 of a batch, columns as :func:`feature_names`."""
+    check_feature_set(name)
+    return _compute(name, batch.pos, batch.orient, batch.conf)
+
+
+def compute_frame_features(name: str, frame: Frame) -> np.ndarray:
+    """Feature vector ``(d,)`` of one frame (the live path: a few tens of microseconds)."""
+    check_feature_set(name)
+    return _compute(name, frame.pos[None], frame.orient[None], frame.conf[None])[0]
+
+
+def _compute(name: str, pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
+    if name == "all":
+        n = pos.shape[0]
+        out = np.empty((n, N_JOINTS, 8), dtype=np.float32)
+        out[:, :, 0:3] = pos
+        out[:, :, 3:7] = orient
+        out[:, :, 7] = conf
+        return out.reshape(n, N_JOINTS * 8)
+    if name == "orientation":
+        n = pos.shape[0]
+        out = np.empty((n, N_JOINTS, 5), dtype=np.float32)
+        out[:, :, 0:4] = orient
+        out[:, :, 4] = conf
+        return out.reshape(n, N_JOINTS * 5)
+    return _body(pos, orient, conf)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle in degrees between vectors a and b (last axis)."""
+    cos = np.einsum("...i,...i->...", _unit(a), _unit(b))
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+_CHUNK = 1024  # frames per block: keeps the temporaries in cache (2-3x faster than one block)
+
+
+def _body(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
+    n = pos.shape[0]
+    if n <= _CHUNK:
+        return _body_block(pos, orient, conf)
+    out = np.empty((n, len(_NAMES["body"])), dtype=np.float32)
+    for i in range(0, n, _CHUNK):
+        out[i : i + _CHUNK] = _body_block(pos[i : i + _CHUNK], orient[i : i + _CHUNK],
+                                          conf[i : i + _CHUNK])
+    return out
+
+
+def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
+    n = pos.shape[0]
+    d = len(_NAMES["body"])
+    out = np.empty((n, d), dtype=np.float32)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lost = conf <= 0.0
+        p = np.where(lost[:, :, None], np.nan, pos)
+        torso = p[:, TORSO]
+        hip_mid = 0.5 * (p[:, _LHIP] + p[:, _RHIP])
+
+        # Sight frame: rotation about y that brings the sensor->person line onto +z.
+        phi = np.arctan2(torso[:, 0], torso[:, 2])
+        cos_phi, sin_phi = np.cos(phi), np.sin(phi)
+
+        # Body frame (right, up, forward) from shoulders and hips, made horizontal.
+        lateral = (p[:, _RSH] - p[:, _LSH]) + (p[:, _RHIP] - p[:, _LHIP])
+        norm = np.hypot(lateral[:, 0], lateral[:, 2])
+        rx, rz = lateral[:, 0] / norm, lateral[:, 2] / norm
+        # right=(rx,0,rz), up=(0,1,0), forward = right x up = (-rz, 0, rx)
+        spine = p[:, _NECK] - hip_mid
+        scale = np.sqrt(np.einsum("ij,ij->i", spine, spine))
+
+        rel = p[:, _REL_JOINTS] - torso[:, None]
+        inv = 1.0 / scale[:, None]
+        rel_right = (rel[..., 0] * rx[:, None] + rel[..., 2] * rz[:, None]) * inv
+        rel_up = rel[..., 1] * inv
+        rel_fwd = (rel[..., 2] * rx[:, None] - rel[..., 0] * rz[:, None]) * inv
+
+        limb = _unit(p[:, _LIMB_END] - p[:, _LIMB_START])
+        limb_right = limb[..., 0] * rx[:, None] + limb[..., 2] * rz[:, None]
+        limb_up = limb[..., 1]
+        limb_fwd = limb[..., 2] * rx[:, None] - limb[..., 0] * rz[:, None]
+
+        # Torso yaw from positions, in the sight frame: forward_s = R_y(-phi) forward.
+        fx, fz = -rz, rx
+        fxs = cos_phi * fx - sin_phi * fz
+        fzs = sin_phi * fx + cos_phi * fz
+        torso_yaw = np.degrees(np.arctan2(fxs, -fzs))
+
+        # Orientations in the sight frame: q_s = q_y(-phi) * q, then w >= 0.
+        q = orient[:, _ORIENTED]
+        q = np.where(lost[:, _ORIENTED, None], np.nan, q)
+        c = np.cos(-phi / 2)[:, None]
+        s = np.sin(-phi / 2)[:, None]
+        x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+        qs = np.empty(q.shape)
+        qs[..., 0], qs[..., 1] = c * x + s * z, c * y + s * w
+        qs[..., 2], qs[..., 3] = c * z - s * x, c * w - s * y
+        qs = np.where(qs[..., 3:4] < 0, -qs, qs)
+
+        # Yaw of a joint's forward axis (-local z) in the sight frame.
+        def q_yaw(qj: np.ndarray) -> np.ndarray:
+            x, y, z, w = qj[:, 0], qj[:, 1], qj[:, 2], qj[:, 3]
+            fwd_x = -2.0 * (x * z + w * y)
+            fwd_z = -(1.0 - 2.0 * (x * x + y * y))
+            return np.degrees(np.arctan2(fwd_x, -fwd_z))
+
+        torso_q_yaw = q_yaw(qs[:, _ORIENTED_TORSO])
+        head_yaw = q_yaw(qs[:, _ORIENTED_HEAD])
+        head_rel = (head_yaw - torso_q_yaw + 180.0) % 360.0 - 180.0
+
+        pitch = np.degrees(np.arctan2(spine[:, 2] * rx - spine[:, 0] * rz, spine[:, 1]))
+        # hip angle: spine vs thigh; knee angle: thigh (knee->hip) vs shin (knee->foot)
+        thigh = limb[:, _THIGHS]
+        shin = limb[:, _SHINS]
+        hip_l, hip_r, knee_l, knee_r = _angle(
+            np.stack((spine, spine, -thigh[:, 0], -thigh[:, 1]), axis=1),
+            np.stack((thigh[:, 0], thigh[:, 1], shin[:, 0], shin[:, 1]), axis=1),
+        ).T
+        hand_l = (p[:, _LHAND, 1] - p[:, _LSH, 1]) / scale
+        hand_r = (p[:, _RHAND, 1] - p[:, _RSH, 1]) / scale
+        feet_y = np.fmin(p[:, _LFOOT, 1], p[:, _RFOOT, 1])
+        hip_height = (hip_mid[:, 1] - feet_y) / scale
+
+        col = 0
+        for v in (torso_yaw, torso_q_yaw, head_yaw, head_rel, pitch, hip_l, hip_r,
+                  knee_l, knee_r, hand_l, hand_r, hip_height):
+            out[:, col] = v
+            col += 1
+        k = len(_REL_JOINTS)
+        block = out[:, col : col + 3 * k].reshape(n, k, 3)
+        block[..., 0], block[..., 1], block[..., 2] = rel_right, rel_up, rel_fwd
+        col += 3 * k
+        k = len(LIMBS)
+        block = out[:, col : col + 3 * k].reshape(n, k, 3)
+        block[..., 0], block[..., 1], block[..., 2] = limb_right, limb_up, limb_fwd
+        col += 3 * k
+        k = len(_ORIENTED)
+        out[:, col : col + 4 * k] = qs.reshape(n, 4 * k)
+        col += 4 * k
+        out[:, col : col + N_JOINTS] = conf
+    return out

@@ -1,0 +1,271 @@
+"""The decision tree as plain arrays, its evaluation in numpy, and the safe model file.
+
+A model file is JSON (gzip when the name ends in ``.gz``) and never executes code when it
+is loaded: no pickle, no joblib. Layout::
+
+    {"format": "poseapp-model", "version": 1, "sha256": "<hex>", "payload": {...}}
+
+``sha256`` is the digest of the canonical payload (``json.dumps(payload, sort_keys=True,
+separators=(",", ":"), ensure_ascii=False)`` as UTF-8), so any edit is detected. The
+payload holds ``feature_set``, ``feature_names``, ``classes``, ``language``, ``tree``
+(``children_left``, ``children_right``, ``feature``, ``threshold``, ``missing_go_to_left``,
+``value``: class counts per node), ``training`` (summary) and ``poseapp_version``.
+"""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT = "poseapp-model"
+VERSION = 1
+_BLOCK = 65536
+
+
+class ModelFileError(Exception):
+    """A model file that cannot be used, with the reason in words."""
+
+
+@dataclass
+class TreeArrays:
+    """A fitted binary decision tree. Node 0 is the root; leaves have children -1.
+
+    An internal node sends a sample left when ``x[feature] <= threshold``, or when the value
+    is missing (NaN) and ``missing_go_to_left`` is set. ``value[node]`` are class counts.
+    """
+
+    children_left: np.ndarray  # (m,) int
+    children_right: np.ndarray  # (m,) int
+    feature: np.ndarray  # (m,) int, -2 at leaves
+    threshold: np.ndarray  # (m,) float64
+    missing_go_to_left: np.ndarray  # (m,) bool
+    value: np.ndarray  # (m, k) float64 class counts
+
+    def __post_init__(self) -> None:
+        self.children_left = np.asarray(self.children_left, dtype=np.intp)
+        self.children_right = np.asarray(self.children_right, dtype=np.intp)
+        self.feature = np.asarray(self.feature, dtype=np.intp)
+        self.threshold = np.asarray(self.threshold, dtype=np.float64)
+        self.missing_go_to_left = np.asarray(self.missing_go_to_left, dtype=bool)
+        self.value = np.asarray(self.value, dtype=np.float64)
+        self._prepare()
+
+    @classmethod
+    def from_sklearn(cls, tree: Any) -> TreeArrays:
+        """From a fitted ``DecisionTreeClassifier.tree_`` (class counts, not fractions)."""
+        value = tree.value[:, 0, :] * tree.weighted_n_node_samples[:, None]
+        mgl = getattr(tree, "missing_go_to_left", np.zeros(tree.node_count, dtype=bool))
+        return cls(
+            tree.children_left.copy(), tree.children_right.copy(), tree.feature.copy(),
+            tree.threshold.copy(), np.asarray(mgl, dtype=bool), np.round(value, 6),
+        )
+
+    def _prepare(self) -> None:
+        m = len(self.children_left)
+        self.is_leaf = self.children_left < 0
+        nodes = np.arange(m)
+        # self-loops at leaves make the batch walk branch-free
+        self._left = np.where(self.is_leaf, nodes, self.children_left)
+        self._right = np.where(self.is_leaf, nodes, self.children_right)
+        self._feature = np.where(self.is_leaf, 0, self.feature)
+        totals = self.value.sum(axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self.proba = np.where(totals > 0, self.value / totals, 0.0)
+        self.depth = self._depths().max() if m else 0
+        # Python lists for the per-frame walk (faster than numpy scalars)
+        self._lists = (
+            self.children_left.tolist(), self.children_right.tolist(),
+            self.feature.tolist(), self.threshold.tolist(), self.missing_go_to_left.tolist(),
+        )
+        self._proba_rows = [row for row in self.proba]
+
+    def _depths(self) -> np.ndarray:
+        depth = np.zeros(len(self.children_left), dtype=np.intp)
+        for node in range(len(self.children_left)):  # children always follow their parent
+            if not self.is_leaf[node]:
+                depth[self.children_left[node]] = depth[self.children_right[node]] = depth[node] + 1
+        return depth
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.children_left)
+
+    @property
+    def n_leaves(self) -> int:
+        return int(self.is_leaf.sum())
+
+    def apply(self, x: np.ndarray, prune: np.ndarray | None = None) -> np.ndarray:
+        """Node reached by each row of ``x`` (n, d); ``prune`` marks nodes treated as leaves."""
+        left, right = self._left, self._right
+        if prune is not None:
+            nodes = np.arange(self.n_nodes)
+            left, right = np.where(prune, nodes, left), np.where(prune, nodes, right)
+        n = len(x)
+        out = np.empty(n, dtype=np.intp)
+        for start in range(0, n, _BLOCK):
+            block = x[start : start + _BLOCK]
+            rows = np.arange(len(block))
+            node = np.zeros(len(block), dtype=np.intp)
+            for _ in range(self.depth):
+                value = block[rows, self._feature[node]]
+                go_left = value <= self.threshold[node]
+                missing = np.isnan(value)
+                if missing.any():
+                    go_left |= missing & self.missing_go_to_left[node]
+                node = np.where(go_left, left[node], right[node])
+            out[start : start + len(block)] = node
+        return out
+
+    def predict_proba(self, x: np.ndarray) -> np.ndarray:
+        return self.proba[self.apply(x)]
+
+    def predict_proba_one(self, x: np.ndarray) -> np.ndarray:
+        """Class probabilities of one feature vector: a plain Python walk (microseconds)."""
+        left, right, feature, threshold, mgl = self._lists
+        values = x.tolist()
+        node = 0
+        while left[node] >= 0:
+            v = values[feature[node]]
+            go_left = v <= threshold[node] or (v != v and mgl[node])
+            node = left[node] if go_left else right[node]
+        return self._proba_rows[node]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "children_left": self.children_left.tolist(),
+            "children_right": self.children_right.tolist(),
+            "feature": self.feature.tolist(),
+            "threshold": [float(t) for t in self.threshold],
+            "missing_go_to_left": [bool(b) for b in self.missing_go_to_left],
+            "value": self.value.tolist(),
+        }
+
+    @classmethod
+    def from_json(cls, data: Any, n_features: int, n_classes: int) -> TreeArrays:
+        """Validate and rebuild; raises ModelFileError saying what is wrong."""
+        if not isinstance(data, dict):
+            raise ModelFileError("the tree is not an object")
+        keys = ("children_left", "children_right", "feature", "threshold",
+                "missing_go_to_left", "value")
+        for key in keys:
+            if not isinstance(data.get(key), list):
+                raise ModelFileError(f"the tree has no list {key!r}")
+        m = len(data["children_left"])
+        if m == 0:
+            raise ModelFileError("the tree has no nodes")
+        for key in keys:
+            if len(data[key]) != m:
+                raise ModelFileError(
+                    f"the tree's arrays differ in length ({key} has {len(data[key])}, "
+                    f"children_left has {m})")
+        try:
+            left = np.array(data["children_left"], dtype=np.int64)
+            right = np.array(data["children_right"], dtype=np.int64)
+            feature = np.array(data["feature"], dtype=np.int64)
+            threshold = np.array(data["threshold"], dtype=np.float64)
+            mgl = np.array(data["missing_go_to_left"], dtype=bool)
+            value = np.array(data["value"], dtype=np.float64)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise ModelFileError(f"the tree holds a value of the wrong type ({exc})") from None
+        if value.shape != (m, n_classes):
+            raise ModelFileError(
+                f"the tree's class counts have shape {value.shape}, expected ({m}, {n_classes})")
+        if not np.isfinite(value).all() or (value < 0).any():
+            raise ModelFileError("the tree's class counts must be finite and not negative")
+        leaf = left < 0
+        if ((right < 0) != leaf).any():
+            raise ModelFileError("a node has only one child")
+        nodes = np.arange(m)
+        internal = ~leaf
+        if internal.any():
+            for name, child in (("left", left), ("right", right)):
+                c = child[internal]
+                if (c <= nodes[internal]).any() or (c >= m).any():
+                    raise ModelFileError(f"a {name} child index is out of range")
+            kids = np.concatenate((left[internal], right[internal]))
+            if len(np.unique(kids)) != len(kids) or len(kids) != m - 1:
+                raise ModelFileError("the nodes do not form a tree")
+            f = feature[internal]
+            if (f < 0).any() or (f >= n_features).any():
+                raise ModelFileError(f"a split uses a feature index outside 0..{n_features - 1}")
+            if not np.isfinite(threshold[internal]).all():
+                raise ModelFileError("a split threshold is not a finite number")
+        elif m != 1:
+            raise ModelFileError("the nodes do not form a tree")
+        if (value[leaf].sum(axis=1) <= 0).any():
+            raise ModelFileError("a leaf has no training frames")
+        return cls(left, right, feature, threshold, mgl, value)
+
+
+def canonical_digest(payload: dict[str, Any]) -> str:
+    text = json.dumps(payload, sort_keys=True, separators=(",", ":"), ensure_ascii=False,
+                      allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def write_model_file(path: str | Path, payload: dict[str, Any]) -> None:
+    """Write atomically (temporary file then rename), gzip when the name ends in .gz."""
+    path = Path(path)
+    doc = {"format": FORMAT, "version": VERSION, "sha256": canonical_digest(payload),
+           "payload": payload}
+    text = json.dumps(doc, indent=1, ensure_ascii=False, allow_nan=False) + "\n"
+    data = text.encode("utf-8")
+    if path.suffix == ".gz":
+        data = gzip.compress(data, mtime=0)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(data)
+    tmp.replace(path)
+
+
+def read_model_file(path: str | Path) -> dict[str, Any]:
+    """The verified payload of a model file; ModelFileError with the reason otherwise."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise ModelFileError(f"{path}: no such model file") from None
+    except OSError as exc:
+        raise ModelFileError(f"{path}: cannot read it ({exc.strerror})") from None
+    if raw[:2] == b"\x1f\x8b":
+        try:
+            raw = gzip.decompress(raw)
+        except (EOFError, OSError, gzip.BadGzipFile):
+            raise ModelFileError(f"{path}: the gzip data is truncated or damaged") from None
+    try:
+        doc = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ModelFileError(f"{path}: not a poseapp model file (truncated or not JSON: {exc})") \
+            from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise ModelFileError(f"{path}: not a poseapp model file (no \"format\": \"{FORMAT}\")")
+    version = doc.get("version")
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise ModelFileError(f"{path}: the model file has no version number")
+    if version > VERSION:
+        raise ModelFileError(
+            f"{path}: model file version {version} is newer than this poseapp understands "
+            f"(up to {VERSION}); update poseapp")
+    if version < 1:
+        raise ModelFileError(f"{path}: unknown model file version {version}")
+    payload = doc.get("payload")
+    if not isinstance(payload, dict):
+        raise ModelFileError(f"{path}: the model file has no payload")
+    if doc.get("sha256") != canonical_digest(payload):
+        raise ModelFileError(
+            f"{path}: checksum mismatch: the model file was edited or damaged after it was saved")
+    return payload
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"{name} is not allowed")
+
+
+def finite_or_none(x: float) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)

@@ -1,0 +1,272 @@
+"""Live classifier: per-frame class probabilities -> stable pose events per user.
+
+Per user, the model's probabilities are smoothed (exponential moving average with a time
+constant, so it behaves the same at any frame rate), and a hysteresis state machine turns
+them into :class:`~poseapp.events.PoseEvent` s:
+
+- a pose is announced when its smoothed probability is at least ``min_confidence`` and
+  beats every other class (so in particular the current pose) by ``margin``, continuously
+  for ``dwell`` seconds; the current pose is kept until another one wins that way;
+- when no class reaches ``min_confidence`` for ``unknown_after`` seconds, ``UNKNOWN`` is
+  announced;
+- a user whose frame says tracking lost, or who has not been seen for ``lost_timeout``
+  seconds (measured on the frame clock), is forgotten: a ``PoseEvent`` with ``label=None``
+  is emitted if anything was announced for that user.
+
+``update(frame)`` and ``update_batch(batch)`` give identical events; the batch form asks
+the model for the whole batch's probabilities at once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from poseapp.events import UNKNOWN, PoseEvent
+from poseapp.skeleton import JOINTS, N_JOINTS, TORSO, TRACKING_LOST_CONF, Frame, FrameBatch
+
+
+@runtime_checkable
+class ProbabilisticModel(Protocol):
+    """What the tracker needs from a model (``poseapp.learning.model.PoseModel`` fits)."""
+
+    classes_: Sequence[str]
+    feature_set: str
+
+    def predict_proba(self, batch: FrameBatch) -> np.ndarray: ...  # (n, k)
+
+    def predict_proba_frame(self, frame: Frame) -> np.ndarray: ...  # (k,)
+
+
+class IncompatibleStream(ValueError):
+    """The frame stream cannot give the features the model was trained on."""
+
+
+@dataclass(frozen=True)
+class TrackerSettings:
+    """Smoothing and hysteresis of :class:`PoseTracker` (times in seconds).
+
+    - ``smoothing`` (0.25): time constant of the moving average of the probabilities;
+      0 disables smoothing.
+    - ``min_confidence`` (0.6): smoothed probability a pose needs to be announced.
+    - ``margin`` (0.15): lead it needs over every other class.
+    - ``dwell`` (0.4): how long it must keep winning before it is announced.
+    - ``unknown_after`` (1.0): how long nothing may be confident before UNKNOWN is announced.
+    - ``lost_timeout`` (0.5): a user not seen for this long is forgotten (label None).
+    """
+
+    smoothing: float = 0.25
+    min_confidence: float = 0.6
+    margin: float = 0.15
+    dwell: float = 0.4
+    unknown_after: float = 1.0
+    lost_timeout: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("smoothing", "margin", "dwell", "unknown_after", "lost_timeout"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"TrackerSettings.{name} must be >= 0")
+        if not 0.0 <= self.min_confidence <= 1.0:
+            raise ValueError("TrackerSettings.min_confidence must be in [0, 1]")
+
+
+def used_feature_names(model: Any) -> list[str]:
+    """Features the model actually looks at: the tree's split features when it exposes its
+    tree (``PoseModel.tree_``), else ``model.used_feature_names``, else its whole set."""
+    used = getattr(model, "used_feature_names", None)
+    if used is not None:
+        return list(used() if callable(used) else used)
+    names = getattr(model, "feature_names", None)
+    tree = getattr(model, "tree_", None)
+    if names is not None and tree is not None and hasattr(tree, "feature"):
+        names = list(names() if callable(names) else names)
+        splits = np.asarray(tree.feature)[~np.asarray(tree.is_leaf, dtype=bool)]
+        return sorted({names[i] for i in splits.tolist()})
+    try:
+        from poseapp.learning.features import feature_names
+
+        return feature_names(model.feature_set)
+    except (ImportError, ValueError, AttributeError):
+        return ["orient (unknown feature set)"]
+
+
+#: Features computed from joint orientations although their names do not say "orient"
+#: (``body``: the head's yaw comes from its quaternion).
+_ORIENTATION_DERIVED = ("head_yaw", "head_yaw_rel_torso")
+
+
+def _uses_orientation(model: Any) -> bool:
+    return any("orient" in name or name in _ORIENTATION_DERIVED
+               for name in used_feature_names(model))
+
+
+def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> None:
+    """Refuse, with the reason, a stream that cannot produce the model's features.
+
+    ``first`` is the first frame (or a batch, or a frame-file header dict). Raises
+    :class:`IncompatibleStream`.
+    """
+    if isinstance(first, Mapping):
+        joints = first.get("joints")
+        if joints is not None and list(joints) != list(JOINTS):
+            raise IncompatibleStream(
+                f"the stream's joints ({len(joints)}: {', '.join(map(str, joints[:4]))}...) are not "
+                f"the model's {N_JOINTS} joints in OpenNI order"
+            )
+        return
+    if isinstance(first, FrameBatch):
+        orient, pos, conf = first.orient, first.pos, first.conf
+    else:
+        pos, orient, conf = (np.asarray(a) for a in (first.pos, first.orient, first.conf))
+        if pos.shape != (N_JOINTS, 3) or orient.shape != (N_JOINTS, 4) or conf.shape != (N_JOINTS,):
+            raise IncompatibleStream(
+                f"frame shapes pos {pos.shape}, orient {orient.shape}, conf {conf.shape} do not "
+                f"match the {N_JOINTS}-joint skeleton the model expects"
+            )
+    if not np.isfinite(pos).all() or not np.isfinite(orient).all():
+        raise IncompatibleStream("the stream has non-finite joint positions or orientations")
+    if _uses_orientation(model):
+        identity = np.isclose(np.abs(orient[..., 3]), 1.0) & np.isclose(orient[..., :3], 0).all(-1)
+        if identity.all():
+            raise IncompatibleStream(
+                f"the model (feature set {getattr(model, 'feature_set', '?')!r}) needs joint "
+                "orientations, but every orientation in this stream is the identity (the "
+                "source records none); use a model trained on a position feature set"
+            )
+
+
+def _runner_up(s: np.ndarray, top: int) -> float:
+    """The largest value of ``s`` other than ``s[top]``."""
+    if len(s) < 2:
+        return 0.0
+    kept = s[top]
+    s[top] = -np.inf
+    second = float(s.max())
+    s[top] = kept
+    return second
+
+
+@dataclass
+class _UserState:
+    smoothed: np.ndarray
+    last_t: float
+    current: str | None = None  # announced label, UNKNOWN, or None (nothing yet)
+    current_index: int = -1  # column of ``current`` in the model's classes, -1 if none
+    candidate: int = -1
+    candidate_since: float = 0.0
+    unconfident_since: float | None = None
+
+
+@dataclass
+class PoseTracker:
+    """Classify every frame of every tracked user and emit stable pose events."""
+
+    model: Any
+    settings: TrackerSettings = field(default_factory=TrackerSettings)
+    _users: dict[int, _UserState] = field(default_factory=dict, init=False, repr=False)
+    _expired_at: float = field(default=float("nan"), init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.classes: tuple[str, ...] = tuple(str(c) for c in self.model.classes_)
+        if len(self.classes) < 1:
+            raise ValueError("the model has no classes")
+
+    @property
+    def users(self) -> dict[int, str | None]:
+        """Users currently tracked and their announced state (None: nothing yet)."""
+        return {u: s.current for u, s in self._users.items()}
+
+    def update(self, frame: Frame) -> list[PoseEvent]:
+        """Events caused by one frame (possibly none)."""
+        events = self.expire(frame.t, keep=frame.user)
+        if frame.conf[TORSO] <= TRACKING_LOST_CONF:
+            events += self.lost(frame.user, frame.t)
+            return events
+        probs = np.asarray(self.model.predict_proba_frame(frame), dtype=np.float64)
+        event = self._step(frame.user, frame.t, probs)
+        if event is not None:
+            events.append(event)
+        return events
+
+    def update_batch(self, batch: FrameBatch) -> list[PoseEvent]:
+        """Events of a whole batch (in frame order), the same as ``update`` frame by frame."""
+        tracked = batch.tracked
+        probs = np.zeros((len(batch), len(self.classes)))
+        if tracked.any():
+            probs[tracked] = self.model.predict_proba(batch.select(tracked))
+        events: list[PoseEvent] = []
+        times, users = batch.t.tolist(), batch.user.tolist()
+        for i, (t, user) in enumerate(zip(times, users, strict=True)):
+            events += self.expire(t, keep=user)
+            if not tracked[i]:
+                events += self.lost(user, t)
+                continue
+            event = self._step(user, t, probs[i])
+            if event is not None:
+                events.append(event)
+        return events
+
+    def lost(self, user: int, t: float) -> list[PoseEvent]:
+        """Forget ``user``; a label-None event if something had been announced for them."""
+        state = self._users.pop(user, None)
+        if state is None or state.current is None:
+            return []
+        return [PoseEvent(t=t, user=user, label=None, confidence=0.0)]
+
+    def expire(self, now: float, keep: int | None = None) -> list[PoseEvent]:
+        """Forget users not seen for ``lost_timeout`` seconds before ``now``."""
+        if now == self._expired_at or len(self._users) <= (keep in self._users):
+            return []
+        self._expired_at = now
+        timeout = self.settings.lost_timeout
+        stale = [u for u, s in self._users.items() if u != keep and now - s.last_t > timeout]
+        events: list[PoseEvent] = []
+        for user in stale:
+            events += self.lost(user, now)
+        return events
+
+    def _step(self, user: int, t: float, probs: np.ndarray) -> PoseEvent | None:
+        cfg = self.settings
+        state = self._users.get(user)
+        if state is None:
+            state = _UserState(smoothed=np.array(probs, dtype=np.float64), last_t=t)
+            self._users[user] = state
+        else:
+            dt = t - state.last_t
+            if dt > 0:
+                alpha = 1.0 if cfg.smoothing == 0 else -math.expm1(-dt / cfg.smoothing)
+                state.smoothed += alpha * (probs - state.smoothed)
+                state.last_t = t
+        s = state.smoothed
+        top = int(s.argmax())
+        top_p = float(s[top])
+
+        if top_p >= cfg.min_confidence:
+            state.unconfident_since = None
+            if top != state.current_index and top_p - _runner_up(s, top) >= cfg.margin:
+                if state.candidate != top:
+                    state.candidate, state.candidate_since = top, t
+                if t - state.candidate_since >= cfg.dwell:
+                    state.current, state.current_index = self.classes[top], top
+                    state.candidate = -1
+                    return self._event(t, user, state.current, top_p, s)
+            else:
+                state.candidate = -1
+            return None
+
+        state.candidate = -1
+        if state.unconfident_since is None:
+            state.unconfident_since = t
+        if state.current != UNKNOWN and t - state.unconfident_since >= cfg.unknown_after:
+            state.current, state.current_index = UNKNOWN, -1
+            return self._event(t, user, UNKNOWN, top_p, s)
+        return None
+
+    def _event(self, t: float, user: int, label: str, confidence: float, s: np.ndarray):
+        probabilities = {c: float(p) for c, p in zip(self.classes, s, strict=True)}
+        return PoseEvent(t=t, user=user, label=label, confidence=confidence,
+                         probabilities=probabilities)

@@ -1,0 +1,83 @@
+"""The recognition session: frames -> stable pose events per user -> spoken sentences.
+
+Front ends feed frames with ``on_frame`` and receive one dict per pose event through
+``emit``; the teller speaks (or writes WAVs, or prints) without ever blocking the frames.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
+from typing import Any
+
+from poseapp.events import PoseEvent
+from poseapp.skeleton import Frame
+
+Emit = Callable[[dict[str, Any]], None]
+
+
+class RecognizeSession:
+    """Classifies every frame of every user with ``model`` and announces pose changes."""
+
+    def __init__(
+        self,
+        model: Any,
+        teller: Any | None = None,
+        settings: Any | None = None,
+        emit: Emit | None = None,
+    ) -> None:
+        from poseapp.live.classifier import PoseTracker, TrackerSettings
+
+        self.model = model
+        self.tracker = PoseTracker(model, settings or TrackerSettings())
+        self.teller = teller
+        self.language = getattr(model, "language", "es") or "es"
+        self._emit = emit
+        self.events: list[dict[str, Any]] = []
+        self.frames_seen = 0
+        self.checked = False
+        #: Frame-level agreement with ground-truth labels, when the frames carry them.
+        self.scored = Counter()
+
+    def on_frame(self, frame: Frame) -> list[dict[str, Any]]:
+        if not self.checked:
+            from poseapp.live.classifier import check_stream
+
+            check_stream(self.model, frame)
+            self.checked = True
+        self.frames_seen += 1
+        records = [self._announce(event) for event in self.tracker.update(frame)]
+        if frame.label is not None:
+            current = self.tracker.users.get(frame.user)
+            self.scored["frames"] += 1
+            self.scored["agree"] += int(current == frame.label)
+        return records
+
+    def finish(self, now: float) -> None:
+        """End of the stream: let the teller say what is pending, then stop it."""
+        if self.teller is not None:
+            self.teller.close()
+
+    def _announce(self, event: PoseEvent) -> dict[str, Any]:
+        from poseapp.live.teller import sentence
+
+        spoken = self.teller.announce(event) if self.teller is not None else None
+        several = self.teller.several if self.teller is not None else len(self.tracker.users) > 1
+        text = spoken or (
+            sentence(event.label, self.language, user=event.user, several=several)
+            if event.label is not None
+            else ""
+        )
+        record = {
+            "event": "pose" if event.label is not None else "lost",
+            "t": round(event.t, 3),
+            "user": event.user,
+            "label": event.label,
+            "confidence": round(float(event.confidence), 3),
+            "sentence": text,
+            "spoken": spoken is not None,
+        }
+        self.events.append(record)
+        if self._emit is not None:
+            self._emit(record)
+        return record

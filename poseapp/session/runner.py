@@ -1,0 +1,164 @@
+"""The headless front end: drive the session objects from files on one shared clock.
+
+Frames come from a file, a script or the simulator; speech comes from a WAV file through
+Vosk, a timed transcript, or the microphone. Before each frame at time ``t`` the speech
+feed is asked for everything it produced up to ``t``, so frames and speech share the
+session's clock exactly as they would live.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any, Protocol, TextIO
+
+from poseapp.events import SpeechStart, Utterance
+from poseapp.skeleton import Frame
+
+SpeechEvent = SpeechStart | Utterance
+
+
+class SpeechFeed(Protocol):
+    """Anything that hands over recognizer events up to a session time."""
+
+    def poll(self, now: float) -> list[SpeechEvent]: ...
+
+    def finish(self) -> list[SpeechEvent]: ...
+
+
+class NoSpeech:
+    """A feed that never hears anything (recognition runs, or frames-only teaching)."""
+
+    def poll(self, now: float) -> list[SpeechEvent]:
+        return []
+
+    def finish(self) -> list[SpeechEvent]:
+        return []
+
+
+class TranscriptFeed:
+    """Timed transcript lines replayed as recognizer events."""
+
+    def __init__(self, utterances: Iterable[Utterance]) -> None:
+        from poseapp.speech.transcript import TranscriptSource
+
+        self._source = TranscriptSource(list(utterances))
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> TranscriptFeed:
+        from poseapp.speech.transcript import read_transcript
+
+        return cls(read_transcript(path))
+
+    def poll(self, now: float) -> list[SpeechEvent]:
+        return self._source.poll(now)
+
+    def finish(self) -> list[SpeechEvent]:
+        return self._source.poll(float("inf"))
+
+
+class AudioFeed:
+    """Audio samples (16 kHz mono int16) decoded by a Vosk recognizer as the clock advances."""
+
+    def __init__(self, recognizer: Any, samples: Any, chunk_seconds: float = 0.1) -> None:
+        self.recognizer = recognizer
+        self.samples = samples
+        self.rate = int(recognizer.sample_rate)
+        self._fed = 0
+        self._step = max(1, int(self.rate * chunk_seconds))
+
+    @classmethod
+    def from_wav(cls, path: str | Path, model_path: str | Path, grammar: Any) -> AudioFeed:
+        from poseapp.speech.asr import VoskRecognizer
+        from poseapp.speech.audio import read_wav
+
+        return cls(VoskRecognizer(model_path, grammar), read_wav(path))
+
+    def poll(self, now: float) -> list[SpeechEvent]:
+        events: list[SpeechEvent] = []
+        target = min(len(self.samples), int(now * self.rate))
+        while self._fed < target:
+            end = min(target, self._fed + self._step)
+            events += self.recognizer.feed(self.samples[self._fed : end].tobytes())
+            self._fed = end
+        return events
+
+    def finish(self) -> list[SpeechEvent]:
+        events = self.poll(len(self.samples) / self.rate)
+        return events + self.recognizer.finish()
+
+
+class MicFeed:
+    """Live microphone audio decoded by a Vosk recognizer; ``poll`` never blocks."""
+
+    def __init__(self, recognizer: Any, mic: Any) -> None:
+        self.recognizer = recognizer
+        self.mic = mic
+
+    def poll(self, now: float) -> list[SpeechEvent]:
+        events: list[SpeechEvent] = []
+        for block in self.mic.read_available():
+            events += self.recognizer.feed(block)
+        return events
+
+    def finish(self) -> list[SpeechEvent]:
+        events = self.poll(float("inf"))
+        self.mic.close()
+        return events + self.recognizer.finish()
+
+
+def json_printer(stream: TextIO | None = None) -> Callable[[dict[str, Any]], None]:
+    """An ``emit`` callback that prints each event as one JSON line, flushed."""
+    out = stream or sys.stdout
+
+    def emit(record: dict[str, Any]) -> None:
+        out.write(json.dumps(record, ensure_ascii=False, default=str) + "\n")
+        out.flush()
+
+    return emit
+
+
+def paced(frames: Iterable[Frame], realtime: bool) -> Iterator[Frame]:
+    """Frames as fast as possible, or at the recording's own pace."""
+    if not realtime:
+        yield from frames
+        return
+    start = time.monotonic()
+    first: float | None = None
+    for frame in frames:
+        if first is None:
+            first = frame.t
+        delay = start + (frame.t - first) - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        yield frame
+
+
+def run_teach(session: Any, frames: Iterable[Frame], feed: SpeechFeed, realtime: bool = False):
+    """Feed a whole recording through a TeachSession; returns its TeachResult."""
+    for frame in paced(frames, realtime):
+        for event in feed.poll(frame.t):
+            session.on_speech(event)
+            if session.finished:
+                return session.result()
+        session.on_frame(frame)
+        if session.finished:
+            return session.result()
+    for event in feed.finish():
+        session.on_speech(event)
+        if session.finished:
+            return session.result()
+    return session.finish(reason="end")
+
+
+def run_recognize(session: Any, frames: Iterable[Frame], realtime: bool = False) -> list[dict]:
+    """Feed a whole recording through a RecognizeSession; returns the pose events."""
+    last = 0.0
+    for frame in paced(frames, realtime):
+        session.on_frame(frame)
+        last = frame.t
+    session.finish(last)
+    return session.events

@@ -1,0 +1,793 @@
+"""Parser for the ABNF subset the pose grammars are written in.
+
+The subset is W3C SRGS ABNF as used by the thesis's ASR skill (appendix C):
+
+* a self-identifying header ``#ABNF 1.0 UTF-8;`` (the encoding is optional),
+* declarations ``language es-ES;``, ``tag-format <loq-semantics/1.0>;``, ``root $name;``
+  (``mode voice;`` is accepted),
+* rules ``[public|private] $name = expansion;``,
+* expansions built from quoted phrases with an optional semantic value (``"de pie":STAND``),
+  rule references (``$position``), the special rule ``$GARBAGE`` (any filler words) and
+  ``$NULL`` (nothing), alternatives ``|``, groups ``( )``, optional parts ``[ ]``,
+* slot tags after an item, ``{<@POSITION $value>}`` (the item's phrases fill the slot with their
+  own ``:VALUE``) or ``{<@POSITION STAND>}`` (a fixed value),
+* comments ``// ...`` and ``/* ... */``.
+
+:func:`parse` gives the syntax tree (:class:`AbnfGrammar`); :func:`compile_grammar` expands it
+into the slot phrase table and the phrase list handed to Vosk.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass
+from itertools import product
+
+#: An expansion that grows past this many phrases or sequences is refused (it would not be a
+#: usable recognizer grammar anyway).
+MAX_EXPANSIONS = 50_000
+
+
+class GrammarError(ValueError):
+    """A grammar that cannot be used. ``line``/``col`` (1-based) locate the problem when known."""
+
+    def __init__(
+        self,
+        message: str,
+        line: int | None = None,
+        col: int | None = None,
+        source: str | None = "<grammar>",
+    ) -> None:
+        self.message = message
+        self.line = line
+        self.col = col
+        self.source = source
+        where = source if line is None else f"{source}:{line}:{col}"
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class GrammarSyntaxError(GrammarError):
+    """The text is not in the ABNF subset: says where, what was expected and what was found."""
+
+    def __init__(self, expected: str, found: str, line: int, col: int, source: str | None) -> None:
+        self.expected = expected
+        self.found = found
+        super().__init__(f"expected {expected}, found {found}", line, col, source)
+
+
+# ---------------------------------------------------------------------------------------------
+# Syntax tree
+
+
+@dataclass(frozen=True)
+class Terminal:
+    """A quoted phrase, already split into lower-case words, with its optional ``:VALUE``."""
+
+    words: tuple[str, ...]
+    value: str | None
+    line: int
+    col: int
+
+
+@dataclass(frozen=True)
+class RuleRef:
+    name: str
+    line: int
+    col: int
+
+
+@dataclass(frozen=True)
+class Garbage:
+    """``$GARBAGE``: any filler words (never handed to the recognizer as words)."""
+
+    line: int
+    col: int
+
+
+@dataclass(frozen=True)
+class Sequence:
+    items: tuple[Node, ...]
+
+
+@dataclass(frozen=True)
+class Alternatives:
+    options: tuple[Node, ...]
+
+
+@dataclass(frozen=True)
+class Optional:
+    item: Node
+
+
+@dataclass(frozen=True)
+class Tagged:
+    """An item followed by a slot tag: its phrases fill ``slot``.
+
+    ``value`` is None for ``$value`` (each phrase brings its own ``:VALUE``) or a fixed value.
+    """
+
+    item: Node
+    slot: str
+    value: str | None
+    line: int
+    col: int
+
+
+Node = Terminal | RuleRef | Garbage | Sequence | Alternatives | Optional | Tagged
+
+
+@dataclass(frozen=True)
+class Rule:
+    name: str
+    expansion: Node
+    public: bool
+    line: int
+    col: int
+
+
+@dataclass(frozen=True)
+class AbnfGrammar:
+    """A parsed grammar file: header fields and rules by name (without the ``$``)."""
+
+    source: str
+    version: str
+    encoding: str | None
+    language: str | None
+    tag_format: str | None
+    root: str
+    rules: dict[str, Rule]
+
+
+# ---------------------------------------------------------------------------------------------
+# Scanner
+
+
+@dataclass(frozen=True)
+class _Token:
+    kind: str  # RULE STRING WORD SYM TAG ANGLE EOF
+    text: str
+    line: int
+    col: int
+
+    def describe(self) -> str:
+        if self.kind == "EOF":
+            return "end of file"
+        if self.kind == "STRING":
+            return f'"{self.text}"'
+        if self.kind == "RULE":
+            return f"${self.text}"
+        if self.kind == "TAG":
+            return f"'{{{self.text}}}'"
+        if self.kind == "ANGLE":
+            return f"'<{self.text}>'"
+        return f"'{self.text}'"
+
+
+_HEADER = re.compile(r"#ABNF[ \t]+(?P<version>[0-9.]+)(?:[ \t]+(?P<encoding>[A-Za-z0-9._:\-]+))?[ \t]*;")
+_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_SLOT_TAG = re.compile(r"\s*<@\s*(?P<slot>[A-Za-z_][A-Za-z0-9_]*)\s+(?P<value>\$value|[A-Za-z_][A-Za-z0-9_]*)\s*>\s*")
+_SYMBOLS = "=|()[];:"
+
+
+class _Scanner:
+    def __init__(self, text: str, source: str) -> None:
+        self.text = text
+        self.source = source
+        self.pos = 0
+        self.line = 1
+        self.col = 1
+        self._peeked: _Token | None = None
+
+    def error(self, expected: str, token: _Token) -> GrammarSyntaxError:
+        return GrammarSyntaxError(expected, token.describe(), token.line, token.col, self.source)
+
+    def _advance(self, n: int) -> None:
+        chunk = self.text[self.pos : self.pos + n]
+        newlines = chunk.count("\n")
+        if newlines:
+            self.line += newlines
+            self.col = len(chunk) - chunk.rfind("\n")
+        else:
+            self.col += n
+        self.pos += n
+
+    def read_header(self) -> tuple[str, str | None]:
+        if self.text.startswith("\ufeff"):
+            self.pos = 1
+        match = _HEADER.match(self.text, self.pos)
+        if match is None:
+            line_end = self.text.find("\n", self.pos)
+            found = self.text[self.pos : line_end if line_end >= 0 else None].strip() or "end of line"
+            raise GrammarSyntaxError(
+                "the header '#ABNF 1.0 UTF-8;' on the first line", repr(found), 1, 1, self.source
+            )
+        if match["version"] != "1.0":
+            raise GrammarSyntaxError(
+                "ABNF version 1.0", repr(match["version"]), 1, match.start("version") + 1, self.source
+            )
+        self._advance(match.end() - self.pos)
+        return match["version"], match["encoding"]
+
+    def _skip_blank(self) -> None:
+        text = self.text
+        while self.pos < len(text):
+            ch = text[self.pos]
+            if ch in " \t\r\n":
+                self._advance(1)
+            elif text.startswith("//", self.pos):
+                end = text.find("\n", self.pos)
+                self._advance((end if end >= 0 else len(text)) - self.pos)
+            elif text.startswith("/*", self.pos):
+                end = text.find("*/", self.pos + 2)
+                if end < 0:
+                    raise GrammarSyntaxError(
+                        "'*/' to close the comment", "end of file", self.line, self.col, self.source
+                    )
+                self._advance(end + 2 - self.pos)
+            else:
+                return
+
+    def peek(self) -> _Token:
+        if self._peeked is None:
+            self._peeked = self._scan()
+        return self._peeked
+
+    def next(self) -> _Token:
+        token = self.peek()
+        self._peeked = None
+        return token
+
+    def _scan(self) -> _Token:
+        self._skip_blank()
+        line, col, text, pos = self.line, self.col, self.text, self.pos
+        if pos >= len(text):
+            return _Token("EOF", "", line, col)
+        ch = text[pos]
+        if ch in _SYMBOLS:
+            self._advance(1)
+            return _Token("SYM", ch, line, col)
+        if ch == '"':
+            end = pos + 1
+            while end < len(text) and text[end] not in '"\n':
+                end += 1
+            if end >= len(text) or text[end] != '"':
+                raise GrammarSyntaxError(
+                    "a closing '\"' on the same line", "end of line", line, col, self.source
+                )
+            self._advance(end + 1 - pos)
+            return _Token("STRING", text[pos + 1 : end], line, col)
+        if ch in "{<":
+            close = "}" if ch == "{" else ">"
+            end = text.find(close, pos + 1)
+            newline = text.find("\n", pos + 1)
+            if end < 0 or (0 <= newline < end):
+                raise GrammarSyntaxError(
+                    f"'{close}' to close '{ch}' on the same line", "end of line", line, col, self.source
+                )
+            self._advance(end + 1 - pos)
+            return _Token("TAG" if ch == "{" else "ANGLE", text[pos + 1 : end], line, col)
+        if ch == "$":
+            match = _NAME.match(text, pos + 1)
+            if match is None:
+                bad = _Token("SYM", text[pos : pos + 2].strip() or "$", line, col)
+                raise self.error("a rule name after '$'", bad)
+            self._advance(match.end() - pos)
+            return _Token("RULE", match.group(), line, col)
+        match = _WORD.match(text, pos)
+        if match is not None:
+            self._advance(match.end() - pos)
+            return _Token("WORD", match.group(), line, col)
+        raise GrammarSyntaxError(
+            "a quoted phrase, a $rule, a keyword or one of = | ( ) [ ] ; :",
+            repr(ch),
+            line,
+            col,
+            self.source,
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# Parser
+
+_ITEM_START = "a quoted phrase, a $rule, '(' or '['"
+
+
+class _Parser:
+    def __init__(self, text: str, source: str) -> None:
+        self.scan = _Scanner(text, source)
+        self.source = source
+        self._rule = ""
+
+    def expect_sym(self, sym: str, context: str) -> _Token:
+        token = self.scan.next()
+        if token.kind != "SYM" or token.text != sym:
+            raise self.scan.error(f"'{sym}' {context}", token)
+        return token
+
+    def grammar(self) -> AbnfGrammar:
+        version, encoding = self.scan.read_header()
+        language: str | None = None
+        tag_format: str | None = None
+        root: str | None = None
+        rules: dict[str, Rule] = {}
+        while True:
+            token = self.scan.peek()
+            if token.kind == "EOF":
+                break
+            if token.kind == "WORD" and token.text == "language":
+                self.scan.next()
+                value = self.scan.next()
+                if value.kind != "WORD":
+                    raise self.scan.error("a language code such as es-ES", value)
+                language = value.text
+                self.expect_sym(";", "after the language declaration")
+            elif token.kind == "WORD" and token.text == "tag-format":
+                self.scan.next()
+                value = self.scan.next()
+                if value.kind not in ("ANGLE", "WORD"):
+                    raise self.scan.error("a tag format such as <loq-semantics/1.0>", value)
+                tag_format = value.text
+                self.expect_sym(";", "after the tag-format declaration")
+            elif token.kind == "WORD" and token.text == "mode":
+                self.scan.next()
+                value = self.scan.next()
+                if value.kind != "WORD" or value.text != "voice":
+                    raise self.scan.error("'voice' (the only supported mode)", value)
+                self.expect_sym(";", "after the mode declaration")
+            elif token.kind == "WORD" and token.text == "root":
+                self.scan.next()
+                value = self.scan.next()
+                if value.kind != "RULE":
+                    raise self.scan.error("the root rule name ($name)", value)
+                root = value.text
+                self.expect_sym(";", "after the root declaration")
+            elif token.kind == "RULE" or (token.kind == "WORD" and token.text in ("public", "private")):
+                rule = self.rule()
+                if rule.name in rules:
+                    first = rules[rule.name]
+                    raise GrammarError(
+                        f"rule ${rule.name} is defined twice (first on line {first.line})",
+                        rule.line,
+                        rule.col,
+                        self.source,
+                    )
+                rules[rule.name] = rule
+            else:
+                raise self.scan.error(
+                    "a declaration (language, tag-format, root, mode) or a rule ($name = ...;)", token
+                )
+        if not rules:
+            token = self.scan.peek()
+            raise self.scan.error("at least one rule ($name = ...;)", token)
+        if root is None:
+            if "root" in rules:
+                root = "root"
+            else:
+                public = [r for r in rules.values() if r.public]
+                root = (public or list(rules.values()))[0].name
+        if root not in rules:
+            raise GrammarError(f"the root rule ${root} is not defined", source=self.source)
+        grammar = AbnfGrammar(self.source, version, encoding, language, tag_format, root, rules)
+        _check_references(grammar)
+        return grammar
+
+    def rule(self) -> Rule:
+        public = False
+        token = self.scan.next()
+        if token.kind == "WORD":
+            public = token.text == "public"
+            token = self.scan.next()
+            if token.kind != "RULE":
+                raise self.scan.error("a rule name ($name)", token)
+        name = token.text
+        if name in _SPECIAL_RULES:
+            raise GrammarError(f"${name} is a special rule and cannot be redefined", token.line, token.col, self.source)
+        self.expect_sym("=", f"after the rule name ${name}")
+        self._rule = name
+        expansion = self.expansion(closers=(";",))
+        self.expect_sym(";", f"to end the rule ${name}")
+        return Rule(name, expansion, public, token.line, token.col)
+
+    def expansion(self, closers: tuple[str, ...]) -> Node:
+        options = [self.sequence(closers)]
+        while self._at_sym("|"):
+            self.scan.next()
+            options.append(self.sequence(closers))
+        return options[0] if len(options) == 1 else Alternatives(tuple(options))
+
+    def _at_sym(self, *symbols: str) -> bool:
+        token = self.scan.peek()
+        return token.kind == "SYM" and token.text in symbols
+
+    def sequence(self, closers: tuple[str, ...]) -> Node:
+        items: list[Node] = []
+        while True:
+            token = self.scan.peek()
+            if token.kind == "EOF" or self._at_sym("|", ";", ")", "]", *closers):
+                break  # the caller says which closer it expected
+            item = self.item()
+            if isinstance(item, RuleRef) and self._at_sym("="):
+                # "$a = ... $b = ...": the ';' of the previous rule is missing.
+                raise GrammarSyntaxError(
+                    f"';' to end the rule ${self._rule}",
+                    f"the start of the rule ${item.name}",
+                    item.line,
+                    item.col,
+                    self.source,
+                )
+            items.append(item)
+        if not items:
+            raise self.scan.error(_ITEM_START, self.scan.peek())
+        return items[0] if len(items) == 1 else Sequence(tuple(items))
+
+    def item(self) -> Node:
+        node = self.primary()
+        while self.scan.peek().kind == "TAG":
+            tag = self.scan.next()
+            match = _SLOT_TAG.fullmatch(tag.text)
+            if match is None:
+                raise self.scan.error("a slot tag such as {<@POSITION $value>}", tag)
+            value = None if match["value"] == "$value" else match["value"]
+            node = Tagged(node, match["slot"], value, tag.line, tag.col)
+        return node
+
+    def primary(self) -> Node:
+        token = self.scan.next()
+        if token.kind == "STRING":
+            words = tuple(token.text.lower().split())
+            if not words:
+                raise self.scan.error("a phrase with at least one word", token)
+            value = None
+            if self._at_sym(":"):
+                self.scan.next()
+                tag = self.scan.next()
+                if tag.kind != "WORD" or _NAME.fullmatch(tag.text) is None:
+                    raise self.scan.error("a semantic value after ':' (such as STAND)", tag)
+                value = tag.text
+            return Terminal(words, value, token.line, token.col)
+        if token.kind == "RULE":
+            if token.text == "GARBAGE":
+                return Garbage(token.line, token.col)
+            if token.text == "NULL":
+                return Sequence(())
+            if token.text == "VOID":
+                raise GrammarError("$VOID is not supported", token.line, token.col, self.source)
+            return RuleRef(token.text, token.line, token.col)
+        if token.kind == "SYM" and token.text == "(":
+            inner = self.expansion(closers=(")",))
+            self.expect_sym(")", f"to close the '(' on line {token.line}, col {token.col}")
+            return inner
+        if token.kind == "SYM" and token.text == "[":
+            inner = self.expansion(closers=("]",))
+            self.expect_sym("]", f"to close the '[' on line {token.line}, col {token.col}")
+            return Optional(inner)
+        raise self.scan.error(_ITEM_START, token)
+
+
+_SPECIAL_RULES = ("GARBAGE", "NULL", "VOID")
+
+
+def _walk(node: Node) -> Iterable[Node]:
+    yield node
+    if isinstance(node, Sequence):
+        for item in node.items:
+            yield from _walk(item)
+    elif isinstance(node, Alternatives):
+        for option in node.options:
+            yield from _walk(option)
+    elif isinstance(node, (Optional, Tagged)):
+        yield from _walk(node.item)
+
+
+def _check_references(grammar: AbnfGrammar) -> None:
+    for rule in grammar.rules.values():
+        for node in _walk(rule.expansion):
+            if isinstance(node, RuleRef) and node.name not in grammar.rules:
+                raise GrammarError(f"rule ${node.name} is not defined", node.line, node.col, grammar.source)
+
+
+def parse(text: str, source: str = "<grammar>") -> AbnfGrammar:
+    """Parse grammar text; raise :class:`GrammarSyntaxError` / :class:`GrammarError` on problems."""
+    return _Parser(text, source).grammar()
+
+
+def decode(data: bytes, source: str = "<grammar>") -> str:
+    """Decode grammar file bytes with the encoding its header declares (UTF-8 by default)."""
+    head = data[:200].split(b"\n", 1)[0].decode("ascii", errors="replace")
+    match = _HEADER.match(head.lstrip("\ufeff\ufffd"))
+    encoding = (match["encoding"] if match and match["encoding"] else None) or "utf-8"
+    try:
+        return data.decode(encoding)
+    except LookupError:
+        raise GrammarError(f"unknown encoding {encoding!r} in the header", 1, 1, source) from None
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise GrammarError(f"the text is not valid {encoding}", line, col, source) from None
+
+
+# ---------------------------------------------------------------------------------------------
+# Expansion: slot phrases, command skeletons, recognizer phrases
+
+
+@dataclass(frozen=True)
+class SlotPhrase:
+    """One phrase that fills a slot with a value, with where it is written."""
+
+    slot: str
+    value: str
+    words: tuple[str, ...]
+    line: int
+    col: int
+
+    @property
+    def text(self) -> str:
+        return " ".join(self.words)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One part of a command skeleton: a slot (its phrases) or untagged words (slot None)."""
+
+    slot: str | None
+    phrases: tuple[tuple[str, ...], ...]
+
+
+Skeleton = tuple[Segment, ...]
+
+
+@dataclass(frozen=True)
+class CompiledGrammar:
+    """The expanded grammar: what the recognizer gets and what the interpreter matches."""
+
+    abnf: AbnfGrammar
+    slot_phrases: tuple[SlotPhrase, ...]
+    skeletons: tuple[Skeleton, ...]
+    phrases: tuple[str, ...]
+
+    @property
+    def vocabulary(self) -> frozenset[str]:
+        return frozenset(word for phrase in self.phrases for word in phrase.split())
+
+
+# An enumerated phrase: its words and the semantic values (with locations) seen on the way.
+_Values = tuple[tuple[str, int, int], ...]
+_Enumerated = list[tuple[tuple[str, ...], _Values]]
+
+
+class _Expander:
+    def __init__(self, grammar: AbnfGrammar) -> None:
+        self.grammar = grammar
+        self.slot_phrases: dict[tuple[str, tuple[str, ...]], SlotPhrase] = {}
+        self._tagged_cache: dict[str, bool] = {}
+        self._stack: list[str] = []
+
+    def error(self, message: str, line: int | None = None, col: int | None = None) -> GrammarError:
+        return GrammarError(message, line, col, self.grammar.source)
+
+    def _enter(self, ref: RuleRef) -> Rule:
+        if ref.name in self._stack:
+            cycle = " -> ".join(f"${n}" for n in [*self._stack[self._stack.index(ref.name) :], ref.name])
+            raise self.error(f"recursive rules cannot be expanded: {cycle}", ref.line, ref.col)
+        self._stack.append(ref.name)
+        return self.grammar.rules[ref.name]
+
+    def has_tags(self, node: Node) -> bool:
+        for sub in _walk(node):
+            if isinstance(sub, Tagged):
+                return True
+            if isinstance(sub, RuleRef):
+                cached = self._tagged_cache.get(sub.name)
+                if cached is None:
+                    rule = self._enter(sub)
+                    try:
+                        cached = self.has_tags(rule.expansion)
+                    finally:
+                        self._stack.pop()
+                    self._tagged_cache[sub.name] = cached
+                if cached:
+                    return True
+        return False
+
+    def enumerate(self, node: Node) -> _Enumerated:
+        """Every word sequence of an untagged subtree ($GARBAGE contributes no words)."""
+        if isinstance(node, Terminal):
+            values = ((node.value, node.line, node.col),) if node.value else ()
+            return [(node.words, values)]
+        if isinstance(node, Garbage):
+            return [((), ())]
+        if isinstance(node, RuleRef):
+            rule = self._enter(node)
+            try:
+                return self.enumerate(rule.expansion)
+            finally:
+                self._stack.pop()
+        if isinstance(node, Optional):
+            return _dedupe([((), ()), *self.enumerate(node.item)])
+        if isinstance(node, Alternatives):
+            return _dedupe([entry for option in node.options for entry in self.enumerate(option)])
+        if isinstance(node, Sequence):
+            result: _Enumerated = [((), ())]
+            for item in node.items:
+                parts = self.enumerate(item)
+                if len(result) * len(parts) > MAX_EXPANSIONS:
+                    raise self.error(f"a phrase group expands to more than {MAX_EXPANSIONS} phrases")
+                result = [(w1 + w2, v1 + v2) for (w1, v1), (w2, v2) in product(result, parts)]
+            return _dedupe(result)
+        assert isinstance(node, Tagged)
+        raise self.error(f"slot tag <@{node.slot}> inside another slot", node.line, node.col)
+
+    def tagged_segment(self, node: Tagged) -> tuple[Segment | None, bool]:
+        """The segment of a slot tag and whether the slot may be left out (empty phrase)."""
+        phrases: list[tuple[str, ...]] = []
+        may_be_empty = False
+        for words, values in self.enumerate(node.item):
+            if not words:
+                may_be_empty = True
+                continue
+            distinct = sorted({v for v, _, _ in values})
+            if node.value is not None:
+                if distinct and distinct != [node.value]:
+                    _, line, col = values[0]
+                    raise self.error(
+                        f"phrase '{' '.join(words)}' has value {distinct[0]} but its slot tag says {node.value}",
+                        line,
+                        col,
+                    )
+                value = node.value
+            elif not distinct:
+                raise self.error(
+                    f"phrase '{' '.join(words)}' in slot {node.slot} has no semantic value "
+                    f"(write it as \"{' '.join(words)}\":VALUE)",
+                    node.line,
+                    node.col,
+                )
+            elif len(distinct) > 1:
+                _, line, col = values[0]
+                raise self.error(
+                    f"phrase '{' '.join(words)}' has two values: {' and '.join(distinct)}", line, col
+                )
+            else:
+                value = distinct[0]
+            _, line, col = values[0] if values else ("", node.line, node.col)
+            key = (node.slot, words)
+            known = self.slot_phrases.get(key)
+            if known is not None and known.value != value:
+                raise self.error(
+                    f"phrase '{' '.join(words)}' means both {known.value} and {value} in slot {node.slot}",
+                    line,
+                    col,
+                )
+            self.slot_phrases.setdefault(key, SlotPhrase(node.slot, value, words, line, col))
+            phrases.append(words)
+        segment = Segment(node.slot, tuple(dict.fromkeys(phrases))) if phrases else None
+        return segment, may_be_empty
+
+    def skeletons(self, node: Node) -> list[Skeleton]:
+        """The command shapes of a subtree: sequences of slot segments and untagged words."""
+        if isinstance(node, Tagged):
+            segment, may_be_empty = self.tagged_segment(node)
+            result: list[Skeleton] = [()] if may_be_empty else []
+            if segment is not None:
+                result.append((segment,))
+            return result
+        if not self.has_tags(node):
+            entries = self.enumerate(node)
+            for _, values in entries:
+                if values:
+                    value, line, col = values[0]
+                    raise self.error(f"semantic value {value} outside a slot tag {{<@SLOT $value>}}", line, col)
+            words = tuple(dict.fromkeys(w for w, _ in entries if w))
+            result = [()] if any(not w for w, _ in entries) else []
+            if words:
+                result.append((Segment(None, words),))
+            return result
+        if isinstance(node, RuleRef):
+            rule = self._enter(node)
+            try:
+                return self.skeletons(rule.expansion)
+            finally:
+                self._stack.pop()
+        if isinstance(node, Optional):
+            return _dedupe_skeletons([(), *self.skeletons(node.item)])
+        if isinstance(node, Alternatives):
+            return _dedupe_skeletons([s for option in node.options for s in self.skeletons(option)])
+        assert isinstance(node, Sequence)
+        result = [()]
+        for item in node.items:
+            parts = self.skeletons(item)
+            if len(result) * len(parts) > MAX_EXPANSIONS:
+                raise self.error(f"the grammar expands to more than {MAX_EXPANSIONS} command shapes")
+            result = [a + b for a, b in product(result, parts)]
+        return _dedupe_skeletons(result)
+
+
+def _dedupe(entries: _Enumerated) -> _Enumerated:
+    seen: dict[tuple[str, ...], _Values] = {}
+    for words, values in entries:
+        seen.setdefault(words, values)
+    return list(seen.items())
+
+
+def _dedupe_skeletons(skeletons: list[Skeleton]) -> list[Skeleton]:
+    return list(dict.fromkeys(_merge_untagged(s) for s in skeletons))
+
+
+def _merge_untagged(skeleton: Skeleton) -> Skeleton:
+    """Join neighbouring untagged segments into one (their phrases concatenated)."""
+    merged: list[Segment] = []
+    for segment in skeleton:
+        if merged and merged[-1].slot is None and segment.slot is None:
+            left = merged.pop()
+            joined = tuple(a + b for a, b in product(left.phrases, segment.phrases))
+            merged.append(Segment(None, tuple(dict.fromkeys(joined))))
+        else:
+            merged.append(segment)
+    return tuple(merged)
+
+
+def junction_cover(skeleton: Skeleton) -> list[tuple[str, ...]]:
+    """Few full phrases of one command shape that together hold every word pair across its joins.
+
+    Vosk turns the phrase list into a bigram model, so what matters is that each pair
+    (last word of one part, first word of the next part) occurs, not every combination:
+    the cover has the same bigrams as the full product, with a small fraction of its size.
+    """
+    k = len(skeleton)
+    needed: set[tuple[int, str, str]] = set()
+    for i in range(k - 1):
+        lasts = {p[-1] for p in skeleton[i].phrases}
+        firsts = {p[0] for p in skeleton[i + 1].phrases}
+        needed.update((i, a, b) for a in lasts for b in firsts)
+    firsts_of = [sorted({p[0] for p in seg.phrases}) for seg in skeleton]
+    cover: list[tuple[str, ...]] = []
+
+    def gain(i: int, previous: tuple[str, ...] | None, phrase: tuple[str, ...]) -> int:
+        score = 0
+        if previous is not None and (i - 1, previous[-1], phrase[0]) in needed:
+            score += 1_000_000  # joins the previous part with a pair not covered yet
+        if i < k - 1:
+            score += sum((i, phrase[-1], b) in needed for b in firsts_of[i + 1])
+        return score
+
+    while needed:
+        chosen: list[tuple[str, ...]] = []
+        for i, segment in enumerate(skeleton):
+            previous = chosen[-1] if chosen else None
+            chosen.append(max(segment.phrases, key=lambda p, i=i, prev=previous: gain(i, prev, p)))
+        for i in range(k - 1):
+            needed.discard((i, chosen[i][-1], chosen[i + 1][0]))
+        cover.append(tuple(word for phrase in chosen for word in phrase))
+    return cover
+
+
+def recognizer_phrases(skeletons: Iterable[Skeleton]) -> list[str]:
+    """The phrase list for Vosk: every slot phrase alone (fragments, since people pause), every
+    single-part command, and a junction cover of every multi-part command shape."""
+    phrases: dict[str, None] = {}
+    skeletons = list(skeletons)
+    for skeleton in skeletons:
+        for segment in skeleton:
+            if segment.slot is not None or len(skeleton) == 1:
+                phrases.update((" ".join(p), None) for p in segment.phrases)
+    for skeleton in skeletons:
+        if len(skeleton) > 1:
+            phrases.update((" ".join(p), None) for p in junction_cover(skeleton))
+    return list(phrases)
+
+
+def compile_grammar(grammar: AbnfGrammar) -> CompiledGrammar:
+    """Expand a parsed grammar from its root rule."""
+    expander = _Expander(grammar)
+    root = grammar.rules[grammar.root]
+    skeletons = [s for s in expander.skeletons(RuleRef(root.name, root.line, root.col)) if s]
+    if not skeletons:
+        raise GrammarError(f"the root rule ${grammar.root} accepts no words", root.line, root.col, grammar.source)
+    return CompiledGrammar(
+        abnf=grammar,
+        slot_phrases=tuple(expander.slot_phrases.values()),
+        skeletons=tuple(skeletons),
+        phrases=tuple(recognizer_phrases(skeletons)),
+    )

@@ -1,0 +1,127 @@
+"""The labeler: recognized utterances -> commands (LABEL, CHANGE, STOP, REJECT).
+
+People pause mid-command ("de pie ... girado a la derecha") and Vosk's endpointer then
+splits one command into several results. The labeler joins fragments whose gap (start of
+the next minus end of the previous) is at most ``join_window`` seconds before it
+interprets them:
+
+* what cannot grow into something else is emitted at once, without waiting: a LABEL with
+  all three slots, STOP, CHANGE, or a REJECT no further words could fix (two directions);
+* an incomplete fragment (a pose without its action or direction, a LABEL without a
+  position, CHANGE followed by part of a pose) waits: the next fragment is joined to it
+  when it comes within the window, and :meth:`Labeler.flush` gives it out once the window
+  has passed (``now > end + join_window``);
+* a fragment that is a command of its own (STOP, CHANGE) after a pause is never glued to
+  the words before it, except a bare weak control ("para") after a pose fragment that
+  still lacks its action or direction: there it is the preposition it then is
+  ("girado ... para la derecha"); after a complete pose it is STOP.
+
+A LABEL without a position takes the session's last position (``position_inferred``);
+with none yet it is REJECT, asking (in the grammar's language) to say sitting or
+standing first. Command times run from the first fragment's start to the last's end.
+"""
+
+from __future__ import annotations
+
+from poseapp.events import Command, Utterance, label_name
+from poseapp.speech.grammar import Grammar, Interpretation, normalize
+
+#: Prompt when a label leaves out the position and no position was said before.
+POSITION_PROMPT = {
+    "es": "di primero si estás sentado o de pie",
+    "en": "say sitting or standing first",
+    "ko": "먼저 앉아 또는 일어서 라고 말하세요",
+}
+
+
+class Labeler:
+    """Turns a stream of :class:`Utterance` into :class:`Command` (see the module doc)."""
+
+    def __init__(self, grammar: Grammar, join_window: float = 0.6) -> None:
+        if join_window < 0:
+            raise ValueError("join_window must be >= 0")
+        self.grammar = grammar
+        self.join_window = join_window
+        self.last_position: str | None = None
+        self._pending: list[Utterance] = []
+        self._pending_meaning: Interpretation | None = None
+
+    @property
+    def pending(self) -> tuple[Utterance, ...]:
+        """Fragments waiting for more words."""
+        return tuple(self._pending)
+
+    @property
+    def position_prompt(self) -> str:
+        return POSITION_PROMPT.get(self.grammar.language, POSITION_PROMPT["en"])
+
+    def reset(self) -> None:
+        """Forget pending fragments and the remembered position (a new session)."""
+        self._pending.clear()
+        self._pending_meaning = None
+        self.last_position = None
+
+    def feed(self, utterance: Utterance) -> list[Command]:
+        """Take one recognizer result; return the commands now decided (often none or one)."""
+        commands: list[Command] = []
+        if self._pending and utterance.start - self._pending[-1].end > self.join_window:
+            commands += self._finish_pending()
+        if not normalize(utterance.text):
+            return commands  # an empty result (noise): only a clock tick
+        alone = self.grammar.interpret(utterance.text)
+        if self._pending:
+            joined = self.grammar.interpret(_join_text([*self._pending, utterance]))
+            unfinished = self._pending_meaning is not None and bool(self._pending_meaning.missing)
+            glue_weak = unfinished and self.grammar.is_weak_control(utterance.text)
+            own_command = alone.kind in ("STOP", "CHANGE") and not glue_weak
+            if not own_command and (joined.label is not None or joined.extendable):
+                self._pending.append(utterance)
+                return commands + self._settle(joined)
+            commands += self._finish_pending()
+        self._pending = [utterance]
+        return commands + self._settle(alone)
+
+    def flush(self, now: float | None = None) -> list[Command]:
+        """Give out a waiting fragment whose window has passed (all of them when ``now`` is None)."""
+        if self._pending and (now is None or now > self._pending[-1].end + self.join_window):
+            return self._finish_pending()
+        return []
+
+    # -- internals -------------------------------------------------------------------------
+
+    def _settle(self, meaning: Interpretation) -> list[Command]:
+        """Emit now when nothing could change ``meaning``; otherwise keep it pending."""
+        if meaning.extendable:
+            self._pending_meaning = meaning
+            return []
+        return self._finish_pending(meaning)
+
+    def _finish_pending(self, meaning: Interpretation | None = None) -> list[Command]:
+        fragments = self._pending
+        if not fragments:
+            return []
+        if meaning is None:
+            meaning = self._pending_meaning or self.grammar.interpret(_join_text(fragments))
+        self._pending = []
+        self._pending_meaning = None
+        return [self._command(meaning, fragments)]
+
+    def _command(self, meaning: Interpretation, fragments: list[Utterance]) -> Command:
+        start, end = fragments[0].start, fragments[-1].end
+        text = _join_text(fragments)
+        if meaning.kind == "LABEL":
+            assert meaning.action is not None and meaning.direction is not None
+            inferred = meaning.position is None
+            position = self.last_position if inferred else meaning.position
+            if position is None:
+                return Command("REJECT", start, end, text, reason=self.position_prompt)
+            self.last_position = position
+            label = label_name(position, meaning.action, meaning.direction)
+            return Command("LABEL", start, end, text, label=label, position_inferred=inferred)
+        if meaning.kind in ("STOP", "CHANGE"):
+            return Command(meaning.kind, start, end, text)
+        return Command("REJECT", start, end, text, reason=meaning.reason)
+
+
+def _join_text(fragments: list[Utterance]) -> str:
+    return " ".join(u.text.strip() for u in fragments if u.text.strip())

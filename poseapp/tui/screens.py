@@ -1,0 +1,425 @@
+"""Screens of the poseapp TUI: teaching, the training result, recognition, the demo's end.
+
+Screens only show things and turn keys into calls: the drivers (:mod:`poseapp.tui.sources`)
+feed the session objects, which do the work.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from rich.text import Text
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.screen import Screen
+from textual.widgets import DataTable, Footer, Header, Input, RichLog, Static
+
+from poseapp.tui.sources import RecognizeDriver, SimulatorControl, TeachDriver
+from poseapp.tui.widgets import SkeletonView, TopView, UserPanel, user_style
+
+#: Screen refresh: frames are pulled and the views redrawn this often (Hz).
+REFRESH_HZ = 24
+
+SIMULATOR_BINDINGS = [
+    Binding("s", "toggle_sit", "sit/stand"),
+    Binding("1", "action('TURNED')", "turned"),
+    Binding("2", "action('LOOKING')", "looking"),
+    Binding("3", "action('POINTING')", "pointing"),
+    Binding("j", "direction('LEFT')", "left"),
+    Binding("k", "direction('FORWARD')", "forward"),
+    Binding("l", "direction('RIGHT')", "right"),
+    Binding("left", "walk(-1, 0)", "walk", key_display="←↑↓→"),
+    Binding("right", "walk(1, 0)", "walk", show=False),
+    Binding("up", "walk(0, 1)", "walk", show=False),
+    Binding("down", "walk(0, -1)", "walk", show=False),
+]
+_SIMULATOR_ACTIONS = {"toggle_sit", "action", "direction", "walk"}
+
+
+class SimulatorKeysMixin:
+    """Steering keys for a simulated body (hidden when the frames come from elsewhere)."""
+
+    control: SimulatorControl | None
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action in _SIMULATOR_ACTIONS:
+            return self.control is not None
+        return True
+
+    def _steered(self, label: str) -> None:
+        self.query_one("#body-pose", Static).update(Text.assemble(("simulated body: ", "dim"),
+                                                                  label))
+
+    def action_toggle_sit(self) -> None:
+        if self.control is not None:
+            self._steered(self.control.toggle_sit())
+
+    def action_action(self, action: str) -> None:
+        if self.control is not None:
+            self._steered(self.control.set_action(action))
+
+    def action_direction(self, direction: str) -> None:
+        if self.control is not None:
+            self._steered(self.control.set_direction(direction))
+
+    def action_walk(self, dx: int, dz: int) -> None:
+        if self.control is not None:
+            self.control.walk(dx, dz)
+
+
+def _body_views(control: SimulatorControl | None) -> ComposeResult:
+    with Vertical(id="body"):
+        yield SkeletonView(id="front")
+        yield TopView(id="top")
+        yield Static(
+            Text.assemble(("simulated body: ", "dim"), control.label) if control else "",
+            id="body-pose",
+        )
+
+
+class TeachScreen(SimulatorKeysMixin, Screen):
+    """Teaching: the body, the current label segment, frames per label, what was heard."""
+
+    TITLE = "poseapp teach"
+    BINDINGS = [
+        Binding("enter", "focus_say", "type a phrase"),
+        Binding("escape", "blur_say", "keys to the body", show=False),
+        *SIMULATOR_BINDINGS,
+    ]
+
+    def __init__(self, driver: TeachDriver, control: SimulatorControl | None = None,
+                 notices: list[str] | None = None,
+                 on_result: Callable[[dict[str, Any], list[str]], None] | None = None) -> None:
+        super().__init__()
+        self.driver = driver
+        self.control = control
+        self.notices = list(notices or [])
+        self.on_result = on_result
+        self._segment = "waiting for a label"
+        self._training = False
+        self.warnings: list[str] = []
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        yield Static(id="notice")
+        with Horizontal(id="main"):
+            yield from _body_views(self.control)
+            with Vertical(id="side"):
+                yield Static(id="segment")
+                yield DataTable(id="counts", cursor_type="none", zebra_stripes=True)
+                yield RichLog(id="heard", markup=False, wrap=True, max_lines=500)
+        yield Input(id="say", placeholder="type what you would say, Enter to send "
+                    "(e.g. de pie girado a la izquierda / cambio / para)")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        table = self.query_one("#counts", DataTable)
+        table.add_column("label", key="label")
+        table.add_column("frames", key="frames")
+        table.can_focus = False
+        self.query_one("#heard", RichLog).can_focus = False
+        self.query_one("#heard", RichLog).border_title = "heard"
+        table.border_title = "frames per label"
+        self._show_notice()
+        self._show_segment()
+        if self.control is None:
+            self.query_one("#say", Input).focus()
+        self.driver.start()
+        self.set_interval(1 / REFRESH_HZ, self.refresh_frame)
+
+    # -- the frame path ----------------------------------------------------------------
+
+    def refresh_frame(self) -> None:
+        """Pull frames, redraw the body, apply the session's records (never blocks)."""
+        self.driver.pump()
+        latest = self.driver.latest
+        self.query_one("#front", SkeletonView).show(latest)
+        self.query_one("#top", TopView).show(latest)
+        for record in self.driver.drain():
+            self.apply(record)
+        self._show_counts()
+        self._show_segment()
+
+    def apply(self, record: dict[str, Any]) -> None:
+        kind = record.get("event")
+        log = self.query_one("#heard", RichLog)
+        t = float(record.get("t") or 0.0)
+        if kind == "utterance":
+            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("heard ", "dim"),
+                                    (f"“{record['text']}”", "bold")))
+        elif kind == "command":
+            self._on_command(record, log, t)
+        elif kind == "rejected":
+            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("rejected: ", "bold red"),
+                                    record.get("reason") or "not a command"))
+        elif kind == "segment_open":
+            self._segment = record["label"]
+        elif kind == "transition":
+            self._segment = "transition"
+        elif kind == "warning":
+            self.warnings.append(record["message"])
+            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("warning: ", "bold yellow"),
+                                    record["message"]))
+        elif kind == "trained":
+            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("trained ", "bold green"),
+                                    str(record.get("model"))))
+        elif kind == "speech_unavailable":
+            self.notices.insert(0, f"speech recognition unavailable: {record['message']} "
+                                "(type what you would say)")
+            self._show_notice()
+        elif kind == "speech_ready":
+            self.notices.insert(0, "listening (or type what you would say)")
+            self._show_notice()
+        elif kind == "notice":
+            self.notices.insert(0, record["message"])
+            self._show_notice()
+        elif kind == "error":
+            self.notices.insert(0, f"error: {record['message']}")
+            self._show_notice()
+        elif kind == "result":
+            self._training = False
+            self._segment = "trained" if record["result"].model_path else "finished (no model)"
+            if self.on_result is not None:
+                self.on_result(record, self.warnings)
+            else:
+                self.app.push_screen(ResultScreen(record, self.warnings))
+
+    def _on_command(self, record: dict[str, Any], log: RichLog, t: float) -> None:
+        kind = record["kind"]
+        if kind == "REJECT":
+            return  # the "rejected" record says why
+        what = {"LABEL": record.get("label") or "", "CHANGE": "change (transition)",
+                "STOP": "stop: training…"}[kind]
+        extra = " (position kept from before)" if record.get("position_inferred") else ""
+        log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("→ ", "bold"), (what, "bold green"),
+                                extra))
+        if kind == "STOP":
+            self._training = True
+            self._segment = "training…"
+
+    def _show_counts(self) -> None:
+        table = self.query_one("#counts", DataTable)
+        counts = self.driver.snapshot.counts
+        for label in sorted(counts):
+            value = str(counts[label])
+            if label in table.rows:
+                if table.get_cell(label, "frames") != value:
+                    table.update_cell(label, "frames", value)
+            else:
+                table.add_row(label, value, key=label)
+
+    def _show_segment(self) -> None:
+        snap = self.driver.snapshot
+        style = "bold green" if self._segment not in ("transition", "waiting for a label") \
+            else "bold yellow"
+        self.query_one("#segment", Static).update(Text.assemble(
+            ("now: ", "dim"), (self._segment, style),
+            (f"   t={snap.now:6.1f}s  {snap.frames_seen} frames", "dim"),
+        ))
+
+    def _show_notice(self) -> None:
+        notice = self.query_one("#notice", Static)
+        notice.update(" · ".join(dict.fromkeys(self.notices)))
+        notice.display = bool(self.notices)
+
+    # -- typing ------------------------------------------------------------------------
+
+    @on(Input.Submitted, "#say")
+    def say(self, event: Input.Submitted) -> None:
+        if self.driver.say(event.value) is not None:
+            event.input.clear()
+
+    def action_focus_say(self) -> None:
+        self.query_one("#say", Input).focus()
+
+    def action_blur_say(self) -> None:
+        self.set_focus(None)
+
+
+class ResultScreen(Screen):
+    """After STOP: the training summary, its warnings and the tree as J48 prints it."""
+
+    TITLE = "poseapp: what was learnt"
+    BINDINGS = [
+        Binding("enter", "continue", "continue"),
+        Binding("q", "app.quit", "quit"),
+        Binding("escape", "app.quit", "quit", show=False),
+    ]
+
+    def __init__(self, record: dict[str, Any], warnings: list[str] | None = None,
+                 on_continue: Callable[[], None] | None = None) -> None:
+        super().__init__()
+        self.record = record
+        self.warnings = list(warnings or [])
+        self.on_continue = on_continue
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        yield Static(summary_text(self.record, self.warnings), id="summary")
+        with VerticalScroll(id="tree-box"):
+            yield Static(Text(self.record.get("tree") or "no model was trained", no_wrap=True),
+                         id="tree")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        box = self.query_one("#tree-box")
+        box.border_title = "the decision tree"
+        box.focus()
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "continue":
+            return self.on_continue is not None
+        return True
+
+    def action_continue(self) -> None:
+        if self.on_continue is not None:
+            callback, self.on_continue = self.on_continue, None
+            callback()
+
+
+def summary_text(record: dict[str, Any], warnings: list[str] | None = None) -> Text:
+    """The training summary: where things are, frames per label, accuracy, warnings."""
+    result, training = record["result"], record.get("training") or {}
+    text = Text()
+    if result.model_path is not None:
+        text.append("model saved: ", "bold green")
+        text.append(f"{result.model_path}\n")
+    else:
+        text.append("no model was trained ", "bold red")
+        text.append("(teach at least two poses, each held a few seconds)\n")
+    text.append("session folder: ", "dim")
+    text.append(f"{result.out_dir}\n")
+    counts = dict(training.get("frames_per_label") or result.counts)
+    if counts:
+        text.append("frames per label: ", "dim")
+        text.append(", ".join(f"{label} {n}" for label, n in sorted(counts.items())) + "\n")
+    if training.get("feature_set"):
+        text.append("feature set: ", "dim")
+        text.append(str(training["feature_set"]))
+        tree = training.get("tree") or {}
+        if tree:
+            text.append(f"   tree: {tree.get('leaves')} leaves, depth {tree.get('depth')}")
+        cv = (training.get("cross_validation") or {}).get("accuracy")
+        if isinstance(cv, (int, float)):
+            text.append(f"   cross-validated accuracy: {cv:.1%}")
+        text.append("\n")
+    for message in dict.fromkeys(warnings or []):
+        text.append("warning: ", "bold yellow")
+        text.append(f"{message}\n")
+    text.rstrip()
+    return text
+
+
+class RecognizeScreen(SimulatorKeysMixin, Screen):
+    """Recognition: a panel per tracked user, the teller's announcements, the body."""
+
+    TITLE = "poseapp recognize"
+    BINDINGS = [*SIMULATOR_BINDINGS]
+
+    def __init__(self, driver: RecognizeDriver, control: SimulatorControl | None = None,
+                 notices: list[str] | None = None, teller: Any = None,
+                 on_end: Callable[[dict[str, Any]], None] | None = None) -> None:
+        super().__init__()
+        self.driver = driver
+        self.control = control
+        self.notices = list(notices or [])
+        self.teller = teller
+        self.on_end = on_end
+        self._teller_notice_shown = False
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        yield Static(id="notice")
+        with Horizontal(id="main"):
+            yield from _body_views(self.control)
+            with Vertical(id="side"):
+                yield VerticalScroll(id="users")
+                yield RichLog(id="announcements", markup=False, wrap=True, max_lines=500)
+        yield Footer()
+
+    def on_mount(self) -> None:
+        log = self.query_one("#announcements", RichLog)
+        log.border_title = "announcements"
+        log.can_focus = False
+        self.query_one("#users").border_title = "people"
+        self._show_notice()
+        self.driver.start()
+        self.set_interval(1 / REFRESH_HZ, self.refresh_frame)
+
+    def refresh_frame(self) -> None:
+        self.driver.pump()
+        latest = self.driver.latest
+        self.query_one("#front", SkeletonView).show(latest)
+        self.query_one("#top", TopView).show(latest)
+        users = self.query_one("#users", VerticalScroll)
+        shown = {panel.user: panel for panel in users.query(UserPanel)}
+        for user in sorted(set(latest) - set(shown)):
+            users.mount(UserPanel(user))
+        for user, panel in shown.items():
+            if user not in latest:
+                panel.remove()
+        for record in self.driver.drain():
+            self.apply(record)
+        self._check_teller()
+
+    def apply(self, record: dict[str, Any]) -> None:
+        kind = record.get("event")
+        if kind == "pose":
+            panels = self.query(f"#user-{record['user']}")
+            for panel in panels:
+                if isinstance(panel, UserPanel):
+                    panel.label = record["label"]
+                    panel.confidence = float(record.get("confidence") or 0.0)
+                    panel.sentence = record.get("sentence", "")
+            if record.get("sentence"):
+                self.query_one("#announcements", RichLog).write(Text.assemble(
+                    (f"{float(record['t']):7.2f} ", "dim"),
+                    (f"user {record['user']}: ", user_style(int(record["user"]))),
+                    record["sentence"],
+                ))
+        elif kind == "lost":
+            for panel in self.query(f"#user-{record['user']}"):
+                panel.remove()
+        elif kind == "error":
+            self.notices.insert(0, f"error: {record['message']}")
+            self._show_notice()
+        elif kind == "end":
+            accuracy = record.get("stable_accuracy")
+            line = "end of the recording"
+            if accuracy is not None:
+                line += f": announced pose matched the truth on {accuracy:.1%} of the frames"
+            self.query_one("#announcements", RichLog).write(Text(line, "bold"))
+            if self.on_end is not None:
+                self.on_end(record)
+
+    def _check_teller(self) -> None:
+        notice = getattr(self.teller, "notice", None)
+        if notice and not self._teller_notice_shown:
+            self._teller_notice_shown = True
+            self.notices.insert(0, notice)
+            self._show_notice()
+
+    def _show_notice(self) -> None:
+        notice = self.query_one("#notice", Static)
+        notice.update(" · ".join(dict.fromkeys(self.notices)))
+        notice.display = bool(self.notices)
+
+
+class DemoEndScreen(Screen):
+    """The demo's last page: how well the people never seen in training were recognized."""
+
+    TITLE = "poseapp demo: results"
+    BINDINGS = [Binding("q", "app.quit", "quit"), Binding("escape", "app.quit", "quit", show=False)]
+
+    def __init__(self, lines: list[str]) -> None:
+        super().__init__()
+        self.lines = lines
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with VerticalScroll(id="demo-end"):
+            yield Static("\n".join(self.lines), id="demo-lines")
+        yield Footer()

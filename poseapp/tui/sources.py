@@ -1,0 +1,492 @@
+"""Glue between the TUI's timers and the session objects (no Textual here).
+
+- a :class:`SessionClock` (wall time x speed, or manual for tests);
+- frame sources stepped to the clock: :class:`SimulatorSource` (live simulated people) and
+  :class:`ReplaySource` (a recording or a rendered script);
+- :class:`SimulatorControl`: what the steering keys do to a ``BodySimulator``;
+- drivers: :class:`TeachDriver` and :class:`RecognizeDriver` feed the session objects in one
+  dedicated thread, so the screen's frame path never waits on speech recognition, disk,
+  or training. The UI thread only steps the frame source, keeps the latest frame per user
+  for drawing, and drains the session's event records from a queue.
+
+Speech feeds follow ``poseapp.session.runner.SpeechFeed`` (``poll(now)``, ``finish()``).
+A feed may be given as a factory (a callable) that is run in the session thread: loading
+a Vosk model or synthesizing audio then does not delay the first screen.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+from poseapp.events import ACTIONS, DIRECTIONS, Utterance, label_name, split_label
+from poseapp.skeleton import Frame
+
+#: Typed phrases last this long per word on the session clock (as the script transcripts).
+SECONDS_PER_WORD = 0.38
+MIN_UTTERANCE_SECONDS = 0.45
+#: A user whose last frame is older than this (session seconds) is no longer drawn.
+STALE_AFTER = 0.7
+#: The most frames a source hands over in one pump (a stalled UI catches up in steps).
+MAX_FRAMES_PER_PUMP = 90
+
+
+class SessionClock:
+    """Session seconds: wall time since :meth:`start` times ``speed``, or manual (tests)."""
+
+    def __init__(self, speed: float = 1.0, manual: bool = False) -> None:
+        if speed <= 0:
+            raise ValueError("speed must be positive")
+        self.speed = float(speed)
+        self.manual = manual
+        self._start: float | None = None
+        self._manual_now = 0.0
+
+    @property
+    def started(self) -> bool:
+        return self.manual or self._start is not None
+
+    def start(self) -> None:
+        if self._start is None:
+            self._start = time.monotonic()
+
+    def now(self) -> float:
+        if self.manual:
+            return self._manual_now
+        if self._start is None:
+            return 0.0
+        return (time.monotonic() - self._start) * self.speed
+
+    def advance(self, seconds: float) -> None:
+        """Move a manual clock forward (tests and scripted stepping)."""
+        if not self.manual:
+            raise RuntimeError("only a manual clock can be advanced by hand")
+        self._manual_now += float(seconds)
+
+
+# -- frame sources ---------------------------------------------------------------------------
+
+
+class SimulatorSource:
+    """Live frames from one or more ``BodySimulator``s, stepped up to the clock's time."""
+
+    def __init__(self, sims: Any | Sequence[Any]) -> None:
+        self.sims = list(sims) if isinstance(sims, Sequence) else [sims]
+        if not self.sims:
+            raise ValueError("SimulatorSource needs at least one BodySimulator")
+        self.rate = float(self.sims[0].rate)
+        self.done = False
+
+    def due(self, now: float) -> list[Frame]:
+        frames: list[Frame] = []
+        for sim in self.sims:
+            n = int((now - sim.t) * sim.rate) + 1 if sim.t <= now else 0
+            n = min(n, MAX_FRAMES_PER_PUMP)
+            if n == 1:
+                frames.append(sim.step())
+            elif n > 1:
+                batch = sim.run(n)
+                frames.extend(batch.frame(i) for i in range(n))
+        frames.sort(key=lambda f: f.t)
+        return frames
+
+
+class ReplaySource:
+    """Frames of a recording (any iterable of Frame in time order), released by the clock."""
+
+    def __init__(self, frames: Iterable[Frame], rate: float = 30.0) -> None:
+        self._frames: Iterator[Frame] = iter(frames)
+        self._next: Frame | None = None
+        self.rate = rate
+        self.done = False
+
+    def due(self, now: float) -> list[Frame]:
+        out: list[Frame] = []
+        while len(out) < MAX_FRAMES_PER_PUMP:
+            if self._next is None:
+                self._next = next(self._frames, None)
+                if self._next is None:
+                    self.done = True
+                    break
+            if self._next.t > now:
+                break
+            out.append(self._next)
+            self._next = None
+        return out
+
+
+FrameSource = SimulatorSource | ReplaySource
+
+
+@dataclass
+class SimulatorControl:
+    """The steering keys' effect on one simulated body: pose parts and where it walks."""
+
+    sim: Any
+    step_m: float = 0.3
+
+    @property
+    def label(self) -> str:
+        return self.sim.pose
+
+    def _set(self, position: str | None = None, action: str | None = None,
+             direction: str | None = None) -> str:
+        p, a, d = split_label(self.sim.pose)
+        label = label_name(position or p, action or a, direction or d)
+        if label != self.sim.pose:
+            self.sim.set_pose(label)
+        return label
+
+    def toggle_sit(self) -> str:
+        p, _, _ = split_label(self.sim.pose)
+        return self._set(position="STAND" if p == "SIT" else "SIT")
+
+    def set_action(self, action: str) -> str:
+        if action not in ACTIONS:
+            raise ValueError(f"unknown action {action!r}")
+        return self._set(action=action)
+
+    def set_direction(self, direction: str) -> str:
+        if direction not in DIRECTIONS:
+            raise ValueError(f"unknown direction {direction!r}")
+        return self._set(direction=direction)
+
+    def walk(self, dx: float, dz: float) -> tuple[float, float]:
+        """Walk ``step_m`` metres along (dx, dz) from the current target (clipped to the area)."""
+        x, z = self.sim.position
+        return self.sim.set_target_position(x + dx * self.step_m, z + dz * self.step_m)
+
+
+# -- drivers ---------------------------------------------------------------------------------
+
+
+def typed_utterance(text: str, now: float) -> Utterance:
+    """A typed phrase as if spoken from ``now`` for a short, word-count based time."""
+    seconds = max(MIN_UTTERANCE_SECONDS, SECONDS_PER_WORD * len(text.split()))
+    return Utterance(start=round(now, 3), end=round(now + seconds, 3), text=text.strip())
+
+
+@dataclass
+class Snapshot:
+    """What the screen shows of the session, published by the session thread."""
+
+    now: float = 0.0
+    frames_seen: int = 0
+    counts: dict[str, int] = field(default_factory=dict)
+    finished: bool = False
+
+
+class SessionDriver:
+    """Runs a session object in one worker thread, fed from the UI's timer by :meth:`pump`.
+
+    Subclasses say what a batch of frames does to the session (:meth:`_feed`). Every job
+    runs in submission order in the same thread; session records go to ``records``.
+    """
+
+    def __init__(self, frames: FrameSource, clock: SessionClock | None = None) -> None:
+        self.frames = frames
+        self.clock = clock or SessionClock()
+        self.records: queue.SimpleQueue[dict[str, Any]] = queue.SimpleQueue()
+        self.latest: dict[int, Frame] = {}
+        self.snapshot = Snapshot()
+        self.session: Any = None
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="poseapp-session")
+        self._last: Future | None = None
+        self._lock = threading.Lock()
+        self._closed = False
+        self._ended = False  # the frame source ran out and the session was told
+
+    # -- called from the UI thread ---------------------------------------------------------
+
+    def emit(self, record: dict[str, Any]) -> None:
+        """The session's ``emit`` callback (any thread): queue the record for the screen."""
+        self.records.put(record)
+
+    def start(self) -> None:
+        """Prepare (in the session thread), then start the clock."""
+        self._submit(self._prepare_and_start)
+
+    def pump(self) -> list[Frame]:
+        """Step the frame source to the clock and hand the frames to the session thread."""
+        if self._closed or not self.clock.started:
+            return []
+        now = self.clock.now()
+        frames = self.frames.due(now)
+        for frame in frames:
+            self.latest[frame.user] = frame
+        for user in [u for u, f in self.latest.items() if f.t < now - STALE_AFTER]:
+            del self.latest[user]
+        if frames or not self._ended:
+            self._submit(self._feed, frames, now)
+        if self.frames.done and not frames and not self._ended:
+            self._ended = True
+            self._submit(self._end, now)
+        return frames
+
+    def drain(self) -> list[dict[str, Any]]:
+        out = []
+        with contextlib.suppress(queue.Empty):
+            while True:
+                out.append(self.records.get_nowait())
+        return out
+
+    def wait(self, timeout: float | None = 60.0) -> None:
+        """Block until every job submitted so far has run (tests, shutdown)."""
+        last = self._last
+        if last is not None:
+            last.result(timeout)
+
+    def advance(self, seconds: float) -> None:
+        """Manual clock: move time on, pump, and wait for the session (tests)."""
+        step = 1.0 / self.frames.rate
+        remaining = float(seconds)
+        while remaining > 1e-9:
+            dt = min(step, remaining)
+            self.clock.advance(dt)
+            remaining -= dt
+            self.pump()
+        self.wait()
+
+    def advance_frames(self, n: int) -> None:
+        self.advance(n / self.frames.rate)
+
+    def close(self) -> None:
+        """Run the session's last job (:meth:`_close_session`), then stop the thread.
+
+        Does not wait: a training or teller in progress finishes in the background (the
+        interpreter joins the thread at exit, so a model being saved is saved).
+        """
+        with self._lock:
+            if self._closed:
+                return
+            self._last = self._pool.submit(self._guarded, self._close_session)
+            self._closed = True
+        self._pool.shutdown(wait=False, cancel_futures=False)
+
+    def _close_session(self) -> None:
+        """The UI is going away (subclasses close files, finish the session)."""
+
+    # -- the session thread ----------------------------------------------------------------
+
+    def _submit(self, fn: Callable[..., Any], *args: Any) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            self._last = self._pool.submit(self._guarded, fn, *args)
+
+    def _guarded(self, fn: Callable[..., Any], *args: Any) -> None:
+        try:
+            fn(*args)
+        except Exception as exc:  # a broken source or session: tell the screen, stop feeding
+            self._closed = True
+            self.emit({"event": "error", "t": self.clock.now(),
+                       "message": f"{type(exc).__name__}: {exc}"})
+        self._publish()
+
+    def _prepare_and_start(self) -> None:
+        try:
+            self._prepare()
+        finally:
+            self.clock.start()
+
+    def _prepare(self) -> None:
+        """Slow set-up that must not delay the first screen (runs in the session thread)."""
+
+    def _feed(self, frames: list[Frame], now: float) -> None:
+        raise NotImplementedError
+
+    def _end(self, now: float) -> None:
+        """The frame source ran out."""
+
+    def _publish(self) -> None:
+        session = self.session
+        if session is None:
+            return
+        counts = getattr(getattr(session, "trainer", None), "counts", {})
+        self.snapshot = Snapshot(
+            now=float(getattr(session, "now", self.clock.now())),
+            frames_seen=int(getattr(session, "frames_seen", 0)),
+            counts=dict(counts),
+            finished=bool(getattr(session, "finished", False)),
+        )
+
+
+SpeechFactory = Callable[[], Any]
+
+
+class TeachDriver(SessionDriver):
+    """Feeds a ``TeachSession``: frames, speech (a feed or a factory) and typed phrases.
+
+    When the session finishes (STOP, or the end of a recording) it trains in this thread;
+    a ``{"event": "result", ...}`` record then carries the tree text for the screen.
+    """
+
+    def __init__(self, make_session: Callable[[Callable[[dict], None]], Any],
+                 frames: FrameSource, speech: Any | SpeechFactory | None = None,
+                 clock: SessionClock | None = None) -> None:
+        super().__init__(frames, clock)
+        self.session = make_session(self.emit)
+        self._speech = speech
+        self.feed: Any = None
+        self.speech_error: str | None = None
+        self._reported = False
+
+    def _prepare(self) -> None:
+        speech = self._speech
+        if speech is None:
+            return
+        if hasattr(speech, "poll"):
+            self.feed = speech
+            return
+        try:
+            self.feed = speech()
+        except Exception as exc:  # no model, no microphone...: typing still works
+            self.speech_error = str(exc) or type(exc).__name__
+            self.emit({"event": "speech_unavailable", "t": 0.0, "message": self.speech_error})
+            return
+        self.emit({"event": "speech_ready", "t": 0.0})
+
+    def say(self, text: str) -> Utterance | None:
+        """A typed phrase: an Utterance at the current session time through the labeler."""
+        text = text.strip()
+        if not text:
+            return None
+        utterance = typed_utterance(text, self.clock.now())
+        self._submit(self._say, utterance)
+        return utterance
+
+    def _say(self, utterance: Utterance) -> None:
+        self.session.on_speech(utterance)
+        self._after()
+
+    def _feed(self, frames: list[Frame], now: float) -> None:
+        session, feed = self.session, self.feed
+        if session.finished:
+            return
+        for frame in frames:
+            if feed is not None:
+                for event in feed.poll(frame.t):
+                    session.on_speech(event)
+            session.on_frame(frame)
+        if feed is not None and not session.finished:
+            for event in feed.poll(now):
+                session.on_speech(event)
+        session.tick(now)
+        self._after()
+
+    def _end(self, now: float) -> None:
+        session, feed = self.session, self.feed
+        if feed is not None and not session.finished:
+            for event in feed.finish():
+                session.on_speech(event)
+        if not session.finished:
+            session.finish(reason="end")
+        self._after()
+
+    @property
+    def has_speech(self) -> bool:
+        """A speech feed (or its factory) was given: the user may speak, not only type."""
+        return self._speech is not None
+
+    def _close_session(self) -> None:
+        """Quit before STOP: close the session's files (the folder stays trainable)."""
+        session = self.session
+        if session.finished:
+            return
+        for part in ("frames", "dataset", "log"):
+            closer = getattr(getattr(session, part, None), "close", None)
+            if closer is not None:
+                closer()
+
+    def stop_now(self) -> None:
+        """End the session as the recording ending would (train on what was recorded)."""
+        self._submit(self._end, self.clock.now())
+
+    def _after(self) -> None:
+        session = self.session
+        if not session.finished or self._reported:
+            return
+        self._reported = True
+        result = session.result()
+        tree, training = "", {}
+        if result.model_path is not None:
+            from poseapp.learning.model import PoseModel
+
+            model = PoseModel.load(result.model_path)
+            tree, training = model.describe(), dict(model.training_summary)
+        self.emit({"event": "result", "t": session.now, "result": result, "tree": tree,
+                   "training": training})
+
+
+class RecognizeDriver(SessionDriver):
+    """Feeds a ``RecognizeSession`` with the frames; announcements come back as records.
+
+    ``make_session(emit)`` runs in the session thread (building a teller may take a moment).
+    With ``score=True`` the labelled frames are kept to report the frame accuracy at the end.
+    """
+
+    def __init__(self, make_session: Callable[[Callable[[dict], None]], Any],
+                 frames: FrameSource, clock: SessionClock | None = None,
+                 score: bool = False) -> None:
+        super().__init__(frames, clock)
+        self._make_session = make_session
+        self.score = score
+        self._scored_frames: list[Frame] = []
+        self._finished = False
+
+    def _prepare(self) -> None:
+        self.session = self._make_session(self.emit)
+        self.emit({"event": "ready", "t": 0.0})
+
+    def _feed(self, frames: list[Frame], now: float) -> None:
+        if self._finished or self.session is None:
+            return
+        for frame in frames:
+            self.session.on_frame(frame)
+            if self.score and frame.label is not None and frame.tracked:
+                self._scored_frames.append(frame)
+
+    def _end(self, now: float) -> None:
+        if self._finished or self.session is None:
+            return
+        self._finished = True
+        self.session.finish(now)
+        scores = recognition_scores(self.session)
+        if self._scored_frames:
+            scores["frame_accuracy"] = frame_accuracy(self.session.model, self._scored_frames)
+        self.emit({"event": "end", "t": now, **scores})
+
+    def _close_session(self) -> None:
+        if not self._finished and self.session is not None:
+            self._finished = True
+            self.session.finish(self.clock.now())
+
+    def _publish(self) -> None:
+        self.snapshot = Snapshot(now=self.clock.now(),
+                                 frames_seen=int(getattr(self.session, "frames_seen", 0)),
+                                 finished=self._finished)
+
+
+def frame_accuracy(model: Any, frames: list[Frame]) -> float:
+    """Share of labelled frames the model classifies right, frame by frame (no smoothing)."""
+    import numpy as np
+
+    from poseapp.skeleton import FrameBatch
+
+    batch = FrameBatch.from_frames(frames)
+    predicted = np.asarray(model.predict(batch)).astype(str)
+    return float(np.mean(predicted == batch.labels.astype(str)))
+
+
+def recognition_scores(session: Any) -> dict[str, Any]:
+    """Agreement of the announced poses with ground-truth frame labels, when there were any."""
+    scored = getattr(session, "scored", {})
+    frames = int(scored.get("frames", 0))
+    agree = int(scored.get("agree", 0))
+    return {"scored_frames": frames, "stable_accuracy": (agree / frames) if frames else None}

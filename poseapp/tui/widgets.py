@@ -1,0 +1,278 @@
+"""Widgets of the poseapp TUI: the skeleton views (front and top, drawn in braille) and panels.
+
+The drawing is plain: a :class:`BrailleCanvas` of 2x4 dots per terminal cell, lines between
+joints, a ring for the head. The front view shows the camera frame's x/y as the sensor sees
+it (x to the right), the top view its x/z with the user area and the sensor at the bottom.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+from rich.text import Text
+from textual.reactive import reactive
+from textual.widget import Widget
+from textual.widgets import Static
+
+from poseapp.skeleton import JOINT_INDEX, Frame
+
+#: Bones drawn between joints (pairs of joint names).
+BONES: tuple[tuple[str, str], ...] = (
+    ("head", "neck"),
+    ("neck", "torso"),
+    ("neck", "left_shoulder"),
+    ("left_shoulder", "left_elbow"),
+    ("left_elbow", "left_hand"),
+    ("neck", "right_shoulder"),
+    ("right_shoulder", "right_elbow"),
+    ("right_elbow", "right_hand"),
+    ("torso", "left_hip"),
+    ("left_hip", "left_knee"),
+    ("left_knee", "left_foot"),
+    ("torso", "right_hip"),
+    ("right_hip", "right_knee"),
+    ("right_knee", "right_foot"),
+    ("left_hip", "right_hip"),
+)
+_BONE_INDEX = tuple((JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in BONES)
+_HEAD, _TORSO = JOINT_INDEX["head"], JOINT_INDEX["torso"]
+_LSH, _RSH = JOINT_INDEX["left_shoulder"], JOINT_INDEX["right_shoulder"]
+_FEET = (JOINT_INDEX["left_foot"], JOINT_INDEX["right_foot"])
+
+#: One colour per user (cycled).
+USER_STYLES = ("bold bright_cyan", "bold bright_magenta", "bold bright_yellow", "bold bright_green",
+               "bold bright_blue", "bold bright_red")
+LOW_CONFIDENCE_STYLE = "grey50"
+AREA_STYLE = "green"
+#: The thesis's user area (Fig. 5.1): 180 cm wide, 240 cm deep, in front of the sensor.
+AREA_X = (-0.9, 0.9)
+AREA_Z = (1.4, 3.8)
+
+_BRAILLE = 0x2800
+_DOTS = ((0x01, 0x08), (0x02, 0x10), (0x04, 0x20), (0x40, 0x80))  # [y % 4][x % 2]
+
+
+def user_style(user: int) -> str:
+    return USER_STYLES[(user - 1) % len(USER_STYLES)]
+
+
+def user_area() -> tuple[tuple[float, float], tuple[float, float]]:
+    """The simulator's user area (x range, z range), or the thesis's when it is absent."""
+    try:
+        from poseapp.sim.simulator import DEFAULT_AREA
+    except ImportError:
+        return AREA_X, AREA_Z
+    return (DEFAULT_AREA.x_min, DEFAULT_AREA.x_max), (DEFAULT_AREA.z_min, DEFAULT_AREA.z_max)
+
+
+class BrailleCanvas:
+    """A grid of ``cols`` x ``rows`` cells, each 2 x 4 dots, plus text overlays."""
+
+    def __init__(self, cols: int, rows: int) -> None:
+        self.cols, self.rows = max(cols, 1), max(rows, 1)
+        self.width, self.height = self.cols * 2, self.rows * 4
+        self._bits = [[0] * self.cols for _ in range(self.rows)]
+        self._styles: list[list[str | None]] = [[None] * self.cols for _ in range(self.rows)]
+        self._text: dict[tuple[int, int], tuple[str, str]] = {}
+
+    def dot(self, x: int, y: int, style: str) -> None:
+        if 0 <= x < self.width and 0 <= y < self.height:
+            row, col = y >> 2, x >> 1
+            self._bits[row][col] |= _DOTS[y & 3][x & 1]
+            self._styles[row][col] = style
+
+    def line(self, x0: int, y0: int, x1: int, y1: int, style: str) -> None:
+        """Bresenham's line, both ends included."""
+        dx, dy = abs(x1 - x0), -abs(y1 - y0)
+        sx, sy = (1 if x0 < x1 else -1), (1 if y0 < y1 else -1)
+        err = dx + dy
+        for _ in range(self.width + self.height + 2):  # bounded: off-canvas ends cannot loop
+            self.dot(x0, y0, style)
+            if x0 == x1 and y0 == y1:
+                return
+            e2 = 2 * err
+            if e2 >= dy:
+                err += dy
+                x0 += sx
+            if e2 <= dx:
+                err += dx
+                y0 += sy
+
+    def ring(self, cx: int, cy: int, radius: float, style: str) -> None:
+        steps = max(8, int(radius * 8))
+        for i in range(steps):
+            a = 2 * np.pi * i / steps
+            self.dot(int(round(cx + radius * np.cos(a))), int(round(cy + radius * np.sin(a))), style)
+
+    def rect(self, x0: int, y0: int, x1: int, y1: int, style: str) -> None:
+        self.line(x0, y0, x1, y0, style)
+        self.line(x1, y0, x1, y1, style)
+        self.line(x1, y1, x0, y1, style)
+        self.line(x0, y1, x0, y0, style)
+
+    def text(self, col: int, row: int, text: str, style: str) -> None:
+        """Write ``text`` over the cells from (col, row); clipped at the edge."""
+        if not 0 <= row < self.rows:
+            return
+        for i, ch in enumerate(text):
+            if 0 <= col + i < self.cols:
+                self._text[(col + i, row)] = (ch, style)
+
+    def render(self) -> Text:
+        out = Text(no_wrap=True, overflow="crop")
+        for row in range(self.rows):
+            run, run_style = [], None
+            for col in range(self.cols):
+                if (col, row) in self._text:
+                    ch, style = self._text[(col, row)]
+                else:
+                    bits = self._bits[row][col]
+                    ch, style = (chr(_BRAILLE + bits), self._styles[row][col]) if bits else (" ", None)
+                if style != run_style and run:
+                    out.append("".join(run), run_style)
+                    run = []
+                run_style = style
+                run.append(ch)
+            if run:
+                out.append("".join(run), run_style)
+            if row < self.rows - 1:
+                out.append("\n")
+        return out
+
+
+def draw_front(canvas: BrailleCanvas, frames: Iterable[Frame], floor_y: float,
+               half_width: float = 1.6, tall: float = 2.2) -> None:
+    """Draw skeletons seen from the sensor (camera x/y) into ``canvas``.
+
+    The window spans ``x`` in ``[-half_width, half_width]`` and ``y`` from ``floor_y`` up
+    ``tall`` metres, scaled uniformly (braille dots are about square) and centred.
+    """
+    scale = min(canvas.width / (2 * half_width), canvas.height / tall)
+    ox = canvas.width / 2
+    oy = canvas.height - (canvas.height - tall * scale) / 2
+
+    def to_dots(p: np.ndarray) -> tuple[int, int]:
+        return int(round(ox + p[0] * scale)), int(round(oy - (p[1] - floor_y) * scale))
+
+    for frame in frames:
+        if not frame.tracked:
+            continue
+        style = user_style(frame.user)
+        pts = [to_dots(p) for p in frame.pos]
+        for a, b in _BONE_INDEX:
+            weak = min(frame.conf[a], frame.conf[b]) < 0.5
+            canvas.line(*pts[a], *pts[b], LOW_CONFIDENCE_STYLE if weak else style)
+        hx, hy = pts[_HEAD]
+        canvas.ring(hx, hy, max(1.5, 0.11 * scale), style)
+        canvas.text(hx // 2 + 2, max(hy // 4 - 2, 0), f"{frame.user}", style)
+
+
+def draw_top(canvas: BrailleCanvas, frames: Iterable[Frame],
+             area: tuple[tuple[float, float], tuple[float, float]],
+             half_width: float = 1.8, depth: float = 4.6) -> None:
+    """Draw the user area and where each user stands, seen from above (x right, z up).
+
+    The sensor sits at the bottom centre; a short tick shows where each body faces.
+    """
+    scale = min(canvas.width / (2 * half_width), (canvas.height - 4) / depth)
+    ox = canvas.width / 2
+    oy = canvas.height - 4
+
+    def to_dots(x: float, z: float) -> tuple[int, int]:
+        return int(round(ox + x * scale)), int(round(oy - z * scale))
+
+    (x0, x1), (z0, z1) = area
+    canvas.rect(*to_dots(x0, z1), *to_dots(x1, z0), AREA_STYLE)
+    sx, _ = to_dots(0.0, 0.0)
+    canvas.text(sx // 2, canvas.rows - 1, "▲", "bold")
+    for frame in frames:
+        if not frame.tracked:
+            continue
+        style = user_style(frame.user)
+        torso = frame.pos[_TORSO]
+        cx, cy = to_dots(torso[0], torso[2])
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                canvas.dot(cx + dx, cy + dy, style)
+        across = frame.pos[_LSH] - frame.pos[_RSH]  # toward the person's left
+        facing = np.array([across[2], -across[0]])  # (x, z): the person's front
+        norm = float(np.hypot(*facing))
+        if norm > 1e-6:
+            fx, fz = facing / norm * 0.45
+            canvas.line(cx, cy, *to_dots(torso[0] + fx, torso[2] + fz), style)
+        canvas.text(cx // 2 + 1, max(cy // 4 - 1, 0), str(frame.user), style)
+
+
+class SkeletonView(Widget):
+    """The latest skeleton of every user, from the front; redrawn when frames change."""
+
+    DEFAULT_CSS = "SkeletonView { min-height: 8; }"
+
+    def __init__(self, *, id: str | None = None, classes: str | None = None) -> None:
+        super().__init__(id=id, classes=classes)
+        self._frames: dict[int, Frame] = {}
+        self._floor: float | None = None
+
+    def show(self, frames: Mapping[int, Frame]) -> None:
+        self._frames = dict(frames)
+        feet = [f.pos[list(_FEET), 1].min() for f in self._frames.values() if f.tracked]
+        if feet:
+            lowest = float(min(feet))
+            # The floor moves slowly (feet are on it), so the view does not jitter.
+            self._floor = lowest if self._floor is None else 0.9 * self._floor + 0.1 * lowest
+        self.refresh()
+
+    def render(self) -> Text:
+        canvas = BrailleCanvas(self.size.width, self.size.height)
+        if not self._frames:
+            canvas.text(1, 0, "no one in view", "italic grey50")
+            return canvas.render()
+        floor = (self._floor if self._floor is not None else -1.0) - 0.05
+        draw_front(canvas, self._frames.values(), floor)
+        return canvas.render()
+
+
+class TopView(Widget):
+    """Where each user stands in the 180 x 240 cm user area, seen from above."""
+
+    DEFAULT_CSS = "TopView { min-height: 6; }"
+
+    def __init__(self, *, id: str | None = None, classes: str | None = None) -> None:
+        super().__init__(id=id, classes=classes)
+        self._frames: dict[int, Frame] = {}
+        self._area = user_area()
+
+    def show(self, frames: Mapping[int, Frame]) -> None:
+        self._frames = dict(frames)
+        self.refresh()
+
+    def render(self) -> Text:
+        canvas = BrailleCanvas(self.size.width, self.size.height)
+        draw_top(canvas, self._frames.values(), self._area)
+        return canvas.render()
+
+
+class UserPanel(Static):
+    """One tracked user in recognition: the pose, its confidence and the last sentence."""
+
+    label: reactive[str | None] = reactive(None)
+    confidence: reactive[float] = reactive(0.0)
+    sentence: reactive[str] = reactive("")
+
+    def __init__(self, user: int) -> None:
+        super().__init__(id=f"user-{user}", classes="user-panel")
+        self.user = user
+        self.border_title = f"user {user}"
+
+    def render(self) -> Text:
+        style = user_style(self.user)
+        text = Text()
+        if self.label is None:
+            text.append("watching…", "italic")
+        else:
+            text.append(self.label, style)
+            text.append(f"  {self.confidence:.0%}")
+        if self.sentence:
+            text.append(f"\n“{self.sentence}”", "italic")
+        return text

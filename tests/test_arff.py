@@ -1,0 +1,75 @@
+"""ARFF reading and writing: our files round-trip, Weka's own syntax is understood."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from poseapp.learning.arff import ArffError, read_arff, read_csv_table, write_arff, write_csv
+
+
+def test_roundtrip_with_missing_values(tmp_path):
+    path = tmp_path / "d.arff"
+    x = np.array([[0.1, -2.5], [np.nan, 3.0]], dtype=np.float32)
+    write_arff(path, "poses", ["torso_yaw", "head conf"], x, ["SIT_TURNED_LEFT", "STAND_X"],
+               comments=["made by a test"])
+    text = path.read_text()
+    assert "@attribute 'head conf' numeric" in text
+    assert "@attribute class {SIT_TURNED_LEFT,STAND_X}" in text
+    assert "?,3.0,STAND_X" in text
+    data = read_arff(path)
+    assert data.relation == "poses" and data.names == ["torso_yaw", "head conf", "class"]
+    np.testing.assert_array_equal(data.numeric_matrix(["torso_yaw", "head conf"]), x)
+    assert data.columns[2].tolist() == ["SIT_TURNED_LEFT", "STAND_X"]
+
+
+def test_reads_weka_syntax(tmp_path):
+    path = tmp_path / "weather.arff"
+    path.write_text(
+        "% Weka's classic example, edited\n"
+        "@RELATION 'weather data'\n\n"
+        "@ATTRIBUTE outlook {sunny, overcast, 'rainy day'}\n"
+        "@attribute temperature REAL\n"
+        "@attribute \"hum idity\" integer\n"
+        "@attribute note string\n"
+        "@attribute play {yes,no}\n\n"
+        "@DATA\n"
+        "sunny,85,85,'it''s hot',no\n".replace("'it''s hot'", "'it\\'s hot'")
+        + "% a comment in the data\n"
+        "'rainy day',?,96,\"wet, cold\",yes\n"
+        "{0 overcast, 1 64.5, 4 yes}\n")
+    data = read_arff(path)
+    assert data.relation == "weather data"
+    assert [a.kind for a in data.attributes] == ["nominal", "numeric", "numeric", "string",
+                                                 "nominal"]
+    assert data.attributes[0].values == ("sunny", "overcast", "rainy day")
+    assert data.names[2] == "hum idity"
+    assert data.columns[0].tolist() == ["sunny", "rainy day", "overcast"]
+    temp = data.columns[1]
+    assert temp[0] == 85 and np.isnan(temp[1]) and temp[2] == 64.5
+    assert data.columns[2][2] == 0  # sparse: absent numeric = 0
+    assert data.columns[3].tolist()[:2] == ["it's hot", "wet, cold"]
+    assert data.columns[4].tolist() == ["no", "yes", "yes"]
+
+
+@pytest.mark.parametrize("body, match", [
+    ("@relation r\n@attribute a numeric\n@data\n1,2\n", r":4: 2 values, expected 1"),
+    ("@relation r\n@attribute a numeric\n@data\nhello\n", "numeric but has the value 'hello'"),
+    ("@relation r\n@attribute a {x,y}\n@data\nz\n", "'z' is not one of the values"),
+    ("@relation r\n@attribute a numeric\n", "no @data section"),
+    ("@relation r\n@attribute a colour\n@data\n", "unknown type"),
+    ("hello\n", "expected @relation"),
+])
+def test_bad_files_say_where(tmp_path, body, match):
+    path = tmp_path / "bad.arff"
+    path.write_text(body)
+    with pytest.raises(ArffError, match=match):
+        read_arff(path)
+
+
+def test_csv_table_roundtrip(tmp_path):
+    path = tmp_path / "d.csv"
+    write_csv(path, ["a", "b"], np.array([[1.5, np.nan], [2.0, 3.0]]), ["X", None])
+    data = read_csv_table(path)
+    assert data.names == ["a", "b", "class"]
+    assert np.isnan(data.columns[1][0]) and data.columns[2].tolist() == ["X", None]

@@ -1,0 +1,228 @@
+"""Feature sets: names, order, invariances, robustness, speed of the per-frame path.
+
+``synthetic_batch`` (also used by the other learning tests) builds labelled skeletons with
+numpy: a rigid stick figure placed anywhere in the user area, turned, looking, pointing,
+sitting or standing, with the OpenNI conventions (identity quaternion = facing the sensor,
+hands and feet carry identity quaternions).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from poseapp.events import ALL_LABELS, split_label
+from poseapp.learning.features import (
+    FEATURE_SETS,
+    compute_features,
+    compute_frame_features,
+    feature_names,
+)
+from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, TORSO, FrameBatch
+
+# Joint offsets in the body frame (right, up, forward), metres, for a 1.75 m standing person,
+# origin between the feet.
+_STAND = {
+    "head": (0.0, 1.62, 0.0), "neck": (0.0, 1.45, 0.0), "torso": (0.0, 1.20, 0.0),
+    "left_shoulder": (-0.20, 1.42, 0.0), "left_elbow": (-0.23, 1.14, 0.0),
+    "left_hand": (-0.24, 0.88, 0.02), "right_shoulder": (0.20, 1.42, 0.0),
+    "right_elbow": (0.23, 1.14, 0.0), "right_hand": (0.24, 0.88, 0.02),
+    "left_hip": (-0.10, 0.95, 0.0), "left_knee": (-0.10, 0.52, 0.02),
+    "left_foot": (-0.10, 0.08, 0.0), "right_hip": (0.10, 0.95, 0.0),
+    "right_knee": (0.10, 0.52, 0.02), "right_foot": (0.10, 0.08, 0.0),
+}
+_TURN = {"LEFT": 45.0, "FORWARD": 0.0, "RIGHT": -45.0}  # degrees towards the person's left
+
+
+def _quat_y(angle: np.ndarray) -> np.ndarray:
+    half = np.radians(angle) / 2
+    q = np.zeros(angle.shape + (4,))
+    q[..., 1], q[..., 3] = np.sin(-half), np.cos(half)  # yaw to the left = -rotation about y
+    return q
+
+
+def synthetic_batch(
+    labels, n_per_label: int, seed: int = 0, wander: bool = True, size: float = 1.0,
+    user: int = 1, noise: float = 0.01,
+) -> FrameBatch:
+    """Labelled frames, one contiguous segment per label (in the order given)."""
+    rng = np.random.default_rng(seed)
+    batches = []
+    t0 = 0.0
+    base = np.array([_STAND[j] for j in JOINTS]) * size
+    for label in labels:
+        position, action, direction = split_label(label)
+        n = n_per_label
+        body = np.repeat(base[None], n, axis=0)
+        if position == "SIT":
+            hips = [JOINT_INDEX[j] for j in ("left_hip", "right_hip", "torso", "neck", "head",
+                                             "left_shoulder", "right_shoulder", "left_elbow",
+                                             "right_elbow", "left_hand", "right_hand")]
+            body[:, hips, 1] -= 0.45 * size
+            for side in ("left", "right"):
+                knee, hip = JOINT_INDEX[f"{side}_knee"], JOINT_INDEX[f"{side}_hip"]
+                body[:, knee, 1] = body[:, hip, 1]
+                body[:, knee, 2] = 0.45 * size
+                body[:, JOINT_INDEX[f"{side}_foot"], 2] = 0.45 * size
+        yaw = np.full(n, 0.0)
+        head_yaw = np.zeros(n)
+        if action == "TURNED":
+            yaw += _TURN[direction]
+        elif action == "LOOKING":
+            head_yaw += _TURN[direction] * 1.3
+        else:  # POINTING with the right arm to the left, forward or right
+            ang = np.radians(_TURN[direction] * 1.6)
+            sh = body[:, JOINT_INDEX["right_shoulder"]]
+            for joint, reach in (("right_elbow", 0.28), ("right_hand", 0.55)):
+                body[:, JOINT_INDEX[joint]] = sh + reach * size * np.array(
+                    [-np.sin(ang), 0.0, np.cos(ang)])
+        yaw = yaw + rng.normal(0, 5, n)
+        head_yaw = head_yaw + rng.normal(0, 4, n)
+        body += rng.normal(0, noise, body.shape)
+        # place: somewhere in the 1.8 x 2.4 m area 1.2-3.6 m in front of the sensor
+        if wander:
+            x = np.cumsum(rng.normal(0, 0.01, n)) + rng.uniform(-0.9, 0.9)
+            z = np.cumsum(rng.normal(0, 0.01, n)) + rng.uniform(1.5, 3.3)
+            x, z = np.clip(x, -0.9, 0.9), np.clip(z, 1.2, 3.6)
+        else:
+            x, z = rng.normal(0, 0.02, n), 2.4 + rng.normal(0, 0.02, n)
+        # turned towards the sensor: yaw is relative to the line of sight
+        phi = np.degrees(np.arctan2(x, z))
+        world_yaw = yaw - phi
+        a = np.radians(world_yaw)[:, None]
+        # body (right, up, forward) -> camera for a person facing the sensor: (-x, y, -z),
+        # then turned by world_yaw to the person's left.
+        right, up, fwd = body[..., 0], body[..., 1], body[..., 2]
+        cx = -right * np.cos(a) + fwd * np.sin(a)
+        cz = -fwd * np.cos(a) - right * np.sin(a)
+        pos = np.stack((cx + x[:, None], up, cz + z[:, None]), axis=-1)
+        orient = _quat_y(np.repeat(world_yaw[:, None], N_JOINTS, axis=1))
+        orient[:, JOINT_INDEX["head"]] = _quat_y(world_yaw + head_yaw)
+        for j in ("left_hand", "right_hand", "left_foot", "right_foot"):
+            orient[:, JOINT_INDEX[j]] = (0.0, 0.0, 0.0, 1.0)
+        conf = np.ones((n, N_JOINTS))
+        batches.append(FrameBatch(
+            t=t0 + np.arange(n) / 30.0, user=np.full(n, user), pos=pos, orient=orient,
+            conf=conf, labels=np.full(n, label, dtype=object)))
+        t0 += n / 30.0 + 1.0
+    return FrameBatch.concat(batches)
+
+
+TURNED = ("STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "STAND_TURNED_RIGHT")
+
+
+def test_names_and_sizes():
+    assert FEATURE_SETS == ("all", "orientation", "body")
+    names = feature_names("all")
+    assert len(names) == 120
+    assert names[:8] == ["head_pos_x", "head_pos_y", "head_pos_z", "head_orient_x",
+                         "head_orient_y", "head_orient_z", "head_orient_w", "head_conf"]
+    assert names[-1] == "right_foot_conf"
+    assert len(feature_names("orientation")) == 75
+    body = feature_names("body")
+    for name in ("torso_yaw", "head_yaw_rel_torso", "right_hand_height_rel_shoulder",
+                 "right_knee_orient_z", "left_knee_angle", "right_forearm_dir_forward"):
+        assert name in body
+    assert len(set(body)) == len(body)
+    with pytest.raises(ValueError, match="unknown feature set"):
+        feature_names("colour")
+
+
+def test_all_is_the_raw_frame_in_thesis_order():
+    batch = synthetic_batch(TURNED, 5)
+    x = compute_features("all", batch)
+    assert x.dtype == np.float32 and x.shape == (15, 120)
+    i = JOINT_INDEX["right_knee"] * 8
+    np.testing.assert_allclose(x[:, i : i + 3], batch.pos[:, JOINT_INDEX["right_knee"]], rtol=1e-6)
+    np.testing.assert_allclose(x[:, i + 3 : i + 7], batch.orient[:, JOINT_INDEX["right_knee"]],
+                               rtol=1e-6, atol=1e-7)
+    orient = compute_features("orientation", batch)
+    np.testing.assert_array_equal(orient[:, :5], x[:, [3, 4, 5, 6, 7]])
+
+
+@pytest.mark.parametrize("name", FEATURE_SETS)
+def test_frame_path_equals_batch_path(name):
+    batch = synthetic_batch(ALL_LABELS, 3)
+    x = compute_features(name, batch)
+    for i in range(len(batch)):
+        np.testing.assert_array_equal(compute_frame_features(name, batch.frame(i)), x[i])
+
+
+def test_body_features_mean_what_their_names_say():
+    batch = synthetic_batch(("STAND_TURNED_LEFT", "STAND_TURNED_RIGHT", "STAND_LOOKING_LEFT",
+                             "SIT_POINTING_RIGHT", "STAND_TURNED_FORWARD"), 200, noise=0.0)
+    x = compute_features("body", batch)
+    col = {n: i for i, n in enumerate(feature_names("body"))}
+    by = {lab: x[batch.labels == lab] for lab in set(batch.labels)}
+    yaw = col["torso_yaw"]
+    assert 30 < np.median(by["STAND_TURNED_LEFT"][:, yaw]) < 60
+    assert -60 < np.median(by["STAND_TURNED_RIGHT"][:, yaw]) < -30
+    assert abs(np.median(by["STAND_TURNED_FORWARD"][:, yaw])) < 5
+    # the orientation-based torso yaw agrees with the positional one
+    np.testing.assert_allclose(x[:, col["torso_orient_yaw"]], x[:, yaw], atol=1.0)
+    head = col["head_yaw_rel_torso"]
+    assert np.median(by["STAND_LOOKING_LEFT"][:, head]) > 40
+    assert abs(np.median(by["STAND_TURNED_LEFT"][:, head])) < 10
+    knee = col["right_hip_angle"]
+    assert np.median(by["SIT_POINTING_RIGHT"][:, knee]) < 120
+    assert np.median(by["STAND_TURNED_FORWARD"][:, knee]) > 160
+    hand = col["right_arm_dir_right"]
+    assert np.median(by["SIT_POINTING_RIGHT"][:, hand]) > 0.5
+    assert np.median(by["STAND_TURNED_FORWARD"][:, col["right_hand_height_rel_shoulder"]]) < -0.5
+    # sign-free orientation
+    w_cols = [i for n, i in col.items() if n.endswith("_orient_w")]
+    assert (x[:, w_cols] >= 0).all()
+
+
+def test_body_is_invariant_to_place_size_and_quaternion_sign():
+    a = synthetic_batch(TURNED, 50, seed=3, wander=False, noise=0.0)
+    b = synthetic_batch(TURNED, 50, seed=3, wander=False, noise=0.0)
+    # move everyone 1 m to the side and make them 20 % taller: body stays, yaw is to the sensor
+    shift = np.array([1.0, 0.0, 0.0])
+    b.pos = (b.pos - b.pos[:, TORSO : TORSO + 1]) * 1.2 + b.pos[:, TORSO : TORSO + 1] + shift
+    phi = np.arctan2(b.pos[:, TORSO, 0], b.pos[:, TORSO, 2]) - np.arctan2(
+        a.pos[:, TORSO, 0], a.pos[:, TORSO, 2])
+    # rotate the people about their torso so that they keep facing the sensor the same way
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    rel = b.pos - b.pos[:, TORSO : TORSO + 1]
+    rx = c * rel[..., 0] + s * rel[..., 2]
+    rz = -s * rel[..., 0] + c * rel[..., 2]
+    b.pos = np.stack((rx, rel[..., 1], rz), -1) + b.pos[:, TORSO : TORSO + 1]
+    half_s, half_c = np.sin(phi / 2)[:, None], np.cos(phi / 2)[:, None]
+    qx, qy, qz, qw = (b.orient[..., k] for k in range(4))
+    b.orient = np.stack((half_c * qx + half_s * qz, half_c * qy + half_s * qw,
+                         half_c * qz - half_s * qx, half_c * qw - half_s * qy), -1)
+    b.orient[:, [5, 8, 11, 14]] = (0, 0, 0, 1)
+    b.orient[::2] *= -1  # q and -q are the same rotation
+    xa, xb = compute_features("body", a), compute_features("body", b)
+    np.testing.assert_allclose(xa, xb, atol=2e-3)
+
+
+def test_lost_joints_and_identity_quaternions_do_not_break_it():
+    batch = synthetic_batch(TURNED, 10)
+    batch.conf[:5, JOINT_INDEX["left_hand"]] = 0.0
+    batch.pos[:5, JOINT_INDEX["left_hand"]] = 0.0
+    batch.conf[5:8] = 0.0  # tracking lost entirely
+    batch.pos[5:8] = 0.0
+    batch.orient[8] = (0, 0, 0, 1)
+    with np.errstate(all="raise"):
+        x = compute_features("body", batch)
+    col = feature_names("body").index("left_hand_height_rel_shoulder")
+    assert np.isnan(x[:5, col]).all() and np.isfinite(x[8:, col]).all()
+    assert np.isfinite(x[8]).sum() > 100
+    assert np.isfinite(compute_features("all", batch)).all()
+
+
+def test_frame_path_is_fast():
+    batch = synthetic_batch(TURNED, 100)
+    frames = [batch.frame(i) for i in range(len(batch))]
+    for name, budget in (("all", 20e-6), ("body", 200e-6)):
+        compute_frame_features(name, frames[0])
+        start = time.perf_counter()
+        for f in frames:
+            compute_frame_features(name, f)
+        per_frame = (time.perf_counter() - start) / len(frames)
+        # generous bound for a shared CI machine; the benchmark measures the real figure
+        assert per_frame < budget * 5, f"{name}: {per_frame * 1e6:.0f} us per frame"
