@@ -40,9 +40,10 @@ def synthetic_batch(n: int, seed: int = 0):
 
 
 def timed(fn):
-    start = time.perf_counter()
+    """(result, (wall seconds, CPU seconds of this process))."""
+    wall, cpu = time.perf_counter(), time.process_time()
     result = fn()
-    return result, time.perf_counter() - start
+    return result, (time.perf_counter() - wall, time.process_time() - cpu)
 
 
 def main() -> None:
@@ -57,7 +58,7 @@ def main() -> None:
 
     n = args.frames
     batch = synthetic_batch(n)
-    rows: list[tuple[str, int, float, str]] = []
+    rows: list[tuple[str, int, tuple[float, float], str]] = []
     with tempfile.TemporaryDirectory() as tmp:
         for suffix in (".jsonl", ".jsonl.gz"):
             path = Path(tmp) / f"frames{suffix}"
@@ -91,9 +92,10 @@ def main() -> None:
         frames, seconds = timed(lambda: sum(len(read_cad60(f)) for f in files))
         rows.append((f"read_cad60 ({len(files)} real files)", frames, seconds, ""))
 
-    print(f"{'operation':<40} {'frames':>8} {'seconds':>8} {'frames/s':>10}  note")
-    for name, count, seconds, note in rows:
-        print(f"{name:<40} {count:>8} {seconds:>8.3f} {count / seconds:>10,.0f}  {note}")
+    # CPU time is what the code costs; wall time also shows a busy machine.
+    print(f"{'operation':<40} {'frames':>8} {'wall s':>7} {'cpu s':>7} {'frames/s cpu':>13}  note")
+    for name, count, (wall, cpu), note in rows:
+        print(f"{name:<40} {count:>8} {wall:>7.2f} {cpu:>7.2f} {count / cpu:>13,.0f}  {note}")
 
 
 if __name__ == "__main__":

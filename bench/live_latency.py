@@ -160,13 +160,13 @@ def main() -> None:
     predict_s = best_of(lambda: model.predict_proba(batch))
     tracker_s = best_of(lambda: PoseTracker(model).update_batch(batch), repeats=1)
     print(f"batch classification of a recording: {n} frames, 6 users ({size / 1e6:.1f} MB .jsonl.gz)")
-    print(f"{'step':<42} {'seconds':>8} {'frames/s':>11}  target")
+    print(f"{'step':<48} {'seconds':>8} {'frames/s':>11}  target")
     rate = n / predict_s
     ok = "ok" if rate >= BATCH_TARGET else "MISSED"
-    print(f"{'read_batch (jsonl.gz parse)':<42} {read_s:>8.3f} {n / read_s:>11,.0f}")
-    print(f"{'PoseModel.predict_proba (features + tree)':<42} {predict_s:>8.3f} {rate:>11,.0f}"
+    print(f"{'read_batch (jsonl.gz parse)':<48} {read_s:>8.3f} {n / read_s:>11,.0f}")
+    print(f"{'PoseModel.predict_proba (features + tree)':<48} {predict_s:>8.3f} {rate:>11,.0f}"
           f"  >= {BATCH_TARGET:,}: {ok}")
-    print(f"{'PoseTracker.update_batch (+ smoothing, events)':<42} {tracker_s:>8.3f} "
+    print(f"{'PoseTracker.update_batch (+ smoothing, events)':<48} {tracker_s:>8.3f} "
           f"{n / tracker_s:>11,.0f}")
 
 

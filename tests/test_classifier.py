@@ -276,6 +276,10 @@ def test_check_stream_refuses_missing_orientations(model, orientation_model, pos
     with pytest.raises(IncompatibleStream, match="orientations"):
         check_stream(orientation_model, FrameBatch.from_frames([identity_frame()] * 3))
     check_stream(orientation_model, BodySimulator(PEOPLE[0], 0, RATE).step())
+    lost = identity_frame()
+    lost.conf[:] = 0.0
+    check_stream(orientation_model, lost)  # a lost frame is not judged
+    check_stream(orientation_model, FrameBatch.from_frames([lost]))
     check_stream(model, identity_frame())  # a position-only model does not need them
     # the body model is refused only if its tree really splits on orientation features
     used = used_feature_names(pose_model)

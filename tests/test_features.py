@@ -122,8 +122,9 @@ def test_names_and_sizes():
     assert names[-1] == "right_foot_conf"
     assert len(feature_names("orientation")) == 75
     body = feature_names("body")
-    for name in ("torso_yaw", "head_yaw_rel_torso", "right_hand_height_rel_shoulder",
-                 "right_knee_orient_z", "left_knee_angle", "right_forearm_dir_forward"):
+    for name in ("torso_yaw", "head_yaw_rel_torso", "raised_hand_height_rel_shoulder",
+                 "right_knee_orient_z", "left_knee_angle", "raised_forearm_dir_forward",
+                 "raised_arm_yaw_rel_torso"):
         assert name in body
     assert len(set(body)) == len(body)
     with pytest.raises(ValueError, match="unknown feature set"):
@@ -168,9 +169,11 @@ def test_body_features_mean_what_their_names_say():
     knee = col["right_hip_angle"]
     assert np.median(by["SIT_POINTING_RIGHT"][:, knee]) < 120
     assert np.median(by["STAND_TURNED_FORWARD"][:, knee]) > 160
-    hand = col["right_arm_dir_right"]
+    hand = col["raised_arm_dir_right"]
     assert np.median(by["SIT_POINTING_RIGHT"][:, hand]) > 0.5
-    assert np.median(by["STAND_TURNED_FORWARD"][:, col["right_hand_height_rel_shoulder"]]) < -0.5
+    assert np.median(by["SIT_POINTING_RIGHT"][:, col["raised_arm_yaw_rel_torso"]]) < -45
+    assert np.median(by["SIT_POINTING_RIGHT"][:, col["raised_hand_height_rel_shoulder"]]) > -0.2
+    assert np.median(by["STAND_TURNED_FORWARD"][:, col["raised_hand_height_rel_shoulder"]]) < -0.5
     # sign-free orientation
     w_cols = [i for n, i in col.items() if n.endswith("_orient_w")]
     assert (x[:, w_cols] >= 0).all()
@@ -209,8 +212,10 @@ def test_lost_joints_and_identity_quaternions_do_not_break_it():
     batch.orient[8] = (0, 0, 0, 1)
     with np.errstate(all="raise"):
         x = compute_features("body", batch)
-    col = feature_names("body").index("left_hand_height_rel_shoulder")
-    assert np.isnan(x[:5, col]).all() and np.isfinite(x[8:, col]).all()
+    col = feature_names("body").index("lower_hand_height_rel_shoulder")
+    assert np.isfinite(x[8:, col]).all()
+    # with the left hand lost, the right arm is the raised one and the lower arm is missing
+    assert np.isnan(x[:5, feature_names("body").index("lower_hand_rel_up")]).all()
     assert np.isfinite(x[8]).sum() > 100
     assert np.isfinite(compute_features("all", batch)).all()
 

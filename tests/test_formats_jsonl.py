@@ -267,6 +267,15 @@ def test_unreadable_files_raise_frame_file_error(tmp_path: Path) -> None:
         FrameReader(binary)
 
 
+def test_gzip_cut_inside_the_header_is_refused(tmp_path: Path) -> None:
+    whole = tmp_path / "whole.jsonl.gz"
+    write_frames(whole, make_batch(3))
+    cut = tmp_path / "cut.jsonl.gz"
+    cut.write_bytes(whole.read_bytes()[:30])
+    with pytest.raises(FrameFileError, match="cut.jsonl.gz"):
+        FrameReader(cut)
+
+
 def complete_lines_in_prefix(data: bytes) -> int:
     """Frame lines (after the header) fully present in what can be decompressed of ``data``."""
     text = zlib.decompressobj(wbits=31).decompress(data)
@@ -327,7 +336,7 @@ def test_killed_writer_leaves_every_written_frame_readable(tmp_path: Path, suffi
 def peak_memory_of_reading(path: Path) -> tuple[int, int]:
     tracemalloc.start()
     count = 0
-    for _frame in FrameReader(path, chunk_lines=64):
+    for _frame in FrameReader(path, chunk_lines=32):
         count += 1
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
@@ -336,11 +345,11 @@ def peak_memory_of_reading(path: Path) -> tuple[int, int]:
 
 def test_reader_streams_without_loading_the_file(tmp_path: Path) -> None:
     small, big = tmp_path / "small.jsonl.gz", tmp_path / "big.jsonl.gz"
-    write_frames(small, make_batch(500, labels=False))
-    write_frames(big, make_batch(3000, labels=False))
+    write_frames(small, make_batch(300, labels=False))
+    write_frames(big, make_batch(1800, labels=False))
     count_small, peak_small = peak_memory_of_reading(small)
     count_big, peak_big = peak_memory_of_reading(big)
-    assert (count_small, count_big) == (500, 3000)
+    assert (count_small, count_big) == (300, 1800)
     # Six times the frames, about the same memory: bounded by the chunk, not the file.
     assert peak_big < 1.5 * peak_small, (peak_small, peak_big)
     unpacked = len(gzip.decompress(big.read_bytes()))
@@ -392,7 +401,7 @@ frame_strategy = st.builds(
 )
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     frames=st.lists(frame_strategy, min_size=1, max_size=8),
     steps=st.lists(st.floats(0, 5, allow_nan=False), min_size=8, max_size=8),

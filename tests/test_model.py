@@ -184,7 +184,9 @@ def test_refuses_truncated_edited_invalid_and_future_files(trained, tmp_path):
 
 def test_describe_reads_like_j48_and_dot_is_valid(trained):
     text = trained.describe()
-    assert "torso_yaw <=" in text and "torso_yaw >" in text
+    first = text.splitlines()[3]
+    assert " <= " in first and first.split(" <= ")[0] in ("torso_yaw", "torso_orient_yaw",
+                                                          "head_yaw")
     assert "Number of Leaves  : \t3" in text and "Size of the tree : \t5" in text
     assert "STAND_TURNED_RIGHT (400.0)" in text
     dot = trained.to_dot()

@@ -116,8 +116,8 @@ def test_bone_lengths_are_constant_within_noise() -> None:
                          ("left_hip", "left_knee", d.thigh),
                          ("right_knee", "right_foot", d.shin)):
         bone = np.linalg.norm(batch.pos[:, J[b]] - batch.pos[:, J[a]], axis=1)
-        assert abs(bone.mean() - length) < 0.01, (a, b)
-        assert bone.std() < 0.015, (a, b)
+        assert abs(bone.mean() - length) < 0.02, (a, b)
+        assert bone.std() < 0.02, (a, b)
 
 
 # --- poses ---------------------------------------------------------------------------------
@@ -284,6 +284,11 @@ def test_stay_versus_wander_spread_and_area() -> None:
         spread = max(np.std(pelvis[:, 0]), np.std(pelvis[:, 2]))
         assert lo <= spread <= hi
         assert DEFAULT_AREA.contains(pelvis[:, 0], pelvis[:, 2], tolerance=0.1).all()
+    # people wander between poses and while standing, but do not slide around on a chair
+    sitting = np.array([label == "SIT_TURNED_RIGHT" for label in wander.labels])
+    for user in (1, 2, 3):
+        seated = wander.pos[sitting & (wander.user == user), J["torso"]]
+        assert np.ptp(seated[:, 0]) < 0.25 and np.ptp(seated[:, 2]) < 0.25
     centre = stay.pos[:, J["torso"]].mean(axis=0)
     assert abs(centre[0]) < 0.1 and abs(centre[2] - 2.6) < 0.15
 

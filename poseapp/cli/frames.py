@@ -134,7 +134,8 @@ def summarise(path: Path) -> dict[str, Any]:
             for batch in reader.batches():
                 add(batch)
             skipped = reader.skipped
-            kind = "jsonl"
+            with open(path, "rb") as raw:
+                kind = "jsonl.gz" if raw.read(2) == b"\x1f\x8b" else "jsonl"
     except FrameFileError as exc:
         raise _cli_error(str(exc)) from None
 
@@ -199,7 +200,8 @@ def _info(args: argparse.Namespace) -> int:
     width = max((len(label) for label in summary["labels"]), default=0)
     for label, count in summary["labels"].items():
         out.append(f"  {label:<{width}}  {count}")
-    out.append(f"skipped:   {summary['skipped']} lines")
+    count = summary["skipped"]
+    out.append(f"skipped:   {count} line{'' if count == 1 else 's'}")
     shown = summary["skipped_lines"][: max(args.show_skipped, 0)]
     for line, reason in shown:
         out.append(f"  line {line}: {reason}")

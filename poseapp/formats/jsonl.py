@@ -7,7 +7,7 @@ with an optional ``"label"``.
 
 Reading streams the file in chunks of lines (a 1 GB file is never loaded whole) and is
 forgiving per line: a malformed frame line is skipped and recorded as ``(line number, reason)``
-in ``.skipped``; a truncated gzip stream (a killed writer) yields every complete line and
+in ``.skipped`` (unknown extra keys are ignored); a truncated gzip stream (a killed writer) yields every complete line and
 then records the truncation. A wrong or missing header refuses the whole file with
 ``FrameFileError``. Compression is detected from the file's magic bytes, not its name.
 
@@ -79,12 +79,11 @@ def header_dict(extra: dict[str, Any] | None = None) -> dict[str, Any]:
 
 def _open_binary(path: Path) -> IO[bytes]:
     """Open for reading, decompressing when the file starts with the gzip magic bytes."""
-    raw = open(path, "rb")  # noqa: SIM115 - returned to the caller, closed there
-    magic = raw.read(2)
-    raw.seek(0)
+    with open(path, "rb") as probe:
+        magic = probe.read(2)
     if magic == _GZIP_MAGIC:
-        return gzip.GzipFile(fileobj=raw, mode="rb")  # type: ignore[return-value]
-    return raw
+        return gzip.open(path, "rb")  # type: ignore[return-value]
+    return open(path, "rb")  # noqa: SIM115 - returned to the caller, closed there
 
 
 def _check_header(line: bytes, path: Path) -> dict[str, Any]:

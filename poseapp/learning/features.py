@@ -25,9 +25,17 @@ The sight frame and "turned"
     is its z axis), never against the camera's z axis. 0 degrees = facing the sensor,
     positive = turned towards the person's own left, in degrees in (-180, 180].
 
-Orientations in ``body`` are the joint quaternions re-expressed in the sight frame and made
-sign-free (q and -q are one rotation: flipped so that w >= 0). Hands and feet carry no
-orientation in OpenNI (identity quaternions), so they are left out.
+Arms by role
+    The arm whose hand is higher in a frame is the ``raised`` arm (the pointing one), the
+    other the ``lower`` arm: ``raised_hand_rel_forward``, ``raised_arm_dir_right``,
+    ``raised_arm_yaw_rel_torso``... So a trainer pointing with the right hand teaches a tree
+    that also reads left-handed people, and pointing across the body. Legs keep their sides.
+
+Orientations in ``body`` are sign-free (q and -q are one rotation: flipped so that w >= 0):
+the torso's quaternion re-expressed in the sight frame, and those of the head, neck, hips
+and knees relative to the torso. Hands and feet carry no orientation in OpenNI (identity
+quaternions) and the arm joints' frames differ between the left and right arm, so they are
+left out (the arm directions carry that information).
 """
 
 from __future__ import annotations
@@ -44,32 +52,51 @@ _LSH, _RSH, _LHIP, _RHIP = _J["left_shoulder"], _J["right_shoulder"], _J["left_h
 _LHAND, _RHAND = _J["left_hand"], _J["right_hand"]
 _LKNEE, _RKNEE, _LFOOT, _RFOOT = _J["left_knee"], _J["right_knee"], _J["left_foot"], _J["right_foot"]
 
+#: Arm joints are named by what the arm does, not by its side: per frame the arm whose hand
+#: is higher is the "raised" arm (the pointing one), the other the "lower" arm. A trainer who
+#: points with the right hand then teaches a tree that also reads left-handed pointers.
+ARM_ROLES = ("raised", "lower")
+_ARM_PARTS = ("shoulder", "elbow", "hand")
+_LEFT_ARM = np.array([_J[f"left_{x}"] for x in _ARM_PARTS])
+_RIGHT_ARM = np.array([_J[f"right_{x}"] for x in _ARM_PARTS])
+
+# Virtual skeleton (the 15 joints with the arms renamed): the left arm slots hold the lower
+# arm, the right arm slots the raised arm.
+_VIRTUAL_NAMES = tuple(
+    j.replace("left_", "lower_") if j.split("_", 1)[-1] in _ARM_PARTS and j.startswith("left_")
+    else j.replace("right_", "raised_") if j.split("_", 1)[-1] in _ARM_PARTS
+    and j.startswith("right_") else j
+    for j in JOINTS
+)
+_V = {name: i for i, name in enumerate(_VIRTUAL_NAMES)}
+
 #: Limbs whose unit direction (start -> end) is a feature, in the body frame.
 LIMBS: tuple[tuple[str, str, str], ...] = (
-    ("left_upper_arm", "left_shoulder", "left_elbow"),
-    ("left_forearm", "left_elbow", "left_hand"),
-    ("left_arm", "left_shoulder", "left_hand"),
-    ("right_upper_arm", "right_shoulder", "right_elbow"),
-    ("right_forearm", "right_elbow", "right_hand"),
-    ("right_arm", "right_shoulder", "right_hand"),
+    ("raised_upper_arm", "raised_shoulder", "raised_elbow"),
+    ("raised_forearm", "raised_elbow", "raised_hand"),
+    ("raised_arm", "raised_shoulder", "raised_hand"),
+    ("lower_upper_arm", "lower_shoulder", "lower_elbow"),
+    ("lower_forearm", "lower_elbow", "lower_hand"),
+    ("lower_arm", "lower_shoulder", "lower_hand"),
     ("left_thigh", "left_hip", "left_knee"),
     ("left_shin", "left_knee", "left_foot"),
     ("right_thigh", "right_hip", "right_knee"),
     ("right_shin", "right_knee", "right_foot"),
 )
-_LIMB_START = np.array([_J[s] for _, s, _ in LIMBS])
-_LIMB_END = np.array([_J[e] for _, _, e in LIMBS])
+_LIMB_START = np.array([_V[s] for _, s, _ in LIMBS])
+_LIMB_END = np.array([_V[e] for _, _, e in LIMBS])
 
-#: Joints whose orientation the tracker measures (OpenNI gives none for hands and feet).
-ORIENTED_JOINTS: tuple[str, ...] = tuple(
-    j for j in JOINTS if not j.endswith("_hand") and not j.endswith("_foot")
-)
+#: Joints whose orientation is a feature: OpenNI gives none for hands and feet, and the arm
+#: joints' frames differ between the left and the right arm (their directions are features).
+ORIENTED_JOINTS: tuple[str, ...] = ("head", "neck", "torso", "left_hip", "left_knee",
+                                    "right_hip", "right_knee")
 _ORIENTED = np.array([_J[j] for j in ORIENTED_JOINTS])
 _ORIENTED_TORSO = ORIENTED_JOINTS.index("torso")
 _ORIENTED_HEAD = ORIENTED_JOINTS.index("head")
 _LIMB_NAMES = [limb for limb, _, _ in LIMBS]
 _THIGHS = [_LIMB_NAMES.index("left_thigh"), _LIMB_NAMES.index("right_thigh")]
 _SHINS = [_LIMB_NAMES.index("left_shin"), _LIMB_NAMES.index("right_shin")]
+_RAISED_ARM = _LIMB_NAMES.index("raised_arm")
 _REL_JOINTS = np.array([i for i in range(N_JOINTS) if i != TORSO])
 _AXES = ("right", "up", "forward")
 
@@ -83,8 +110,11 @@ _SCALARS: tuple[str, ...] = (
     "right_hip_angle",
     "left_knee_angle",
     "right_knee_angle",
-    "left_hand_height_rel_shoulder",
-    "right_hand_height_rel_shoulder",
+    "raised_hand_height_rel_shoulder",
+    "lower_hand_height_rel_shoulder",
+    "raised_arm_yaw_rel_torso",
+    "raised_arm_elevation",
+    "raised_arm_reach",
     "hip_height_above_feet",
 )
 
@@ -108,7 +138,7 @@ def _names_orientation() -> list[str]:
 
 def _names_body() -> list[str]:
     names = list(_SCALARS)
-    names += [f"{JOINTS[i]}_rel_{a}" for i in _REL_JOINTS for a in _AXES]
+    names += [f"{_VIRTUAL_NAMES[i]}_rel_{a}" for i in _REL_JOINTS for a in _AXES]
     names += [f"{limb}_dir_{a}" for limb, _, _ in LIMBS for a in _AXES]
     names += [f"{j}_orient_{a}" for j in ORIENTED_JOINTS for a in "xyzw"]
     names += [f"{j}_conf" for j in JOINTS]
@@ -207,6 +237,16 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         spine = p[:, _NECK] - hip_mid
         scale = np.sqrt(np.einsum("ij,ij->i", spine, spine))
 
+        # Arms by role: the raised arm (higher hand) and the lower arm.
+        hand_l = (p[:, _LHAND, 1] - p[:, _LSH, 1]) / scale
+        hand_r = (p[:, _RHAND, 1] - p[:, _RSH, 1]) / scale
+        left_raised = (hand_l > hand_r) | (np.isnan(hand_r) & ~np.isnan(hand_l))
+        swap = left_raised[:, None, None]
+        pv = p.copy()
+        pv[:, _LEFT_ARM] = np.where(swap, p[:, _RIGHT_ARM], p[:, _LEFT_ARM])
+        pv[:, _RIGHT_ARM] = np.where(swap, p[:, _LEFT_ARM], p[:, _RIGHT_ARM])
+        p = pv
+
         rel = p[:, _REL_JOINTS] - torso[:, None]
         inv = 1.0 / scale[:, None]
         rel_right = (rel[..., 0] * rx[:, None] + rel[..., 2] * rz[:, None]) * inv
@@ -224,15 +264,28 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         fzs = sin_phi * fx + cos_phi * fz
         torso_yaw = np.degrees(np.arctan2(fxs, -fzs))
 
-        # Orientations in the sight frame: q_s = q_y(-phi) * q, then w >= 0.
+        # Orientations: the torso's in the sight frame (q_y(-phi) * q), every other joint's
+        # relative to the torso (conj(q_torso) * q); then sign-free (w >= 0).
         q = orient[:, _ORIENTED]
         q = np.where(lost[:, _ORIENTED, None], np.nan, q)
+        x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+        ax, ay, az, aw = (-x[:, _ORIENTED_TORSO:_ORIENTED_TORSO + 1],
+                          -y[:, _ORIENTED_TORSO:_ORIENTED_TORSO + 1],
+                          -z[:, _ORIENTED_TORSO:_ORIENTED_TORSO + 1],
+                          w[:, _ORIENTED_TORSO:_ORIENTED_TORSO + 1])
+        qs = np.empty(q.shape)
+        qs[..., 0] = aw * x + ax * w + ay * z - az * y
+        qs[..., 1] = aw * y - ax * z + ay * w + az * x
+        qs[..., 2] = aw * z + ax * y - ay * x + az * w
+        qs[..., 3] = aw * w - ax * x - ay * y - az * z
         c = np.cos(-phi / 2)[:, None]
         s = np.sin(-phi / 2)[:, None]
-        x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-        qs = np.empty(q.shape)
-        qs[..., 0], qs[..., 1] = c * x + s * z, c * y + s * w
-        qs[..., 2], qs[..., 3] = c * z - s * x, c * w - s * y
+        sight = np.empty((n, 2, 4))  # torso and head in the sight frame
+        th = q[:, [_ORIENTED_TORSO, _ORIENTED_HEAD]]
+        x, y, z, w = th[..., 0], th[..., 1], th[..., 2], th[..., 3]
+        sight[..., 0], sight[..., 1] = c * x + s * z, c * y + s * w
+        sight[..., 2], sight[..., 3] = c * z - s * x, c * w - s * y
+        qs[:, _ORIENTED_TORSO] = sight[:, 0]
         qs = np.where(qs[..., 3:4] < 0, -qs, qs)
 
         # Yaw of a joint's forward axis (-local z) in the sight frame.
@@ -242,8 +295,8 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
             fwd_z = -(1.0 - 2.0 * (x * x + y * y))
             return np.degrees(np.arctan2(fwd_x, -fwd_z))
 
-        torso_q_yaw = q_yaw(qs[:, _ORIENTED_TORSO])
-        head_yaw = q_yaw(qs[:, _ORIENTED_HEAD])
+        torso_q_yaw = q_yaw(sight[:, 0])
+        head_yaw = q_yaw(sight[:, 1])
         head_rel = (head_yaw - torso_q_yaw + 180.0) % 360.0 - 180.0
 
         pitch = np.degrees(np.arctan2(spine[:, 2] * rx - spine[:, 0] * rz, spine[:, 1]))
@@ -254,14 +307,20 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
             np.stack((spine, spine, -thigh[:, 0], -thigh[:, 1]), axis=1),
             np.stack((thigh[:, 0], thigh[:, 1], shin[:, 0], shin[:, 1]), axis=1),
         ).T
-        hand_l = (p[:, _LHAND, 1] - p[:, _LSH, 1]) / scale
-        hand_r = (p[:, _RHAND, 1] - p[:, _RSH, 1]) / scale
+        raised_hand, lower_hand = np.fmax(hand_l, hand_r), np.fmin(hand_l, hand_r)
+        arm_r, arm_u, arm_f = (limb_right[:, _RAISED_ARM], limb_up[:, _RAISED_ARM],
+                               limb_fwd[:, _RAISED_ARM])
+        arm_yaw = np.degrees(np.arctan2(-arm_r, arm_f))
+        arm_elevation = np.degrees(np.arcsin(np.clip(arm_u, -1.0, 1.0)))
+        reach_vec = p[:, _RHAND] - p[:, _RSH]  # the raised arm's slots
+        arm_reach = np.sqrt(np.einsum("ij,ij->i", reach_vec, reach_vec)) / scale
         feet_y = np.fmin(p[:, _LFOOT, 1], p[:, _RFOOT, 1])
         hip_height = (hip_mid[:, 1] - feet_y) / scale
 
         col = 0
         for v in (torso_yaw, torso_q_yaw, head_yaw, head_rel, pitch, hip_l, hip_r,
-                  knee_l, knee_r, hand_l, hand_r, hip_height):
+                  knee_l, knee_r, raised_hand, lower_hand, arm_yaw, arm_elevation, arm_reach,
+                  hip_height):
             out[:, col] = v
             col += 1
         k = len(_REL_JOINTS)

@@ -107,8 +107,9 @@ def _uses_orientation(model: Any) -> bool:
 def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> None:
     """Refuse, with the reason, a stream that cannot produce the model's features.
 
-    ``first`` is the first frame (or a batch, or a frame-file header dict). Raises
-    :class:`IncompatibleStream`.
+    ``first`` is the first tracked frame (or a batch of the first frames, or a frame-file
+    header dict). Frames whose tracking is lost say nothing about the stream and are not
+    judged. Raises :class:`IncompatibleStream`.
     """
     if isinstance(first, Mapping):
         joints = first.get("joints")
@@ -119,7 +120,8 @@ def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> N
             )
         return
     if isinstance(first, FrameBatch):
-        orient, pos, conf = first.orient, first.pos, first.conf
+        keep = first.tracked
+        pos, orient, conf = first.pos[keep], first.orient[keep], first.conf[keep]
     else:
         pos, orient, conf = (np.asarray(a) for a in (first.pos, first.orient, first.conf))
         if pos.shape != (N_JOINTS, 3) or orient.shape != (N_JOINTS, 4) or conf.shape != (N_JOINTS,):
@@ -127,7 +129,13 @@ def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> N
                 f"frame shapes pos {pos.shape}, orient {orient.shape}, conf {conf.shape} do not "
                 f"match the {N_JOINTS}-joint skeleton the model expects"
             )
-    if not np.isfinite(pos).all() or not np.isfinite(orient).all():
+        if conf[TORSO] <= TRACKING_LOST_CONF:
+            return
+        pos, orient, conf = pos[None], orient[None], conf[None]
+    if len(pos) == 0:
+        return
+    seen = conf > 0
+    if not np.isfinite(pos[seen]).all() or not np.isfinite(orient[seen]).all():
         raise IncompatibleStream("the stream has non-finite joint positions or orientations")
     if _uses_orientation(model):
         identity = np.isclose(np.abs(orient[..., 3]), 1.0) & np.isclose(orient[..., :3], 0).all(-1)
@@ -135,7 +143,7 @@ def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> N
             raise IncompatibleStream(
                 f"the model (feature set {getattr(model, 'feature_set', '?')!r}) needs joint "
                 "orientations, but every orientation in this stream is the identity (the "
-                "source records none); use a model trained on a position feature set"
+                "source records none); use a model trained on a source with orientations"
             )
 
 

@@ -117,25 +117,32 @@ class BodyDims:
 # --- rotations, vectorised -----------------------------------------------------------------
 
 
+def _axis_rotation(a: np.ndarray, i: int, j: int, k: int) -> np.ndarray:
+    """Rotations by angles ``a`` about axis ``k`` (i, j, k a cyclic order of 0, 1, 2)."""
+    a = np.asarray(a, dtype=np.float64)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros((*a.shape, 3, 3))
+    R[..., k, k] = 1.0
+    R[..., i, i] = c
+    R[..., j, j] = c
+    R[..., i, j] = -s
+    R[..., j, i] = s
+    return R
+
+
 def rot_x(a: np.ndarray) -> np.ndarray:
     """(n,) angles -> (n, 3, 3) rotations about x."""
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([o, z, z, z, c, -s, z, s, c], axis=-1).reshape(*np.shape(a), 3, 3)
+    return _axis_rotation(a, 1, 2, 0)
 
 
 def rot_y(a: np.ndarray) -> np.ndarray:
     """(n,) angles -> (n, 3, 3) rotations about y."""
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([c, z, s, z, o, z, -s, z, c], axis=-1).reshape(*np.shape(a), 3, 3)
+    return _axis_rotation(a, 2, 0, 1)
 
 
 def rot_z(a: np.ndarray) -> np.ndarray:
     """(n,) angles -> (n, 3, 3) rotations about z."""
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([c, -s, z, s, c, z, z, z, o], axis=-1).reshape(*np.shape(a), 3, 3)
+    return _axis_rotation(a, 0, 1, 2)
 
 
 def rotvec_to_matrix(v: np.ndarray) -> np.ndarray:

@@ -24,12 +24,20 @@ toward the sensor (``facing_bias``: 1 = faces the sensor, 0 = faces along -z):
   otherwise across the body. The head (and a little the chest) turns toward the target.
 - SIT: on a chair of ``seat_height`` (hips/knees bent about 90 degrees), torso leaned.
 
+Placement: "stay" (the thesis's poor dataset D2) keeps a person within a few centimetres of
+one spot (the area's centre by default); "wander" (D1) sends them to random spots of the area
+at each pose change and every 1.5-4 s while they stand; before a sitting pose they walk
+there standing (unlabelled frames) and then sit down, so nobody slides around on a chair.
+Walking uses a minimum-jerk path at the person's ``walk_speed`` with a leg-swinging gait.
+
 Realism: transitions follow a minimum-jerk profile (about 1 s; labels are None meanwhile),
 sway and weight shifts are slow random walks (Ornstein-Uhlenbeck), breathing, walking with a
 gait, measurement noise that grows with z^2 and is correlated over ~0.25 s, orientation noise,
 quaternion sign jumps (KDL branch rule plus rare random flips), confidence 0.5 for the far
 limbs when turned and for joints outside the field of view, and optional tracking glitches
-(a run of frames with all confidences 0: tracking lost). Every random number comes from a
+(a run of frames with all confidences 0: tracking lost). The head joint's orientation carries
+the head's own yaw/pitch (the neck carries half of it) so that LOOKING is visible; in real NITE
+data the head and neck orientations are often identical. Every random number comes from a
 numpy Generator seeded by ``seed``: the same arguments give the same frames.
 """
 
@@ -488,6 +496,11 @@ class BodySimulator:
         """Where the person is heading (pelvis x, z on the floor), the current walk target."""
         return float(self._xz_to[0]), float(self._xz_to[1])
 
+    @property
+    def walking_time_left(self) -> float:
+        """Seconds until the person reaches the target position (0 when standing still)."""
+        return max(0.0, self._w_start + self._w_duration - self.t)
+
     def current_position(self) -> tuple[float, float]:
         xz, _, _ = self._walk(np.array([self.t]))
         return float(xz[0, 0]), float(xz[0, 1])
@@ -765,9 +778,17 @@ def _perform(
     """One person's recording: each pose after its transition, walking about if ``wander``."""
     rate = sim.rate
     for label in labels:
-        duration = sim.set_pose(label)
         sitting = split_label(label)[0] == "SIT"
-        if wander and rng.random() < 0.8:
+        if wander and sitting and rng.random() < 0.8:
+            # walk to the next chair standing (unlabelled frames), then sit down there
+            stand_up = sim.set_pose(NEUTRAL_LABEL) if sim.pose.startswith("SIT") else 0.0
+            sim.set_target_position(*sim.area.sample(rng))
+            between = sim.run(int(math.ceil(max(stand_up, sim.walking_time_left) * rate)))
+            between.labels[:] = None
+            if len(between):
+                yield between
+        duration = sim.set_pose(label)
+        if wander and not sitting and rng.random() < 0.8:
             sim.set_target_position(*sim.area.sample(rng))
         frames_left = int(math.ceil(duration * rate)) + int(round(seconds_per_pose * rate))
         while frames_left > 0:

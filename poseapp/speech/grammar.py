@@ -90,11 +90,11 @@ class Interpretation:
     """
 
     kind: InterpretationKind
-    text: str
     position: str | None = None
     action: str | None = None
     direction: str | None = None
     reason: str = ""
+    text: str = ""
     missing: tuple[str, ...] = ()
     heard: tuple[tuple[str, str, str], ...] = field(default=())
 
@@ -318,7 +318,7 @@ class Grammar:
 
         def result(kind: InterpretationKind, reason: str = "", missing: tuple[str, ...] = (),
                    **slots: str | None) -> Interpretation:
-            return Interpretation(kind, text, reason=reason, missing=missing, heard=heard, **slots)
+            return Interpretation(kind, reason=reason, text=text, missing=missing, heard=heard, **slots)
 
         kinds = {m.slot for m in controls}
         if kinds == {STOP_SLOT, CHANGE_SLOT}:

@@ -7,7 +7,7 @@ feed the session objects, which do the work.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 from rich.text import Text
 from textual import on
@@ -15,10 +15,13 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import Screen
+from textual.widget import Widget
 from textual.widgets import DataTable, Footer, Header, Input, RichLog, Static
 
 from poseapp.tui.sources import RecognizeDriver, SimulatorControl, TeachDriver
 from poseapp.tui.widgets import SkeletonView, TopView, UserPanel, user_style
+
+W = TypeVar("W", bound=Widget)
 
 #: Screen refresh: frames are pulled and the views redrawn this often (Hz).
 REFRESH_HZ = 24
@@ -70,6 +73,19 @@ class SimulatorKeysMixin:
             self.control.walk(dx, dz)
 
 
+def _update(static: Static, content: Text) -> None:
+    """Update a Static only when its text changes (no repaint for nothing)."""
+    if getattr(static, "_shown", None) != content.markup:
+        static._shown = content.markup  # type: ignore[attr-defined]
+        static.update(content)
+
+
+def _unfocusable(widget: W) -> W:
+    """Logs and tables only show things: keys stay with the screen (the body's keys)."""
+    widget.can_focus = False
+    return widget
+
+
 def _body_views(control: SimulatorControl | None) -> ComposeResult:
     with Vertical(id="body"):
         yield SkeletonView(id="front")
@@ -84,6 +100,7 @@ class TeachScreen(SimulatorKeysMixin, Screen):
     """Teaching: the body, the current label segment, frames per label, what was heard."""
 
     TITLE = "poseapp teach"
+    AUTO_FOCUS = ""  # keys steer the body until Enter focuses the phrase input
     BINDINGS = [
         Binding("enter", "focus_say", "type a phrase"),
         Binding("escape", "blur_say", "keys to the body", show=False),
@@ -109,8 +126,8 @@ class TeachScreen(SimulatorKeysMixin, Screen):
             yield from _body_views(self.control)
             with Vertical(id="side"):
                 yield Static(id="segment")
-                yield DataTable(id="counts", cursor_type="none", zebra_stripes=True)
-                yield RichLog(id="heard", markup=False, wrap=True, max_lines=500)
+                yield _unfocusable(DataTable(id="counts", cursor_type="none", zebra_stripes=True))
+                yield _unfocusable(RichLog(id="heard", markup=False, wrap=True, max_lines=500))
         yield Input(id="say", placeholder="type what you would say, Enter to send "
                     "(e.g. de pie girado a la izquierda / cambio / para)")
         yield Footer()
@@ -119,8 +136,6 @@ class TeachScreen(SimulatorKeysMixin, Screen):
         table = self.query_one("#counts", DataTable)
         table.add_column("label", key="label")
         table.add_column("frames", key="frames")
-        table.can_focus = False
-        self.query_one("#heard", RichLog).can_focus = False
         self.query_one("#heard", RichLog).border_title = "heard"
         table.border_title = "frames per label"
         self._show_notice()
@@ -215,7 +230,7 @@ class TeachScreen(SimulatorKeysMixin, Screen):
         snap = self.driver.snapshot
         style = "bold green" if self._segment not in ("transition", "waiting for a label") \
             else "bold yellow"
-        self.query_one("#segment", Static).update(Text.assemble(
+        _update(self.query_one("#segment", Static), Text.assemble(
             ("now: ", "dim"), (self._segment, style),
             (f"   t={snap.now:6.1f}s  {snap.frames_seen} frames", "dim"),
         ))
@@ -317,6 +332,7 @@ class RecognizeScreen(SimulatorKeysMixin, Screen):
     """Recognition: a panel per tracked user, the teller's announcements, the body."""
 
     TITLE = "poseapp recognize"
+    AUTO_FOCUS = ""
     BINDINGS = [*SIMULATOR_BINDINGS]
 
     def __init__(self, driver: RecognizeDriver, control: SimulatorControl | None = None,
@@ -337,13 +353,13 @@ class RecognizeScreen(SimulatorKeysMixin, Screen):
             yield from _body_views(self.control)
             with Vertical(id="side"):
                 yield VerticalScroll(id="users")
-                yield RichLog(id="announcements", markup=False, wrap=True, max_lines=500)
+                yield _unfocusable(RichLog(id="announcements", markup=False, wrap=True,
+                                           max_lines=500))
         yield Footer()
 
     def on_mount(self) -> None:
         log = self.query_one("#announcements", RichLog)
         log.border_title = "announcements"
-        log.can_focus = False
         self.query_one("#users").border_title = "people"
         self._show_notice()
         self.driver.start()

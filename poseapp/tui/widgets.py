@@ -142,7 +142,7 @@ class BrailleCanvas:
 
 
 def draw_front(canvas: BrailleCanvas, frames: Iterable[Frame], floor_y: float,
-               half_width: float = 1.6, tall: float = 2.2) -> None:
+               half_width: float = 1.5, tall: float = 2.05) -> None:
     """Draw skeletons seen from the sensor (camera x/y) into ``canvas``.
 
     The window spans ``x`` in ``[-half_width, half_width]`` and ``y`` from ``floor_y`` up
@@ -169,23 +169,24 @@ def draw_front(canvas: BrailleCanvas, frames: Iterable[Frame], floor_y: float,
 
 
 def draw_top(canvas: BrailleCanvas, frames: Iterable[Frame],
-             area: tuple[tuple[float, float], tuple[float, float]],
-             half_width: float = 1.8, depth: float = 4.6) -> None:
+             area: tuple[tuple[float, float], tuple[float, float]]) -> None:
     """Draw the user area and where each user stands, seen from above (x right, z up).
 
-    The sensor sits at the bottom centre; a short tick shows where each body faces.
+    The sensor is below the bottom edge (the ▲ mark); a short tick shows where each body faces.
     """
-    scale = min(canvas.width / (2 * half_width), (canvas.height - 4) / depth)
+    (x0, x1), (z0, z1) = area
+    near, far = z0 - 0.5, z1 + 0.3
+    half_width = max(abs(x0), abs(x1)) + 0.6
+    scale = min(canvas.width / (2 * half_width), (canvas.height - 4) / (far - near))
     ox = canvas.width / 2
     oy = canvas.height - 4
 
     def to_dots(x: float, z: float) -> tuple[int, int]:
-        return int(round(ox + x * scale)), int(round(oy - z * scale))
+        return int(round(ox + x * scale)), int(round(oy - (z - near) * scale))
 
-    (x0, x1), (z0, z1) = area
     canvas.rect(*to_dots(x0, z1), *to_dots(x1, z0), AREA_STYLE)
-    sx, _ = to_dots(0.0, 0.0)
-    canvas.text(sx // 2, canvas.rows - 1, "▲", "bold")
+    sx, _ = to_dots(0.0, near)
+    canvas.text(sx // 2 - 3, canvas.rows - 1, "sensor▲", "dim")
     for frame in frames:
         if not frame.tracked:
             continue
@@ -199,9 +200,13 @@ def draw_top(canvas: BrailleCanvas, frames: Iterable[Frame],
         facing = np.array([across[2], -across[0]])  # (x, z): the person's front
         norm = float(np.hypot(*facing))
         if norm > 1e-6:
-            fx, fz = facing / norm * 0.45
+            fx, fz = facing / norm * 0.4
             canvas.line(cx, cy, *to_dots(torso[0] + fx, torso[2] + fz), style)
         canvas.text(cx // 2 + 1, max(cy // 4 - 1, 0), str(frame.user), style)
+
+
+def _same_frames(shown: Mapping[int, Frame], new: Mapping[int, Frame]) -> bool:
+    return shown.keys() == new.keys() and all(shown[u] is new[u] for u in new)
 
 
 class SkeletonView(Widget):
@@ -215,6 +220,9 @@ class SkeletonView(Widget):
         self._floor: float | None = None
 
     def show(self, frames: Mapping[int, Frame]) -> None:
+        """Draw these frames (one per user); nothing happens if they are the ones shown."""
+        if _same_frames(self._frames, frames):
+            return
         self._frames = dict(frames)
         feet = [f.pos[list(_FEET), 1].min() for f in self._frames.values() if f.tracked]
         if feet:
@@ -244,6 +252,8 @@ class TopView(Widget):
         self._area = user_area()
 
     def show(self, frames: Mapping[int, Frame]) -> None:
+        if _same_frames(self._frames, frames):
+            return
         self._frames = dict(frames)
         self.refresh()
 

@@ -1,0 +1,314 @@
+"""The Textual front end, driven through App.run_test() and Pilot with the real parts:
+the simulator, the Spanish grammar and labeler, the teaching session, PoseModel, the tracker.
+
+Time is a manual session clock: ``driver.advance(seconds)`` steps the frame source and runs
+the session thread, so a 15-second teaching session takes well under a second of frames.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+from rich.text import Text
+
+from poseapp.skeleton import JOINT_INDEX
+from poseapp.tui.widgets import BrailleCanvas, draw_front, draw_top
+
+SIZE = (120, 40)
+
+
+@pytest.fixture(scope="module")
+def grammar():
+    from poseapp.speech.grammar import Grammar
+
+    return Grammar.load("es")
+
+
+@pytest.fixture(scope="module")
+def model():
+    """A small real model trained on simulated frames of one person (three poses)."""
+    from poseapp.learning.model import PoseModel
+    from poseapp.sim.simulator import Person, simulate_batch
+
+    labels = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "SIT_LOOKING_RIGHT"]
+    batch = simulate_batch([Person(1.72, seed=1)], labels, seconds_per_pose=4, seed=1)
+    return PoseModel(feature_set="body", ccp_alpha=0.0).fit(batch)
+
+
+def simulator(seed: int = 1, height: float = 1.70):
+    from poseapp.sim.simulator import BodySimulator, Person
+
+    return BodySimulator(Person(height, seed=seed), seed=seed)
+
+
+async def type_phrase(pilot, text: str) -> None:
+    """As a person would: Enter focuses the phrase box, type, Enter sends, Escape back.
+
+    The words are inserted at the cursor in one go (pressing each key is slow in Pilot).
+    """
+    from textual.widgets import Input
+
+    await pilot.press("enter")
+    box = pilot.app.screen.query_one("#say", Input)
+    assert box.has_focus
+    box.insert_text_at_cursor(text)
+    await pilot.press("enter")
+    assert box.value == ""
+    await pilot.press("escape")
+
+
+async def wait_for(pilot, condition, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError("the screen did not get there in time")
+        await pilot.pause(0.05)
+
+
+def events(folder) -> list[dict]:
+    with open(folder / "events.jsonl", encoding="utf-8") as file:
+        return [json.loads(line) for line in file]
+
+
+# -- teaching ---------------------------------------------------------------------------------
+
+
+async def test_teach_typed_phrases_train_a_model_and_show_the_tree(tmp_path, grammar):
+    from poseapp.tui.app import teach_app, teach_driver
+    from poseapp.tui.screens import ResultScreen
+
+    out = tmp_path / "session"
+    driver = teach_driver(out, grammar, simulator(), manual_clock=True)
+    app = teach_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert "type what you would say" in str(app.screen.query_one("#notice").render())
+        await pilot.press("j")  # the simulated body turns to its left
+        driver.advance(1.5)
+        await type_phrase(pilot, "de pie girado a la izquierda")
+        driver.advance(8.0)  # frames are committed to the dataset a few seconds late
+        await pilot.pause()
+        assert "STAND_TURNED_LEFT" in str(app.screen.query_one("#segment").render())
+        table = app.screen.query_one("#counts")
+        assert int(table.get_cell("STAND_TURNED_LEFT", "frames")) > 30
+        heard = "\n".join(str(line.text) for line in app.screen.query_one("#heard").lines)
+        assert "de pie girado a la izquierda" in heard
+
+        await type_phrase(pilot, "cambio")
+        await pilot.press("l")  # now to its right
+        driver.advance(2.0)
+        await type_phrase(pilot, "girado a la derecha")  # the position is kept: STAND
+        driver.advance(6.0)
+        await type_phrase(pilot, "para")
+        driver.advance(1.5)
+        await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
+        tree = str(app.screen.query_one("#tree").render())
+        summary = str(app.screen.query_one("#summary").render())
+
+    assert (out / "model.json").exists()
+    assert app.teach_result.model_path == out / "model.json"
+    assert set(app.teach_result.counts) == {"STAND_TURNED_LEFT", "STAND_TURNED_RIGHT"}
+    assert "decision tree" in tree and "STAND_TURNED_RIGHT" in tree
+    assert "model saved" in summary
+    commands = [e for e in events(out) if e["event"] == "command"]
+    assert [c["kind"] for c in commands] == ["LABEL", "CHANGE", "LABEL", "STOP"]
+    assert commands[2]["label"] == "STAND_TURNED_RIGHT" and commands[2]["position_inferred"]
+
+
+async def test_rejected_phrase_is_shown_with_its_reason(tmp_path, grammar):
+    from poseapp.tui.app import teach_app, teach_driver
+
+    driver = teach_driver(tmp_path / "s", grammar, simulator(), manual_clock=True)
+    app = teach_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await type_phrase(pilot, "girado a la izquierda")  # no position known yet
+        driver.advance(4.0)  # past the labeler's joining window
+        await pilot.pause()
+        heard = "\n".join(str(line.text) for line in app.screen.query_one("#heard").lines)
+        assert "rejected" in heard
+        assert "waiting for a label" in str(app.screen.query_one("#segment").render())
+
+
+async def test_keys_steer_the_simulated_body(tmp_path, grammar):
+    from poseapp.tui.app import teach_app, teach_driver
+
+    sim = simulator()
+    driver = teach_driver(tmp_path / "s", grammar, sim, manual_clock=True)
+    app = teach_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        driver.advance(0.5)
+        assert driver.latest[1].label == "STAND_TURNED_FORWARD"
+        before = driver.latest[1].pos[JOINT_INDEX["head"], 1]
+        await pilot.press("s", "3", "l")
+        assert sim.pose == "SIT_POINTING_RIGHT"
+        driver.advance(3.5)
+        assert driver.latest[1].label == "SIT_POINTING_RIGHT"
+        assert driver.latest[1].pos[JOINT_INDEX["head"], 1] < before - 0.2  # sitting is lower
+        await pilot.press("2", "j")
+        assert sim.pose == "SIT_LOOKING_LEFT"
+        x0, z0 = sim.position
+        await pilot.press("right", "right", "up")
+        x1, z1 = sim.position
+        assert x1 > x0 and z1 > z0
+        driver.advance(4.0)
+        torso = driver.latest[1].pos[JOINT_INDEX["torso"]]
+        assert torso[0] > x0 + 0.3
+        await pilot.pause()
+        assert "SIT_LOOKING_LEFT" in str(app.screen.query_one("#body-pose").render())
+
+
+async def test_speech_that_cannot_start_falls_back_to_typing(tmp_path, grammar):
+    from poseapp.speech.models import resolve_model
+    from poseapp.tui.app import teach_app, teach_driver
+
+    def no_model():
+        return resolve_model(tmp_path / "no-such-model", language="es")
+
+    driver = teach_driver(tmp_path / "s", grammar, simulator(), speech=no_model,
+                          manual_clock=True)
+    app = teach_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        driver.advance(0.2)
+        await pilot.pause()
+        notice = str(app.screen.query_one("#notice").render())
+        assert "speech recognition unavailable" in notice
+        await type_phrase(pilot, "de pie mirando al frente")
+        driver.advance(2.0)
+        assert driver.snapshot.frames_seen > 0
+        assert any(e["event"] == "utterance" for e in events(tmp_path / "s"))
+
+
+async def test_teach_app_draws_its_first_frame_quickly(tmp_path, grammar):
+    """Generous bound for a loaded CI machine; the measured number is in the benchmark."""
+    from poseapp.tui.app import teach_app, teach_driver
+    from poseapp.tui.widgets import SkeletonView
+
+    started = time.perf_counter()
+    driver = teach_driver(tmp_path / "s", grammar, simulator())  # real clock
+    app = teach_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        await wait_for(pilot, lambda: bool(driver.latest), timeout=10.0)
+        await pilot.pause()
+        elapsed = time.perf_counter() - started
+        view = app.screen.query_one("#front", SkeletonView)
+        assert any("\u2800" < ch <= "\u28ff" for ch in str(view.render()))
+    assert elapsed < 5.0
+
+
+# -- recognition ------------------------------------------------------------------------------
+
+
+async def test_recognize_shows_each_users_pose_and_the_announcements(model):
+    from poseapp.tui.app import recognize_app, recognize_driver
+    from poseapp.tui.widgets import UserPanel
+
+    sim = simulator(seed=5, height=1.64)  # someone the model never saw
+    driver = recognize_driver(model, sim, manual_clock=True)
+    app = recognize_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert "text only" in str(app.screen.query_one("#notice").render())
+        driver.advance(2.0)
+        await pilot.pause()
+        panels = list(app.screen.query(UserPanel))
+        assert [p.user for p in panels] == [1]
+        assert panels[0].label == "STAND_TURNED_FORWARD"
+        await pilot.press("j")  # turn left
+        driver.advance(3.0)
+        await pilot.pause()
+        assert panels[0].label == "STAND_TURNED_LEFT"
+        assert "Estás de pie y girado a la izquierda" in str(panels[0].render())
+        log = "\n".join(str(line.text) for line in app.screen.query_one("#announcements").lines)
+        assert "girado al frente" in log and "girado a la izquierda" in log
+
+
+async def test_recognize_panels_follow_people_entering_and_leaving(model):
+    from poseapp.sim.simulator import BodySimulator, Person
+    from poseapp.tui.app import recognize_app, recognize_driver
+    from poseapp.tui.widgets import UserPanel
+
+    one = BodySimulator(Person(1.7, seed=2), seed=2, user=1, position=(-0.5, 2.4))
+    two = BodySimulator(Person(1.8, seed=3), seed=3, user=2, position=(0.5, 3.0))
+    frames = [f for f in _interleave(one, two, 90) if f.user == 1 or f.t < 1.5]
+    driver = recognize_driver(model, frames, manual_clock=True)
+    app = recognize_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        driver.advance(1.2)
+        await pilot.pause()
+        assert sorted(p.user for p in app.screen.query(UserPanel)) == [1, 2]
+        driver.advance(1.5)  # user 2 left at 1.5 s
+        await pilot.pause()
+        await pilot.pause()
+        assert sorted(p.user for p in app.screen.query(UserPanel)) == [1]
+
+
+def _interleave(a, b, n):
+    for _ in range(n):
+        yield a.step()
+        yield b.step()
+
+
+# -- the demo ---------------------------------------------------------------------------------
+
+
+async def test_demo_runs_teach_tree_recognize_and_scores(tmp_path):
+    from poseapp.tui.app import demo_app
+    from poseapp.tui.screens import DemoEndScreen, RecognizeScreen, ResultScreen
+
+    app = demo_app(tmp_path / "demo", voice="none", prefer_audio=False, tree_seconds=0,
+                   manual_clock=True)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        teach = app.drivers[0]
+        teach.advance(50.0)
+        await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
+        assert "decision tree" in str(app.screen.query_one("#tree").render())
+        await pilot.press("enter")
+        await wait_for(pilot, lambda: isinstance(app.screen, RecognizeScreen))
+        recognize = app.drivers[1]
+        recognize.advance(41.0)
+        await wait_for(pilot, lambda: isinstance(app.screen, DemoEndScreen))
+        lines = str(app.screen.query_one("#demo-lines").render())
+    assert "announcements" in lines and "frame by frame" in lines
+    assert len(app.teach_result.counts) == 6
+    assert any(e.get("sentence") for e in app.recognize_events)
+
+
+# -- drawing ----------------------------------------------------------------------------------
+
+
+def test_front_view_draws_the_person_where_they_stand():
+    sim = simulator()
+    sim.set_target_position(0.9, 2.6)
+    for _ in range(150):
+        frame = sim.step()
+    canvas = BrailleCanvas(60, 20)
+    draw_front(canvas, [frame], floor_y=float(frame.pos[:, 1].min()) - 0.05)
+    rows = str(canvas.render()).split("\n")
+    assert len(rows) == 20 and all(len(r) == 60 for r in rows)
+    columns = [i for row in rows for i, ch in enumerate(row) if "\u2800" < ch <= "\u28ff"]
+    assert np.mean(columns) > 35  # x > 0 is to the right of the view
+    head_row = min(i for i, row in enumerate(rows) if any("\u2800" < ch for ch in row))
+    foot_row = max(i for i, row in enumerate(rows) if any("\u2800" < ch for ch in row))
+    assert foot_row - head_row >= 12  # a 1.7 m person fills most of the 2 m high view
+
+
+def test_top_view_marks_the_area_and_the_user():
+    sim = simulator()
+    sim.set_target_position(-0.8, 1.6)
+    for _ in range(200):
+        frame = sim.step()
+    canvas = BrailleCanvas(40, 12)
+    draw_top(canvas, [frame], ((-0.9, 0.9), (1.4, 3.8)))
+    text = canvas.render()
+    assert isinstance(text, Text)
+    rows = str(text).split("\n")
+    marker = next((i, row.index("1")) for i, row in enumerate(rows) if "1" in row)
+    assert marker[1] < 20 and marker[0] > 5  # left half, near the sensor (bottom)
+    assert "sensor" in rows[-1]
