@@ -53,3 +53,11 @@ def sox() -> str:
 @pytest.fixture(scope="session")
 def korean_model() -> str:
     return korean_model_path()
+
+
+@pytest.fixture(scope="session")
+def korean_speech_model(korean_model: str):
+    """The Korean Vosk model loaded once for the whole test session (250 MB, ~1-3 s)."""
+    from poseapp.speech.asr import SpeechModel
+
+    return SpeechModel.load(korean_model)

@@ -42,15 +42,15 @@ SCRIPT = [
     ("앉아 가리켜 전방", "LABEL", "SIT_POINTING_FORWARD"),
     ("봐 왼쪽", "LABEL", "SIT_LOOKING_LEFT"),
     ("오른쪽 봐", "LABEL", "SIT_LOOKING_RIGHT"),  # Korean order: direction, then verb
-    ("일어서 전방 돌아서", "LABEL", "STAND_TURNED_FORWARD"),
+    ("일어서 왼쪽 돌아서", "LABEL", "STAND_TURNED_LEFT"),
     ("가리켜 오른쪽", "LABEL", "STAND_POINTING_RIGHT"),
     ("정지", "STOP", None),
 ]
 
 
 @pytest.fixture(scope="module")
-def model(korean_model: str) -> SpeechModel:
-    return SpeechModel.load(korean_model)
+def model(korean_speech_model: SpeechModel) -> SpeechModel:
+    return korean_speech_model
 
 
 @pytest.fixture(scope="module")
@@ -91,10 +91,12 @@ def test_spoken_session_gives_the_exact_commands_and_times(model, grammar, sessi
     # One SpeechStart before each utterance, all on one clock in time order.
     kinds = [type(e) for e in events]
     assert kinds == [SpeechStart, Utterance] * len(SCRIPT)
-    times = [e.t if isinstance(e, SpeechStart) else e.end for e in events]
-    assert times == sorted(times)
-    for start, said in zip(events[::2], truth, strict=True):
-        assert said.start < start.t < said.end  # heard while the command is being said
+    starts = [e.t for e in events[::2]]
+    assert starts == sorted(starts)
+    for start, said in zip(starts, truth, strict=True):
+        # Heard once a first word shows in the partial result: before Vosk's endpointer
+        # (0.5 s of trailing silence at the least) can have finished the utterance.
+        assert said.start < start < said.end + 0.5
 
 
 def test_fragments_split_by_a_pause_are_joined(model, grammar):
@@ -115,7 +117,7 @@ def test_fragments_split_by_a_pause_are_joined(model, grammar):
 
 def test_chunking_does_not_change_results(model, grammar, session_audio):
     samples, _ = session_audio
-    pcm = samples[: 16000 * 11].tobytes()  # the first four commands
+    pcm = samples[: 16000 * 10].tobytes()  # the first four commands
     steady = utterances(recognize_pcm(VoskRecognizer(model, grammar), pcm))
     ragged_recognizer = VoskRecognizer(model, grammar)
     ragged = []

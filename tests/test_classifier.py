@@ -275,11 +275,11 @@ def test_check_stream_refuses_missing_orientations(model, orientation_model, pos
         check_stream(orientation_model, identity_frame())
     with pytest.raises(IncompatibleStream, match="orientations"):
         check_stream(orientation_model, FrameBatch.from_frames([identity_frame()] * 3))
-    check_stream(orientation_model, BodySimulator(PEOPLE[0], 0, RATE).step())
+    assert check_stream(orientation_model, BodySimulator(PEOPLE[0], 0, RATE).step()) is True
     lost = identity_frame()
     lost.conf[:] = 0.0
-    check_stream(orientation_model, lost)  # a lost frame is not judged
-    check_stream(orientation_model, FrameBatch.from_frames([lost]))
+    assert check_stream(orientation_model, lost) is False  # a lost frame is not judged
+    assert check_stream(orientation_model, FrameBatch.from_frames([lost])) is False
     check_stream(model, identity_frame())  # a position-only model does not need them
     # the body model is refused only if its tree really splits on orientation features
     used = used_feature_names(pose_model)

@@ -123,7 +123,7 @@ def test_names_and_sizes():
     assert len(feature_names("orientation")) == 75
     body = feature_names("body")
     for name in ("torso_yaw", "head_yaw_rel_torso", "raised_hand_height_rel_shoulder",
-                 "right_knee_orient_z", "left_knee_angle", "raised_forearm_dir_forward",
+                 "left_knee_angle", "raised_forearm_dir_forward",
                  "raised_arm_yaw_rel_torso"):
         assert name in body
     assert len(set(body)) == len(body)
@@ -174,9 +174,8 @@ def test_body_features_mean_what_their_names_say():
     assert np.median(by["SIT_POINTING_RIGHT"][:, col["raised_arm_yaw_rel_torso"]]) < -45
     assert np.median(by["SIT_POINTING_RIGHT"][:, col["raised_hand_height_rel_shoulder"]]) > -0.2
     assert np.median(by["STAND_TURNED_FORWARD"][:, col["raised_hand_height_rel_shoulder"]]) < -0.5
-    # sign-free orientation
-    w_cols = [i for n, i in col.items() if n.endswith("_orient_w")]
-    assert (x[:, w_cols] >= 0).all()
+    assert np.median(by["SIT_POINTING_RIGHT"][:, col["hip_height_above_feet"]]) < 1.2
+    assert np.median(by["STAND_TURNED_FORWARD"][:, col["hip_height_above_feet"]]) > 1.5
 
 
 def test_body_is_invariant_to_place_size_and_quaternion_sign():
@@ -215,8 +214,8 @@ def test_lost_joints_and_identity_quaternions_do_not_break_it():
     col = feature_names("body").index("lower_hand_height_rel_shoulder")
     assert np.isfinite(x[8:, col]).all()
     # with the left hand lost, the right arm is the raised one and the lower arm is missing
-    assert np.isnan(x[:5, feature_names("body").index("lower_hand_rel_up")]).all()
-    assert np.isfinite(x[8]).sum() > 100
+    assert np.isnan(x[:5, feature_names("body").index("lower_arm_dir_up")]).all()
+    assert np.isfinite(x[8]).all() and np.isnan(x[5:8]).all()
     assert np.isfinite(compute_features("all", batch)).all()
 
 

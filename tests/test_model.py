@@ -191,3 +191,26 @@ def test_describe_reads_like_j48_and_dot_is_valid(trained):
     assert "STAND_TURNED_RIGHT (400.0)" in text
     dot = trained.to_dot()
     assert dot.startswith("digraph") and dot.count("->") == 4
+
+
+def test_real_kinect_recordings_sit_against_stand():
+    """Real CAD-60 data: trained on four recordings, the other two are recognised."""
+    from pathlib import Path
+
+    from conftest import require
+
+    from poseapp.formats.cad60 import read_cad60
+    from poseapp.skeleton import FrameBatch
+
+    root = Path("/work/shared/data/cad60-subject1")
+    require(root.is_dir(), f"{root} (CAD-60 subject 1) is not available")
+    stand, sit = ("0512172825", "0512171649", "0512175502"), ("0512174513", "0512174643",
+                                                              "0512170134")
+    data = {r: read_cad60(root / f"{r}.txt", label="STAND" if r in stand else "SIT")
+            for r in stand + sit}
+    held_out = ("0512172825", "0512174643")  # still; relaxing on couch (lying back)
+    train = FrameBatch.concat([b for r, b in data.items() if r not in held_out])
+    test = FrameBatch.concat([data[r] for r in held_out])
+    test = test.select(test.tracked)
+    model = PoseModel().fit(train)
+    assert (model.predict(test) == test.labels).mean() > 0.95

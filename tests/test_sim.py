@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -329,3 +331,28 @@ def test_simulate_frames_people_in_sequence_and_together() -> None:
     assert x1 < x2  # in their own lanes
     with pytest.raises(ValueError, match="unknown pose"):
         simulate_batch(1, ["SIT"], 1.0)
+
+
+CAD60_STILL = Path("/work/shared/data/cad60-subject1/0512172825.txt")
+
+
+@pytest.mark.skipif(not CAD60_STILL.is_file(), reason=f"CAD-60 recording not present at {CAD60_STILL}")
+def test_orientation_convention_matches_real_nite_recordings() -> None:
+    """Real Kinect/NITE frames (imported with the default mirror-x) follow the same bone axes
+    as the simulator, and a still standing person has the same torso/hip orientations."""
+    from poseapp.formats.cad60 import read_cad60
+
+    real = read_cad60(CAD60_STILL)
+    simulated = hold("STAND_TURNED_FORWARD", Person(1.75, seed=2), seconds=10.0,
+                     position=(0.0, 2.4), sign_flip_rate=0.0)
+    for batch in (real, simulated):
+        R = quat_to_matrix(batch.orient)
+        for joint, child, axis in BONE_AXES:
+            bone = batch.pos[:, child] - batch.pos[:, joint]
+            bone /= np.linalg.norm(bone, axis=1, keepdims=True)
+            assert np.einsum("ni,ni->n", R[:, joint] @ np.array(axis), bone).mean() > 0.95
+    for joint in ("torso", "left_hip", "right_hip", "left_shoulder"):
+        q_real = real.orient[:, J[joint]].mean(axis=0)
+        q_sim = simulated.orient[:, J[joint]].mean(axis=0)
+        cos_half = abs(q_real @ q_sim) / np.linalg.norm(q_real) / np.linalg.norm(q_sim)
+        assert np.degrees(2 * np.arccos(min(1.0, cos_half))) < 30, joint

@@ -162,6 +162,25 @@ def test_returning_to_the_pose_being_said_cancels_the_pending_change(espeak, tmp
     assert [t for t, *_ in teller.dropped] == [0.5]
 
 
+def test_keep_all_renders_every_change_in_order(espeak, tmp_path):
+    """For runs faster than real time: nothing dropped, still no repeats."""
+    backend = GatedWavBackend(tmp_path)
+    teller = Teller(backend, language="es", keep_all=True)
+    teller.announce(ev(0.0, 1, "STAND_TURNED_LEFT"))
+    assert backend.started.wait(5)
+    teller.announce(ev(0.5, 1, "SIT_TURNED_LEFT"))
+    assert teller.announce(ev(0.6, 1, "SIT_TURNED_LEFT")) is None  # a repeat
+    teller.announce(ev(0.7, 2, "STAND_LOOKING_RIGHT"))
+    teller.announce(ev(0.9, 1, "STAND_TURNED_LEFT"))
+    assert teller.announce(ev(1.0, 2, None)) is None
+    teller.announce(ev(1.1, 2, "STAND_LOOKING_RIGHT"))  # came back: said again
+    backend.gate.set()
+    teller.close()
+    assert [(t, u) for t, u, _, _ in teller.spoken] == [(0.0, 1), (0.5, 1), (0.7, 2), (0.9, 1),
+                                                        (1.1, 2)]
+    assert not teller.dropped and len(list(tmp_path.glob("*.wav"))) == 5
+
+
 # --- real espeak-ng through pyttsx3 -------------------------------------------------------
 
 

@@ -68,6 +68,11 @@ async def wait_for(pilot, condition, timeout: float = 30.0) -> None:
         await pilot.pause(0.05)
 
 
+def log_text(log) -> str:
+    """A RichLog's text with its wrapped lines joined again."""
+    return " ".join(" ".join(str(line.text) for line in log.lines).split())
+
+
 def events(folder) -> list[dict]:
     with open(folder / "events.jsonl", encoding="utf-8") as file:
         return [json.loads(line) for line in file]
@@ -94,7 +99,7 @@ async def test_teach_typed_phrases_train_a_model_and_show_the_tree(tmp_path, gra
         assert "STAND_TURNED_LEFT" in str(app.screen.query_one("#segment").render())
         table = app.screen.query_one("#counts")
         assert int(table.get_cell("STAND_TURNED_LEFT", "frames")) > 30
-        heard = "\n".join(str(line.text) for line in app.screen.query_one("#heard").lines)
+        heard = log_text(app.screen.query_one("#heard"))
         assert "de pie girado a la izquierda" in heard
 
         await type_phrase(pilot, "cambio")
@@ -128,7 +133,7 @@ async def test_rejected_phrase_is_shown_with_its_reason(tmp_path, grammar):
         await type_phrase(pilot, "girado a la izquierda")  # no position known yet
         driver.advance(4.0)  # past the labeler's joining window
         await pilot.pause()
-        heard = "\n".join(str(line.text) for line in app.screen.query_one("#heard").lines)
+        heard = log_text(app.screen.query_one("#heard"))
         assert "rejected" in heard
         assert "waiting for a label" in str(app.screen.query_one("#segment").render())
 
@@ -223,7 +228,7 @@ async def test_recognize_shows_each_users_pose_and_the_announcements(model):
         await pilot.pause()
         assert panels[0].label == "STAND_TURNED_LEFT"
         assert "Estás de pie y girado a la izquierda" in str(panels[0].render())
-        log = "\n".join(str(line.text) for line in app.screen.query_one("#announcements").lines)
+        log = log_text(app.screen.query_one("#announcements"))
         assert "girado al frente" in log and "girado a la izquierda" in log
 
 
@@ -294,8 +299,8 @@ def test_front_view_draws_the_person_where_they_stand():
     assert len(rows) == 20 and all(len(r) == 60 for r in rows)
     columns = [i for row in rows for i, ch in enumerate(row) if "\u2800" < ch <= "\u28ff"]
     assert np.mean(columns) > 35  # x > 0 is to the right of the view
-    head_row = min(i for i, row in enumerate(rows) if any("\u2800" < ch for ch in row))
-    foot_row = max(i for i, row in enumerate(rows) if any("\u2800" < ch for ch in row))
+    head_row = min(i for i, row in enumerate(rows) if any(ch > "\u2800" for ch in row))
+    foot_row = max(i for i, row in enumerate(rows) if any(ch > "\u2800" for ch in row))
     assert foot_row - head_row >= 12  # a 1.7 m person fills most of the 2 m high view
 
 
@@ -312,3 +317,37 @@ def test_top_view_marks_the_area_and_the_user():
     marker = next((i, row.index("1")) for i, row in enumerate(rows) if "1" in row)
     assert marker[1] < 20 and marker[0] > 5  # left half, near the sensor (bottom)
     assert "sensor" in rows[-1]
+
+
+# -- real speech ------------------------------------------------------------------------------
+
+
+async def test_teach_by_real_korean_speech_through_vosk(tmp_path, korean_model, espeak):
+    """espeak-ng Korean audio decoded by Vosk in the session thread (loaded off the UI)."""
+    from poseapp.session.runner import AudioFeed
+    from poseapp.speech.asr import VoskRecognizer
+    from poseapp.speech.grammar import Grammar
+    from poseapp.speech.synth import render_timeline
+    from poseapp.tui.app import teach_app, teach_driver
+    from poseapp.tui.screens import ResultScreen
+
+    ko = Grammar.load("ko")
+    samples, _ = render_timeline([(1.5, "일어서 돌아서 왼쪽"), (9.0, "변경"), (11.0, "돌아서 오른쪽"),
+                                  (19.0, "정지")], "ko")
+
+    def speech():
+        return AudioFeed(VoskRecognizer(korean_model, ko), samples)
+
+    out = tmp_path / "ko"
+    driver = teach_driver(out, ko, simulator(), speech=speech, manual_clock=True)
+    app = teach_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("j")
+        driver.advance(9.5)
+        await pilot.press("l")
+        driver.advance(11.0)
+        await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen), timeout=60)
+    kinds = [(e["kind"], e["label"]) for e in events(out) if e["event"] == "command"]
+    assert kinds == [("LABEL", "STAND_TURNED_LEFT"), ("CHANGE", None),
+                     ("LABEL", "STAND_TURNED_RIGHT"), ("STOP", None)]
+    assert (out / "model.json").exists()

@@ -6,6 +6,7 @@ Imported only when one of those commands runs, so it may import the heavy module
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -147,8 +148,14 @@ def recognize_headless(args: argparse.Namespace) -> int:
 
     model = load_model(args.model)
     frames, reader, _ = frames_from_args(args)
-    backend = make_backend(no_voice=args.no_voice, voice_out=args.voice_out, language=model.language)
-    teller = Teller(backend, language=model.language)
+    teller = None
+    if not args.no_voice:  # --no-voice: the JSON lines carry the sentences
+        backend = make_backend(voice_out=args.voice_out, language=model.language)
+        # faster than real time, a busy speaker would drop announcements: keep them all
+        teller = Teller(
+            backend, language=model.language, keep_all=not args.realtime,
+            fallback_stream=open(os.devnull, "w"),  # noqa: SIM115 - the JSON lines show the text
+        )
     emit = json_printer()
     session = RecognizeSession(model, teller=teller, emit=emit)
 
@@ -158,19 +165,21 @@ def recognize_headless(args: argparse.Namespace) -> int:
     try:
         run_recognize(session, watch_skipped(frames, reader, warn), args.realtime)
     except IncompatibleStream as exc:
-        teller.close()
+        if teller is not None:
+            teller.close()
         raise CliError(f"these frames cannot be used with this model: {exc}") from None
     summary: dict[str, Any] = {
         "event": "summary",
         "frames": session.frames_seen,
         "pose_events": sum(1 for e in session.events if e["event"] == "pose"),
-        "spoken": [s.text for s in teller.spoken],
     }
-    wavs = [str(s.path) for s in teller.spoken if s.path is not None]
-    if wavs:
-        summary["wavs"] = wavs
-    if teller.notice:
-        summary["notice"] = teller.notice
+    if teller is not None:
+        summary["spoken"] = [s.text for s in teller.spoken]
+        wavs = [str(s.path) for s in teller.spoken if s.path is not None]
+        if wavs:
+            summary["wavs"] = wavs
+        if teller.notice:
+            summary["notice"] = teller.notice
     emit(summary)
     return 0
 

@@ -29,6 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     fetch.add_argument(
         "--zip", metavar="FILE", help="install from a zip downloaded elsewhere (no network)"
     )
+    fetch.add_argument("--url", help="download the zip from this address instead (a mirror)")
     fetch.add_argument(
         "--timeout", type=float, default=15.0, help="network timeout in seconds (default 15)"
     )
@@ -64,7 +65,9 @@ def download_model(args: argparse.Namespace) -> int:
     from poseapp.speech import models
 
     try:
-        path = models.download(args.language, args.dir, timeout=args.timeout, zip_file=args.zip)
+        path = models.download(
+            args.language, args.dir, timeout=args.timeout, url=args.url, zip_file=args.zip
+        )
     except models.ModelDownloadError as exc:
         raise CliError(str(exc)) from None
     print(f"model ready: {path}")

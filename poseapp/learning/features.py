@@ -27,15 +27,20 @@ The sight frame and "turned"
 
 Arms by role
     The arm whose hand is higher in a frame is the ``raised`` arm (the pointing one), the
-    other the ``lower`` arm: ``raised_hand_rel_forward``, ``raised_arm_dir_right``,
+    other the ``lower`` arm: ``raised_hand_height_rel_shoulder``, ``raised_arm_dir_right``,
     ``raised_arm_yaw_rel_torso``... So a trainer pointing with the right hand teaches a tree
     that also reads left-handed people, and pointing across the body. Legs keep their sides.
 
-Orientations in ``body`` are sign-free (q and -q are one rotation: flipped so that w >= 0):
-the torso's quaternion re-expressed in the sight frame, and those of the head, neck, hips
-and knees relative to the torso. Hands and feet carry no orientation in OpenNI (identity
-quaternions) and the arm joints' frames differ between the left and right arm, so they are
-left out (the arm directions carry that information).
+What ``body`` holds (measured, see bench/thesis_experiment.py): 15 named angles and ratios
+(yaws, pitch, hip and knee angles, hand heights, the raised arm's yaw, elevation and reach,
+hip height, and the torso's height in metres above or below the sensor, which a robot
+carries at a fixed height: with the feet out of view it still tells sitting from standing) and
+the unit directions of 10 limbs in the body frame. Orientations enter through
+the torso's and head's yaws (from the quaternions, so q and -q give the same value). We also
+tried torso-relative joint positions, sign-free joint quaternions and confidences: with one
+trainer and other people testing they lowered the 18-pose accuracy from 85-87 % to 70-77 %
+(the tree latches on to the trainer's personal details, e.g. which limb the sensor sees
+worse when turned), so they are left out; lost joints still give NaN.
 """
 
 from __future__ import annotations
@@ -86,18 +91,10 @@ LIMBS: tuple[tuple[str, str, str], ...] = (
 _LIMB_START = np.array([_V[s] for _, s, _ in LIMBS])
 _LIMB_END = np.array([_V[e] for _, _, e in LIMBS])
 
-#: Joints whose orientation is a feature: OpenNI gives none for hands and feet, and the arm
-#: joints' frames differ between the left and the right arm (their directions are features).
-ORIENTED_JOINTS: tuple[str, ...] = ("head", "neck", "torso", "left_hip", "left_knee",
-                                    "right_hip", "right_knee")
-_ORIENTED = np.array([_J[j] for j in ORIENTED_JOINTS])
-_ORIENTED_TORSO = ORIENTED_JOINTS.index("torso")
-_ORIENTED_HEAD = ORIENTED_JOINTS.index("head")
 _LIMB_NAMES = [limb for limb, _, _ in LIMBS]
 _THIGHS = [_LIMB_NAMES.index("left_thigh"), _LIMB_NAMES.index("right_thigh")]
 _SHINS = [_LIMB_NAMES.index("left_shin"), _LIMB_NAMES.index("right_shin")]
 _RAISED_ARM = _LIMB_NAMES.index("raised_arm")
-_REL_JOINTS = np.array([i for i in range(N_JOINTS) if i != TORSO])
 _AXES = ("right", "up", "forward")
 
 _SCALARS: tuple[str, ...] = (
@@ -116,6 +113,7 @@ _SCALARS: tuple[str, ...] = (
     "raised_arm_elevation",
     "raised_arm_reach",
     "hip_height_above_feet",
+    "torso_height",
 )
 
 
@@ -138,10 +136,7 @@ def _names_orientation() -> list[str]:
 
 def _names_body() -> list[str]:
     names = list(_SCALARS)
-    names += [f"{_VIRTUAL_NAMES[i]}_rel_{a}" for i in _REL_JOINTS for a in _AXES]
     names += [f"{limb}_dir_{a}" for limb, _, _ in LIMBS for a in _AXES]
-    names += [f"{j}_orient_{a}" for j in ORIENTED_JOINTS for a in "xyzw"]
-    names += [f"{j}_conf" for j in JOINTS]
     return names
 
 
@@ -247,12 +242,6 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         pv[:, _RIGHT_ARM] = np.where(swap, p[:, _LEFT_ARM], p[:, _RIGHT_ARM])
         p = pv
 
-        rel = p[:, _REL_JOINTS] - torso[:, None]
-        inv = 1.0 / scale[:, None]
-        rel_right = (rel[..., 0] * rx[:, None] + rel[..., 2] * rz[:, None]) * inv
-        rel_up = rel[..., 1] * inv
-        rel_fwd = (rel[..., 2] * rx[:, None] - rel[..., 0] * rz[:, None]) * inv
-
         limb = _unit(p[:, _LIMB_END] - p[:, _LIMB_START])
         limb_right = limb[..., 0] * rx[:, None] + limb[..., 2] * rz[:, None]
         limb_up = limb[..., 1]
@@ -264,29 +253,15 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         fzs = sin_phi * fx + cos_phi * fz
         torso_yaw = np.degrees(np.arctan2(fxs, -fzs))
 
-        # Orientations: the torso's in the sight frame (q_y(-phi) * q), every other joint's
-        # relative to the torso (conj(q_torso) * q); then sign-free (w >= 0).
-        q = orient[:, _ORIENTED]
-        q = np.where(lost[:, _ORIENTED, None], np.nan, q)
-        x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-        ax, ay, az, aw = (-x[:, _ORIENTED_TORSO:_ORIENTED_TORSO + 1],
-                          -y[:, _ORIENTED_TORSO:_ORIENTED_TORSO + 1],
-                          -z[:, _ORIENTED_TORSO:_ORIENTED_TORSO + 1],
-                          w[:, _ORIENTED_TORSO:_ORIENTED_TORSO + 1])
-        qs = np.empty(q.shape)
-        qs[..., 0] = aw * x + ax * w + ay * z - az * y
-        qs[..., 1] = aw * y - ax * z + ay * w + az * x
-        qs[..., 2] = aw * z + ax * y - ay * x + az * w
-        qs[..., 3] = aw * w - ax * x - ay * y - az * z
+        # Torso and head orientations in the sight frame: q_s = q_y(-phi) * q.
+        q = orient[:, [TORSO, _HEAD]]
+        q = np.where(lost[:, [TORSO, _HEAD], None], np.nan, q)
         c = np.cos(-phi / 2)[:, None]
         s = np.sin(-phi / 2)[:, None]
-        sight = np.empty((n, 2, 4))  # torso and head in the sight frame
-        th = q[:, [_ORIENTED_TORSO, _ORIENTED_HEAD]]
-        x, y, z, w = th[..., 0], th[..., 1], th[..., 2], th[..., 3]
+        x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+        sight = np.empty((n, 2, 4))
         sight[..., 0], sight[..., 1] = c * x + s * z, c * y + s * w
         sight[..., 2], sight[..., 3] = c * z - s * x, c * w - s * y
-        qs[:, _ORIENTED_TORSO] = sight[:, 0]
-        qs = np.where(qs[..., 3:4] < 0, -qs, qs)
 
         # Yaw of a joint's forward axis (-local z) in the sight frame.
         def q_yaw(qj: np.ndarray) -> np.ndarray:
@@ -320,19 +295,10 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         col = 0
         for v in (torso_yaw, torso_q_yaw, head_yaw, head_rel, pitch, hip_l, hip_r,
                   knee_l, knee_r, raised_hand, lower_hand, arm_yaw, arm_elevation, arm_reach,
-                  hip_height):
+                  hip_height, torso[:, 1]):
             out[:, col] = v
             col += 1
-        k = len(_REL_JOINTS)
-        block = out[:, col : col + 3 * k].reshape(n, k, 3)
-        block[..., 0], block[..., 1], block[..., 2] = rel_right, rel_up, rel_fwd
-        col += 3 * k
         k = len(LIMBS)
         block = out[:, col : col + 3 * k].reshape(n, k, 3)
         block[..., 0], block[..., 1], block[..., 2] = limb_right, limb_up, limb_fwd
-        col += 3 * k
-        k = len(_ORIENTED)
-        out[:, col : col + 4 * k] = qs.reshape(n, 4 * k)
-        col += 4 * k
-        out[:, col : col + N_JOINTS] = conf
     return out

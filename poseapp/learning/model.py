@@ -174,7 +174,6 @@ class PoseModel:
 
     def _fit_matrices(self, matrices: dict[str, np.ndarray], y: np.ndarray, groups: np.ndarray,
                       strategy: str) -> dict[str, Any]:
-        from sklearn.tree import DecisionTreeClassifier
 
         if len(y) < 2:
             raise ValueError("not enough labelled frames to train (need at least 2)")
@@ -192,9 +191,7 @@ class PoseModel:
             -preference.index(n)))
         chosen = candidates[best]
         x = matrices[best]
-        tree = DecisionTreeClassifier(criterion="entropy", min_samples_leaf=2,
-                                      ccp_alpha=chosen["alpha"], random_state=self.random_state)
-        tree.fit(x, y_idx)
+        tree = _widest_margin_tree(x, y_idx, chosen["alpha"], self.random_state)
         self.feature_set = best
         self.classes_ = classes.astype(object)
         self.tree_ = TreeArrays.from_sklearn(tree.tree_)
@@ -427,6 +424,60 @@ class PoseModel:
                 out.append(f'  n{node} -> n{tree.children_right[node]} [label="> {thr}"];')
         out.append("}")
         return "\n".join(out) + "\n"
+
+
+_TIE_BREAK_MAX_FRAMES = 20000
+_TIE_BREAK_TREES = 8
+
+
+def _widest_margin_tree(x: np.ndarray, y: np.ndarray, alpha: float, random_state: int) -> Any:
+    """Fit the tree; when several features split equally well, prefer wide-margin splits.
+
+    A teaching session often has many features that separate its poses perfectly (the
+    trainer's hand height, thigh direction, torso height ...); scikit-learn then takes the
+    first one in a random order. A split whose threshold lies in a wide empty gap between the
+    classes (relative to the feature's spread) is the one most likely to hold for other
+    people, so for sessions up to 20,000 frames we fit trees with 8 feature orders and keep
+    the one, among those fitting the training data as well as the best, whose splits leave
+    the widest normalised gaps (weighted by the frames at each split).
+    """
+    from sklearn.tree import DecisionTreeClassifier
+
+    def fit(state: int) -> Any:
+        return DecisionTreeClassifier(criterion="entropy", min_samples_leaf=2, ccp_alpha=alpha,
+                                      random_state=state).fit(x, y)
+
+    if len(y) > _TIE_BREAK_MAX_FRAMES:
+        return fit(random_state)
+    q75, q25 = np.nanpercentile(x, [75, 25], axis=0) if len(x) else (0, 0)
+    spread = np.where(q75 - q25 > 0, q75 - q25, 1.0)
+    best, best_key = None, None
+    for k in range(_TIE_BREAK_TREES):
+        tree = fit(random_state + k)
+        train_acc = float((tree.predict(x) == y).mean())
+        key = (round(train_acc, 3), _margin_score(tree, x, spread))
+        if best_key is None or key > best_key:
+            best, best_key = tree, key
+    return best
+
+
+def _margin_score(tree: Any, x: np.ndarray, spread: np.ndarray) -> float:
+    t = tree.tree_
+    paths = tree.decision_path(x).tocsc()
+    total = 0.0
+    n = len(x)
+    for node in range(t.node_count):
+        if t.children_left[node] < 0:
+            continue
+        rows = paths.indices[paths.indptr[node] : paths.indptr[node + 1]]
+        values = x[rows, t.feature[node]]
+        values = values[~np.isnan(values)]
+        left = values <= t.threshold[node]
+        if left.all() or not left.any():
+            continue
+        gap = (values[~left].min() - values[left].max()) / spread[t.feature[node]]
+        total += len(rows) / n * min(float(gap), 1.0)
+    return total
 
 
 def _fmt_threshold(value: float) -> str:

@@ -104,12 +104,14 @@ def _uses_orientation(model: Any) -> bool:
                for name in used_feature_names(model))
 
 
-def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> None:
+def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> bool:
     """Refuse, with the reason, a stream that cannot produce the model's features.
 
     ``first`` is the first tracked frame (or a batch of the first frames, or a frame-file
     header dict). Frames whose tracking is lost say nothing about the stream and are not
-    judged. Raises :class:`IncompatibleStream`.
+    judged. Returns True when the stream was judged compatible, False when there was
+    nothing to judge yet (a lost frame, an empty batch, a header: check again with the
+    first tracked frame). Raises :class:`IncompatibleStream`.
     """
     if isinstance(first, Mapping):
         joints = first.get("joints")
@@ -118,7 +120,7 @@ def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> N
                 f"the stream's joints ({len(joints)}: {', '.join(map(str, joints[:4]))}...) are not "
                 f"the model's {N_JOINTS} joints in OpenNI order"
             )
-        return
+        return False
     if isinstance(first, FrameBatch):
         keep = first.tracked
         pos, orient, conf = first.pos[keep], first.orient[keep], first.conf[keep]
@@ -130,10 +132,10 @@ def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> N
                 f"match the {N_JOINTS}-joint skeleton the model expects"
             )
         if conf[TORSO] <= TRACKING_LOST_CONF:
-            return
+            return False
         pos, orient, conf = pos[None], orient[None], conf[None]
     if len(pos) == 0:
-        return
+        return False
     seen = conf > 0
     if not np.isfinite(pos[seen]).all() or not np.isfinite(orient[seen]).all():
         raise IncompatibleStream("the stream has non-finite joint positions or orientations")
@@ -145,6 +147,7 @@ def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> N
                 "orientations, but every orientation in this stream is the identity (the "
                 "source records none); use a model trained on a source with orientations"
             )
+    return True
 
 
 def _runner_up(s: np.ndarray, top: int) -> float:

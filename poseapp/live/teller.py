@@ -315,14 +315,22 @@ class Teller:
     person; otherwise it switches on for good once a second user is announced. ``echo``, if
     given, is called with each text in the worker thread when it is rendered (the speaking
     backends do not print). ``notice`` holds the one-line reason when the backend could not
-    start and the teller fell back to text output.
+    start and the teller fell back to text output. ``keep_all=True`` (for runs faster than
+    real time, e.g. a recorded file written to ``--voice-out``) renders every change in
+    order instead of keeping only the newest pending one per user; the repeat rule holds.
+    ``fallback_stream`` is where the text fallback writes (default stdout); a front end that
+    already shows every sentence passes ``os.devnull`` opened for writing.
     """
 
     def __init__(self, backend: Backend | None = None, language: str = "es",
                  several: bool = False, say_lost: bool = False,
                  echo: Callable[[str], None] | None = None,
-                 notice_stream: TextIO | None = None, open_timeout: float = 10.0) -> None:
+                 notice_stream: TextIO | None = None, open_timeout: float = 10.0,
+                 keep_all: bool = False, fallback_stream: TextIO | None = None) -> None:
         self.language = _language(language)
+        self._fallback_stream = fallback_stream
+        self.keep_all = keep_all
+        self._last_queued: dict[int, str] = {}
         self.backend: Backend = backend if backend is not None else SpeakBackend(language=language)
         self.several = several
         self.say_lost = say_lost
@@ -348,6 +356,8 @@ class Teller:
 
     def announce(self, event: PoseEvent) -> str | None:
         """Queue the event's sentence; returns it, or None when nothing will be said."""
+        if self.keep_all:
+            return self._announce_all(event)
         user = event.user
         with self._cond:
             if self._closing:
@@ -359,9 +369,7 @@ class Teller:
                 if not self.say_lost:
                     return None
             else:
-                self._seen_users.add(user)
-                if len(self._seen_users) > 1:
-                    self.several = True
+                self._note_user(user)
                 if self._said.get(user) == event.label:
                     self._drop(user)  # back to what was said: no repeat, no stale pending
                     return None
@@ -370,10 +378,38 @@ class Teller:
                 return None  # already waiting to be said
             text = sentence(event.label, self.language, user, self.several)
             self._drop(user)
-            self._seq += 1
-            self._pending[user] = _Pending(self._seq, event.t, user, event.label, text)
-            self._cond.notify()
+            self._queue(user, _Pending(self._seq + 1, event.t, user, event.label, text))
             return text
+
+    def _announce_all(self, event: PoseEvent) -> str | None:
+        """``keep_all``: every change is rendered, in order (scripted/offline runs)."""
+        user = event.user
+        with self._cond:
+            if self._closing:
+                return None
+            if event.label is None:
+                self._seen_users.discard(user)
+                self._last_queued.pop(user, None)
+                if not self.say_lost:
+                    return None
+            else:
+                self._note_user(user)
+                if self._last_queued.get(user) == event.label:
+                    return None
+                self._last_queued[user] = event.label
+            text = sentence(event.label, self.language, user, self.several)
+            self._queue(self._seq + 1, _Pending(self._seq + 1, event.t, user, event.label, text))
+            return text
+
+    def _note_user(self, user: int) -> None:
+        self._seen_users.add(user)
+        if len(self._seen_users) > 1:
+            self.several = True
+
+    def _queue(self, key: int, item: _Pending) -> None:
+        self._seq = item.seq
+        self._pending[key] = item
+        self._cond.notify()
 
     def _drop(self, user: int) -> None:
         old = self._pending.pop(user, None)
@@ -416,7 +452,7 @@ class Teller:
     def _fall_back(self, reason: str) -> None:
         self.notice = f"voice output unavailable, showing text instead: {reason}"
         (self._notice_stream or sys.stderr).write(self.notice + "\n")
-        self.backend = PrintBackend()
+        self.backend = PrintBackend(self._fallback_stream)
 
     def _worker(self) -> None:
         try:

@@ -13,6 +13,7 @@ both drive them.
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -177,14 +178,17 @@ def run_demo(
     result.tree_text = model.describe()
     if on_trained is not None:
         on_trained(model)
-    backend = make_backend(
-        no_voice=voice == "none",
-        voice_out=(voice_out or out / "voice") if voice == "wav" else None,
-        language=model.language,
-    )
-    teller = Teller(backend, language=model.language, echo=None)
-    if teller.notice:
-        result.notices.append(teller.notice)
+    teller = None
+    if voice != "none":
+        backend = make_backend(
+            voice_out=(voice_out or out / "voice") if voice == "wav" else None,
+            language=model.language,
+        )
+        teller = Teller(
+            backend, language=model.language, keep_all=True, fallback_stream=open(os.devnull, "w")  # noqa: SIM115
+        )
+        if teller.notice:
+            result.notices.append(teller.notice)
     events, result.frame_accuracy, result.stable_accuracy = run_recognize_phase(
         model, teller, emit
     )

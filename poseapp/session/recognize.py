@@ -43,8 +43,7 @@ class RecognizeSession:
         if not self.checked:
             from poseapp.live.classifier import check_stream
 
-            check_stream(self.model, frame)
-            self.checked = True
+            self.checked = bool(check_stream(self.model, frame))
         self.frames_seen += 1
         records = [self._announce(event) for event in self.tracker.update(frame)]
         if frame.label is not None:

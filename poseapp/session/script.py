@@ -185,9 +185,7 @@ def _parse_person(words: list[str], where: str) -> ScriptPerson:
         if not sep:
             raise ScriptError(f"{where}: expected key=value, got {item!r}")
         try:
-            if key in ("height", "enter"):
-                fields[key] = float(value)
-            elif key == "leave":
+            if key in ("height", "enter") or key == "leave":
                 fields[key] = float(value)
             elif key == "seed":
                 fields[key] = int(value)
@@ -285,10 +283,12 @@ def iter_script_frames(script: SessionScript) -> Iterator:
     walk_until: dict[int, float] = dict.fromkeys(sims, 0.0)
     lost_until: dict[int, float] = {}
     n_frames = int(round(script.duration * script.rate))
+    step_frames = [int(np.ceil(s.t * script.rate - 1e-9)) for s in steps]
     next_step = 0
-    for i in range(n_frames):
+    i = 0
+    while i < n_frames:
         t = i / script.rate
-        while next_step < len(steps) and steps[next_step].t <= t + 1e-9:
+        while next_step < len(steps) and step_frames[next_step] <= i:
             step = steps[next_step]
             next_step += 1
             sim = sims[step.user]
@@ -302,17 +302,28 @@ def iter_script_frames(script: SessionScript) -> Iterator:
                 lost_until[step.user] = t + float(step.args[0])
         for user, sim in sims.items():
             if wandering[user] and t >= walk_until[user] and not sim.pose.startswith("SIT"):
-                x, z = sim.area.sample(rng)
-                target = np.array(sim.set_target_position(x, z))
+                target = np.array(sim.set_target_position(*sim.area.sample(rng)))
                 here = np.array(sim.current_position())
-                speed = float(sim.person.walk_speed or 0.8)
-                pause = float(rng.uniform(0.5, 2.0))
-                walk_until[user] = t + float(np.hypot(*(target - here))) / speed + pause
-            frame = sim.step()
-            spec = script.people[user]
-            if t < spec.enter or (spec.leave is not None and t >= spec.leave):
-                continue
-            if t < lost_until.get(user, -1.0):
-                frame.conf[:] = 0.0
-                frame.label = None
-            yield frame
+                walk = float(np.hypot(*(target - here))) / float(sim.person.walk_speed or 0.8)
+                walk_until[user] = t + walk + float(rng.uniform(0.5, 2.0))
+        # Run every body up to the next thing that happens, vectorised, then interleave users.
+        boundaries = [n_frames]
+        if next_step < len(steps):
+            boundaries.append(step_frames[next_step])
+        boundaries += [
+            int(np.ceil(walk_until[u] * script.rate)) for u in sims if wandering[u]
+        ]
+        end = max(i + 1, min(boundaries))
+        batches = {user: sim.run(end - i) for user, sim in sims.items()}
+        for k in range(end - i):
+            t = (i + k) / script.rate
+            for user, batch in batches.items():
+                spec = script.people[user]
+                if t < spec.enter or (spec.leave is not None and t >= spec.leave):
+                    continue
+                frame = batch.frame(k)
+                if t < lost_until.get(user, -1.0):
+                    frame.conf = np.zeros_like(frame.conf)
+                    frame.label = None
+                yield frame
+        i = end

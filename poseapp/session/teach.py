@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from poseapp.events import Command, SpeechStart, Utterance
-from poseapp.skeleton import Frame
 from poseapp.session import store
+from poseapp.skeleton import Frame
 
 Emit = Callable[[dict[str, Any]], None]
 

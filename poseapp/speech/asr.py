@@ -245,11 +245,13 @@ class VoskRecognizer:
         self._samples += len(chunk) // BYTES_PER_SAMPLE
         if self._recognizer.AcceptWaveform(chunk):
             return self._final(self._recognizer.Result())
+        if self._in_speech:
+            return []  # already announced: no need for Vosk to trace back a partial
         return self._partial(self._recognizer.PartialResult())
 
     def _partial(self, raw: str) -> list[SpeechEvent]:
         """SpeechStart at the audio time the first partial word shows up (once per utterance)."""
-        if self._in_speech or not json.loads(raw).get("partial", "").strip():
+        if not json.loads(raw).get("partial", "").strip():
             return []
         self._in_speech, self._speech_start = True, self.time
         return [SpeechStart(self._speech_start)]

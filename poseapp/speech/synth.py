@@ -30,7 +30,7 @@ from poseapp.speech.audio import TARGET_RATE, to_int16_mono
 
 WORD_GAP = 0.1
 TRIM_THRESHOLD = 0.01  # fraction of full scale, like sox's "silence ... 1%"
-NOISE_DBFS = -60.0  # noise floor of the rendered timeline (a quiet room)
+NOISE_DBFS = -65.0  # noise floor of the rendered timeline (a quiet room); see render_timeline
 
 
 class SynthError(RuntimeError):
@@ -130,6 +130,8 @@ def render_timeline(
     ``noise_dbfs`` adds a Gaussian noise floor (seeded: the same audio every time) like
     a quiet room; None leaves digital silence. Without it Vosk sees only its own random
     MFCC dither in the pauses and its endpointing becomes erratic (merged commands).
+    Measured with the Korean model (10 commands, 1.5 s pauses, 16 seeds x 2 runs):
+    -65 dBFS 32/32 exact, -60 dBFS 17/20, -50 dBFS 0/16 (noise heard as words).
     """
     rendered = []
     previous_end = 0.0

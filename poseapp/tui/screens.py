@@ -23,6 +23,8 @@ from poseapp.tui.widgets import SkeletonView, TopView, UserPanel, user_style
 
 W = TypeVar("W", bound=Widget)
 
+LOADING_SPEECH = "loading speech recognition…"
+
 #: Screen refresh: frames are pulled and the views redrawn this often (Hz).
 REFRESH_HZ = 24
 
@@ -127,7 +129,8 @@ class TeachScreen(SimulatorKeysMixin, Screen):
             with Vertical(id="side"):
                 yield Static(id="segment")
                 yield _unfocusable(DataTable(id="counts", cursor_type="none", zebra_stripes=True))
-                yield _unfocusable(RichLog(id="heard", markup=False, wrap=True, max_lines=500))
+                yield _unfocusable(RichLog(id="heard", markup=False, wrap=True, min_width=20,
+                                          max_lines=500))
         yield Input(id="say", placeholder="type what you would say, Enter to send "
                     "(e.g. de pie girado a la izquierda / cambio / para)")
         yield Footer()
@@ -181,12 +184,15 @@ class TeachScreen(SimulatorKeysMixin, Screen):
         elif kind == "trained":
             log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("trained ", "bold green"),
                                     str(record.get("model"))))
-        elif kind == "speech_unavailable":
-            self.notices.insert(0, f"speech recognition unavailable: {record['message']} "
-                                "(type what you would say)")
+        elif kind == "speech_loading":
+            self.notices.insert(0, LOADING_SPEECH)
             self._show_notice()
         elif kind == "speech_ready":
-            self.notices.insert(0, "listening (or type what you would say)")
+            self._drop_notice(LOADING_SPEECH)
+        elif kind == "speech_unavailable":
+            self._drop_notice(LOADING_SPEECH)
+            self.notices.insert(0, f"speech recognition unavailable: {record['message']} "
+                                "(type what you would say)")
             self._show_notice()
         elif kind == "notice":
             self.notices.insert(0, record["message"])
@@ -240,6 +246,10 @@ class TeachScreen(SimulatorKeysMixin, Screen):
         notice.update(" · ".join(dict.fromkeys(self.notices)))
         notice.display = bool(self.notices)
 
+    def _drop_notice(self, text: str) -> None:
+        self.notices = [n for n in self.notices if n != text]
+        self._show_notice()
+
     # -- typing ------------------------------------------------------------------------
 
     @on(Input.Submitted, "#say")
@@ -260,7 +270,7 @@ class ResultScreen(Screen):
     TITLE = "poseapp: what was learnt"
     BINDINGS = [
         Binding("enter", "continue", "continue"),
-        Binding("q", "app.quit", "quit"),
+        Binding("q", "app.quit", "quit", show=False),
         Binding("escape", "app.quit", "quit", show=False),
     ]
 
@@ -354,7 +364,7 @@ class RecognizeScreen(SimulatorKeysMixin, Screen):
             with Vertical(id="side"):
                 yield VerticalScroll(id="users")
                 yield _unfocusable(RichLog(id="announcements", markup=False, wrap=True,
-                                           max_lines=500))
+                                           min_width=20, max_lines=500))
         yield Footer()
 
     def on_mount(self) -> None:
@@ -428,7 +438,8 @@ class DemoEndScreen(Screen):
     """The demo's last page: how well the people never seen in training were recognized."""
 
     TITLE = "poseapp demo: results"
-    BINDINGS = [Binding("q", "app.quit", "quit"), Binding("escape", "app.quit", "quit", show=False)]
+    BINDINGS = [Binding("q", "app.quit", "quit", show=False),
+                Binding("escape", "app.quit", "quit", show=False)]
 
     def __init__(self, lines: list[str]) -> None:
         super().__init__()

@@ -163,6 +163,55 @@ class SimulatorControl:
         return self.sim.set_target_position(x + dx * self.step_m, z + dz * self.step_m)
 
 
+# -- live speech -----------------------------------------------------------------------------
+
+
+class MicSpeech:
+    """A SpeechFeed over the microphone: a reader thread queues audio blocks as PortAudio
+    delivers them; ``poll`` decodes what arrived (in the session thread) and never waits."""
+
+    def __init__(self, recognizer: Any, mic: Any) -> None:
+        self.recognizer = recognizer
+        self.mic = mic
+        self._blocks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._read, name="poseapp-mic", daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        for block in self.mic:
+            self._blocks.put(block)
+
+    def poll(self, now: float) -> list[Any]:
+        events: list[Any] = []
+        with contextlib.suppress(queue.Empty):
+            while True:
+                events += self.recognizer.feed(self._blocks.get_nowait())
+        return events
+
+    def finish(self) -> list[Any]:
+        self.mic.close()
+        self._thread.join(timeout=2.0)
+        return self.poll(float("inf")) + self.recognizer.finish()
+
+
+def mic_speech(grammar: Any, model_path: Any = None, device: int | str | None = None
+               ) -> Callable[[], MicSpeech]:
+    """A factory of :class:`MicSpeech` for :class:`TeachDriver`: finding and loading the Vosk
+    model (``model_path`` None: the installed one for the grammar's language) and opening the
+    microphone happen in the session thread; a failure becomes a notice, typing still works."""
+
+    def make() -> MicSpeech:
+        from poseapp.speech.asr import VoskRecognizer
+        from poseapp.speech.audio import MicSource
+        from poseapp.speech.models import resolve_model
+
+        path = resolve_model(model_path, language=grammar.language)
+        recognizer = VoskRecognizer(path, grammar)
+        return MicSpeech(recognizer, MicSource(device).open())
+
+    return make
+
+
 # -- drivers ---------------------------------------------------------------------------------
 
 
@@ -344,6 +393,7 @@ class TeachDriver(SessionDriver):
         if hasattr(speech, "poll"):
             self.feed = speech
             return
+        self.emit({"event": "speech_loading", "t": 0.0})
         try:
             self.feed = speech()
         except Exception as exc:  # no model, no microphone...: typing still works

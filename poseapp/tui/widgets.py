@@ -273,11 +273,10 @@ class UserPanel(Static):
     def __init__(self, user: int) -> None:
         super().__init__(id=f"user-{user}", classes="user-panel")
         self.user = user
-        self.border_title = f"user {user}"
 
     def render(self) -> Text:
         style = user_style(self.user)
-        text = Text()
+        text = Text.assemble((f"user {self.user}  ", style))
         if self.label is None:
             text.append("watching…", "italic")
         else:
