@@ -1,6 +1,6 @@
 """Frame file speed: JSON Lines (plain and gzip) write/read, CSV export/import, CAD-60 import.
 
-    python bench/frames_io.py [--frames 100000] [--cad60 /work/shared/data/cad60-subject1]
+    python bench/frames_io.py [--frames 100000] [--cad60 ../shared/data/cad60-subject1]
 
 The frames are a smooth synthetic 30 frames/s recording (a skeleton drifting and turning
 slowly, with sensor noise), so file sizes are like those of a real session. Target: a
@@ -49,7 +49,7 @@ def timed(fn):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=100_000)
-    parser.add_argument("--cad60", type=Path, default=Path("/work/shared/data/cad60-subject1"))
+    parser.add_argument("--cad60", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "data" / "cad60-subject1")
     args = parser.parse_args()
 
     from poseapp.formats.cad60 import read_cad60

@@ -38,7 +38,7 @@ TURNED = ("STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "STAND_TURNED_RIGHT")
 THESIS = {("D1", "all"): 92.6, ("D1", "orientation"): 92.6, ("D2", "all"): 56.3,
           ("D2", "orientation"): 70.0}
 WEKA_JAR = Path("/usr/share/java/weka.jar")
-CAD60 = Path("/work/shared/data/cad60-subject1")
+CAD60 = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad60-subject1"
 CAD60_STAND = {"0512172825": "still", "0512171649": "talking on the phone",
                "0512175502": "writing on whiteboard"}
 CAD60_SIT = {"0512174513": "talking on couch", "0512174643": "relaxing on couch",

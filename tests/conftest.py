@@ -8,8 +8,14 @@ from __future__ import annotations
 
 import os
 import shutil
+from pathlib import Path
 
 import pytest
+
+#: The project's shared folder (thesis, reference results, real Kinect data) lies beside
+#: the checkout, as in CI; POSEAPP_SHARED overrides it.
+SHARED = Path(os.environ.get("POSEAPP_SHARED", Path(__file__).resolve().parents[2] / "shared"))
+CAD60_DIR = SHARED / "data" / "cad60-subject1"
 
 
 def require(condition: bool, reason: str) -> None:
@@ -61,3 +67,10 @@ def korean_speech_model(korean_model: str):
     from poseapp.speech.asr import SpeechModel
 
     return SpeechModel.load(korean_model)
+
+
+@pytest.fixture
+def cad60_dir() -> Path:
+    """The real CAD-60 recordings in the shared folder (skip, or fail under CI, without)."""
+    require(CAD60_DIR.is_dir(), f"CAD-60 recordings not present at {CAD60_DIR}")
+    return CAD60_DIR

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CAD60_DIR
 from scipy.spatial.transform import Rotation
 
 from poseapp.formats.cad60 import (
@@ -16,7 +17,6 @@ from poseapp.formats.cad60 import (
 )
 from poseapp.skeleton import JOINT_INDEX, N_JOINTS
 
-CAD60_DIR = Path("/work/shared/data/cad60-subject1")
 S = np.diag([-1.0, 1.0, 1.0])
 C = np.cos(np.pi / 4)
 
@@ -195,13 +195,7 @@ def test_empty_file_gives_empty_batch(tmp_path: Path) -> None:
         read_cad60(tmp_path / "missing.txt")
 
 
-needs_data = pytest.mark.skipif(
-    not CAD60_DIR.is_dir(), reason=f"CAD-60 recordings not present at {CAD60_DIR}"
-)
-
-
-@needs_data
-def test_real_recordings_stand_above_sit_and_sides_are_the_persons() -> None:
+def test_real_recordings_stand_above_sit_and_sides_are_the_persons(cad60_dir: Path) -> None:
     activities = read_activity_labels(CAD60_DIR / "activityLabel.txt")
     assert activities["0512172825"] == "still"
     assert activities["0512174513"] == "talking on couch"

@@ -87,7 +87,9 @@ def scenario_frames(seed: int = 3) -> list[Frame]:
     (alternating poses: nothing is confident), and 0.5 s of tracking loss; user 2 enters at
     3 s and walks out of view at 8 s (no lost frame: the timeout notices)."""
     p1, p2 = PEOPLE[0], PEOPLE[1]
-    sim = BodySimulator(p1, seed, RATE, user=1, t0=0.0)
+    # User 1 starts in the pose: standing forward is taught both as TURNED_FORWARD and
+    # LOOKING_FORWARD (the same body pose), so a start there would be announced as either.
+    sim = BodySimulator(p1, seed, RATE, user=1, t0=0.0, pose="STAND_TURNED_LEFT")
     out: list[Frame] = []
 
     def run_until(t_end: float) -> None:
@@ -98,7 +100,6 @@ def scenario_frames(seed: int = 3) -> list[Frame]:
         for f in frames:
             out[index[round(f.t * RATE)]] = f
 
-    sim.set_pose("STAND_TURNED_LEFT")
     run_until(4.0)
     splice(_hold(p1, 1, "SIT_LOOKING_RIGHT", 2.5, 5 / RATE, seed + 1))  # 5 wrong frames
     sim.set_pose("SIT_POINTING_FORWARD")
@@ -121,7 +122,7 @@ def scenario_frames(seed: int = 3) -> list[Frame]:
 
 
 EXPECTED_EVENTS = [  # (user, label, earliest t, latest t)
-    (1, "STAND_TURNED_LEFT", 0.8, 1.8),  # after the ~1 s transition from standing forward
+    (1, "STAND_TURNED_LEFT", 0.35, 0.5),  # in the pose from the start: dwell 0.4 s
     (2, "STAND_POINTING_RIGHT", 3.4, 3.5),  # enters in the pose: dwell 0.4 s
     (1, "SIT_POINTING_FORWARD", 4.8, 6.2),  # sitting down takes ~1.4 s
     (2, None, 8.45, 8.55),  # last seen at 7.97 s, lost_timeout 0.5 s

@@ -9,13 +9,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CAD60_DIR
 
 from poseapp.cli import main
 from poseapp.formats.csv import read_csv
 from poseapp.formats.jsonl import FrameReader, header_dict, read_batch, write_frames
 from poseapp.skeleton import JOINT_INDEX, N_JOINTS, FrameBatch
 
-CAD60_DIR = Path("/work/shared/data/cad60-subject1")
+CAD60_DIR = CAD60_DIR
 
 
 def labelled_batch(n: int, users: int = 1) -> FrameBatch:
@@ -172,8 +173,7 @@ def test_convert_cad60_user_errors(tmp_path: Path, capsys: pytest.CaptureFixture
     assert not list(tmp_path.glob("*.part*"))
 
 
-@pytest.mark.skipif(not CAD60_DIR.is_dir(), reason=f"CAD-60 recordings not present at {CAD60_DIR}")
-def test_convert_real_cad60_via_the_installed_command(tmp_path: Path) -> None:
+def test_convert_real_cad60_via_the_installed_command(cad60_dir, tmp_path: Path) -> None:
     out = tmp_path / "still.jsonl"
     result = subprocess.run(
         [sys.executable, "-m", "poseapp", "convert", "cad60", str(CAD60_DIR / "0512172825.txt"),

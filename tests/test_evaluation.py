@@ -4,22 +4,20 @@ probability-based errors on a hand-checked example."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SHARED
 
 from poseapp.learning.evaluation import evaluate, report_from_confusion
 
-REFERENCE = Path("/work/shared/reference/thesis-results.json")
-LOCAL_REFERENCE = Path(__file__).resolve().parents[1] / "shared" / "reference" / "thesis-results.json"
+REFERENCE = SHARED / "reference" / "thesis-results.json"
 
 
 def _reference() -> dict:
-    for path in (REFERENCE, LOCAL_REFERENCE):
-        if path.exists():
-            return json.loads(path.read_text())
-    pytest.fail("thesis-results.json not found")
+    if not REFERENCE.exists():
+        pytest.fail(f"thesis-results.json not found at {REFERENCE} (set POSEAPP_SHARED)")
+    return json.loads(REFERENCE.read_text())
 
 
 @pytest.mark.parametrize("model", ["M1_M2", "M3", "M4"])

@@ -146,9 +146,12 @@ def test_all_is_the_raw_frame_in_thesis_order():
 @pytest.mark.parametrize("name", FEATURE_SETS)
 def test_frame_path_equals_batch_path(name):
     batch = synthetic_batch(ALL_LABELS, 3)
+    batch.conf[::4, [5, 11, 13]] = 0.0  # lost hand, foot, knee: NaN in both paths
+    batch.conf[3, 8] = 0.0
     x = compute_features(name, batch)
     for i in range(len(batch)):
-        np.testing.assert_array_equal(compute_frame_features(name, batch.frame(i)), x[i])
+        np.testing.assert_allclose(compute_frame_features(name, batch.frame(i)), x[i],
+                                   rtol=1e-5, atol=1e-4)
 
 
 def test_body_features_mean_what_their_names_say():

@@ -195,14 +195,13 @@ def test_describe_reads_like_j48_and_dot_is_valid(trained):
 
 def test_real_kinect_recordings_sit_against_stand():
     """Real CAD-60 data: trained on four recordings, the other two are recognised."""
-    from pathlib import Path
 
-    from conftest import require
+    from conftest import CAD60_DIR, require
 
     from poseapp.formats.cad60 import read_cad60
     from poseapp.skeleton import FrameBatch
 
-    root = Path("/work/shared/data/cad60-subject1")
+    root = CAD60_DIR
     require(root.is_dir(), f"{root} (CAD-60 subject 1) is not available")
     stand, sit = ("0512172825", "0512171649", "0512175502"), ("0512174513", "0512174643",
                                                               "0512170134")

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CAD60_DIR
 
 from poseapp.events import ALL_LABELS
 from poseapp.sim.body import (
@@ -333,11 +334,10 @@ def test_simulate_frames_people_in_sequence_and_together() -> None:
         simulate_batch(1, ["SIT"], 1.0)
 
 
-CAD60_STILL = Path("/work/shared/data/cad60-subject1/0512172825.txt")
+CAD60_STILL = CAD60_DIR / "0512172825.txt"
 
 
-@pytest.mark.skipif(not CAD60_STILL.is_file(), reason=f"CAD-60 recording not present at {CAD60_STILL}")
-def test_orientation_convention_matches_real_nite_recordings() -> None:
+def test_orientation_convention_matches_real_nite_recordings(cad60_dir: Path) -> None:
     """Real Kinect/NITE frames (imported with the default mirror-x) follow the same bone axes
     as the simulator, and a still standing person has the same torso/hip orientations."""
     from poseapp.formats.cad60 import read_cad60

@@ -151,6 +151,9 @@ async def test_keys_steer_the_simulated_body(tmp_path, grammar):
         before = driver.latest[1].pos[JOINT_INDEX["head"], 1]
         await pilot.press("s", "3", "l")
         assert sim.pose == "SIT_POINTING_RIGHT"
+        await pilot.press("t")
+        assert sim.pose == "STAND_POINTING_RIGHT"
+        await pilot.press("s")
         driver.advance(3.5)
         assert driver.latest[1].label == "SIT_POINTING_RIGHT"
         assert driver.latest[1].pos[JOINT_INDEX["head"], 1] < before - 0.2  # sitting is lower
@@ -165,6 +168,25 @@ async def test_keys_steer_the_simulated_body(tmp_path, grammar):
         assert torso[0] > x0 + 0.3
         await pilot.pause()
         assert "SIT_LOOKING_LEFT" in str(app.screen.query_one("#body-pose").render())
+
+
+async def test_quitting_before_stop_keeps_a_trainable_session(tmp_path, grammar):
+    from poseapp.session.store import load_session
+    from poseapp.tui.app import teach_app, teach_driver
+
+    out = tmp_path / "s"
+    driver = teach_driver(out, grammar, simulator(), manual_clock=True)
+    app = teach_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        driver.advance(0.5)
+        await type_phrase(pilot, "de pie girado al frente")
+        driver.advance(5.0)
+        await pilot.press("ctrl+q")
+    driver.wait()
+    assert app.teach_result is None and not (out / "model.json").exists()
+    batch, skipped = load_session(out)
+    assert skipped == [] and len(batch) > 60
+    assert set(batch.labels) == {"STAND_TURNED_FORWARD"}
 
 
 async def test_speech_that_cannot_start_falls_back_to_typing(tmp_path, grammar):
@@ -228,6 +250,7 @@ async def test_recognize_shows_each_users_pose_and_the_announcements(model):
         await pilot.pause()
         assert panels[0].label == "STAND_TURNED_LEFT"
         assert "Estás de pie y girado a la izquierda" in str(panels[0].render())
+        assert panels[0].size.height == 2  # the sentence got its own line
         log = log_text(app.screen.query_one("#announcements"))
         assert "girado al frente" in log and "girado a la izquierda" in log
 
@@ -351,3 +374,41 @@ async def test_teach_by_real_korean_speech_through_vosk(tmp_path, korean_model, 
     assert kinds == [("LABEL", "STAND_TURNED_LEFT"), ("CHANGE", None),
                      ("LABEL", "STAND_TURNED_RIGHT"), ("STOP", None)]
     assert (out / "model.json").exists()
+
+
+# -- layout snapshot --------------------------------------------------------------------------
+
+
+def stick_figure(t: float):
+    """A fixed standing figure (no simulator: the snapshot depends on the TUI only)."""
+    from poseapp.skeleton import N_JOINTS, Frame
+
+    points = {
+        "head": (0.0, 0.55, 2.6), "neck": (0.0, 0.35, 2.6), "torso": (0.0, 0.05, 2.6),
+        "left_shoulder": (0.18, 0.33, 2.6), "left_elbow": (0.45, 0.33, 2.6),
+        "left_hand": (0.7, 0.33, 2.6), "right_shoulder": (-0.18, 0.33, 2.6),
+        "right_elbow": (-0.22, 0.05, 2.6), "right_hand": (-0.24, -0.2, 2.6),
+        "left_hip": (0.1, -0.2, 2.6), "left_knee": (0.12, -0.58, 2.6),
+        "left_foot": (0.13, -0.96, 2.6), "right_hip": (-0.1, -0.2, 2.6),
+        "right_knee": (-0.12, -0.58, 2.6), "right_foot": (-0.13, -0.96, 2.6),
+    }
+    pos = np.array([points[name] for name in sorted(JOINT_INDEX, key=JOINT_INDEX.get)])
+    orient = np.tile([0.0, 0.0, 0.0, 1.0], (N_JOINTS, 1))
+    return Frame(t=t, user=1, pos=pos, orient=orient, conf=np.ones(N_JOINTS))
+
+
+def test_teach_screen_layout(tmp_path, grammar, snap_compare):
+    from poseapp.tui.app import teach_app, teach_driver
+    from poseapp.tui.sources import ReplaySource
+
+    frames = ReplaySource([stick_figure(i / 30) for i in range(90)])
+    driver = teach_driver(tmp_path / "s", grammar, frames, manual_clock=True)
+    app = teach_app(driver, notices=["Vosk model not found: poseapp models download es"])
+
+    async def run_before(pilot) -> None:
+        app.sub_title = "SESSION_DIR"
+        await pilot.press("escape")  # no cursor in the phrase box
+        driver.advance(1.0)
+        await pilot.pause()
+
+    assert snap_compare(app, terminal_size=(110, 34), run_before=run_before)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -275,19 +276,74 @@ def demo_headless(args: argparse.Namespace) -> int:
 # -- TUI ---------------------------------------------------------------------------------
 
 
-def teach_tui(args: argparse.Namespace) -> int:
-    from poseapp.tui.app import run_teach_tui
+def _live_simulator(seed: int = 0) -> Any:
+    from poseapp.sim.simulator import BodySimulator, Person
 
-    return int(run_teach_tui(args) or 0)
+    return BodySimulator(Person(), seed=seed)
+
+
+def teach_tui(args: argparse.Namespace) -> int:
+    from poseapp.session.store import SessionFolderError
+    from poseapp.session.teach import TeachSettings
+    from poseapp.tui.app import run_teach_tui
+    from poseapp.tui.sources import mic_speech
+
+    grammar = load_grammar(args.grammar)
+    if args.frames or args.script:
+        frames, _, script = frames_from_args(args)
+        frames_how = args.frames or args.script
+    else:
+        frames, script, frames_how = _live_simulator(), None, "simulator (steered with keys)"
+    if args.audio or args.transcript or script is not None and not args.mic:
+        # Built in the session thread: loading Vosk does not delay the first screen.
+        def speech() -> Any:
+            return speech_from_args(args, grammar, script)[0]
+    else:
+        speech = mic_speech(grammar, args.asr_model)  # no mic/model: a notice, typing works
+    out = Path(args.out or f"sessions/teach-{time.strftime('%Y%m%d-%H%M%S')}")
+    try:
+        result = run_teach_tui(
+            out, grammar, frames, speech=speech,
+            settings=TeachSettings(settle=args.settle, features=args.features),
+            source_info={"frames": frames_how, "speech": "tui"},
+        )
+    except SessionFolderError as exc:
+        raise CliError(str(exc)) from None
+    if result is None or result.model_path is None:
+        notice(f"no model trained; the recording is kept in {out} (poseapp train {out})")
+        return 1
+    print(f"model: {result.model_path}")
+    return 0
 
 
 def recognize_tui(args: argparse.Namespace) -> int:
+    import io
+
+    from poseapp.live.teller import Teller, make_backend
     from poseapp.tui.app import run_recognize_tui
 
-    return int(run_recognize_tui(args) or 0)
+    model = load_model(args.model)
+    if args.frames or args.script:
+        frames, _, _ = frames_from_args(args)
+    else:
+        frames = _live_simulator()
+    teller = None
+    if not args.no_voice:
+        backend = make_backend(voice_out=args.voice_out, language=model.language)
+        teller = Teller(backend, language=model.language, notice_stream=io.StringIO())
+    events = run_recognize_tui(model, frames, teller=teller)
+    print(f"{sum(1 for e in events if e['event'] == 'pose')} pose announcements")
+    return 0
 
 
 def demo_tui(args: argparse.Namespace) -> int:
     from poseapp.tui.app import run_demo_tui
 
-    return int(run_demo_tui(args) or 0)
+    voice = "none" if args.no_voice else ("wav" if args.voice_out else "speak")
+    try:
+        app = run_demo_tui(args.out, voice=voice, voice_out=args.voice_out,
+                           prefer_audio=not args.transcript_only)
+    except FileExistsError as exc:
+        raise CliError(str(exc)) from None
+    result = app.teach_result
+    return 0 if result is not None and result.model_path is not None else 1

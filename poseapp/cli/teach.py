@@ -30,7 +30,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--out", metavar="SESSION_DIR", help="session folder to create")
     p.add_argument("--settle", type=float, default=0.5, help="seconds after a label (0.5)")
     p.add_argument(
-        "--features", default="auto", help="all | orientation | body | auto (default)"
+        "--features",
+        default="body",
+        choices=("body", "all", "orientation", "auto"),
+        help="feature set of the model (default: body, which carries over between people)",
     )
     p.add_argument("--realtime", action="store_true", help="replay at the recording's pace")
     p.set_defaults(func=run)

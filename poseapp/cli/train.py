@@ -51,8 +51,8 @@ class TrainingData:
 def load_training_data(paths: list[str]) -> TrainingData:
     """Frame files (.jsonl[.gz]), ARFF/CSV datasets and session folders -> labelled data.
 
-    Session folders (frames.jsonl + commands.jsonl): the frames' own ``label`` fields are
-    used for now; fusing the spoken commands is the trainer's job (hook for the lead).
+    Session folders (frames.jsonl + events.jsonl, also of a killed session): the logged
+    commands are fused with the frames by the trainer's rules (``session.store.load_session``).
     Raises CliError with one clear line for anything unreadable.
     """
     import numpy as np
@@ -64,12 +64,17 @@ def load_training_data(paths: list[str]) -> TrainingData:
     for raw in paths:
         path = Path(raw)
         if path.is_dir():
-            frames = path / "frames.jsonl"
-            if not frames.exists():
-                frames = path / "frames.jsonl.gz"
-            if not frames.exists():
-                raise CliError(f"{path}: a session folder must hold frames.jsonl")
-            path = frames
+            from poseapp.session.store import SessionFolderError, load_session
+
+            try:
+                batch, skipped = load_session(path)
+            except SessionFolderError as exc:
+                raise CliError(str(exc)) from None
+            if skipped:
+                notes.append(f"{path}: skipped {len(skipped)} bad frame lines")
+            notes.append(f"{path}: {len(batch)} frames labelled from the session's commands")
+            batches.append(batch)
+            continue
         if not path.exists():
             raise CliError(f"{path}: no such file")
         suffixes = "".join(path.suffixes[-2:]).lower()

@@ -45,6 +45,8 @@ worse when turned), so they are left out; lost joints still give NaN.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, TORSO, Frame, FrameBatch
@@ -166,6 +168,8 @@ def compute_features(name: str, batch: FrameBatch) -> np.ndarray:
 def compute_frame_features(name: str, frame: Frame) -> np.ndarray:
     """Feature vector ``(d,)`` of one frame (the live path: a few tens of microseconds)."""
     check_feature_set(name)
+    if name == "body":
+        return _body_frame(frame.pos, frame.orient, frame.conf)
     return _compute(name, frame.pos[None], frame.orient[None], frame.conf[None])[0]
 
 
@@ -302,3 +306,103 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         block = out[:, col : col + 3 * k].reshape(n, k, 3)
         block[..., 0], block[..., 1], block[..., 2] = limb_right, limb_up, limb_fwd
     return out
+
+
+_NAN = float("nan")
+_DEG = 180.0 / math.pi
+_LIMB_PAIRS = tuple(zip(_LIMB_START.tolist(), _LIMB_END.tolist(), strict=True))
+_L_ARM, _R_ARM = _LEFT_ARM.tolist(), _RIGHT_ARM.tolist()
+
+
+def _div(a: float, b: float) -> float:
+    return a / b if b else _NAN
+
+
+def _fmax(a: float, b: float) -> float:
+    return b if a != a else (a if b != b else max(a, b))
+
+
+def _fmin(a: float, b: float) -> float:
+    return b if a != a else (a if b != b else min(a, b))
+
+
+def _acos_deg(c: float) -> float:
+    return math.acos(min(max(c, -1.0), 1.0)) * _DEG if c == c else _NAN
+
+
+def _body_frame(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
+    """``_body`` for one frame in plain Python floats (numpy's per-call cost dominates there)."""
+    nan3 = (_NAN, _NAN, _NAN)
+    cf = conf.tolist()
+    p = [xyz if c > 0.0 else nan3 for xyz, c in zip(pos.tolist(), cf, strict=True)]
+    tx, ty, tz = p[TORSO]
+    lh, rh = p[_LHIP], p[_RHIP]
+    hmx, hmy, hmz = 0.5 * (lh[0] + rh[0]), 0.5 * (lh[1] + rh[1]), 0.5 * (lh[2] + rh[2])
+    phi = math.atan2(tx, tz) if tx == tx and tz == tz else _NAN
+    cos_phi, sin_phi = math.cos(phi), math.sin(phi)
+    ls, rs = p[_LSH], p[_RSH]
+    lat_x = (rs[0] - ls[0]) + (rh[0] - lh[0])
+    lat_z = (rs[2] - ls[2]) + (rh[2] - lh[2])
+    norm = math.hypot(lat_x, lat_z)
+    rx, rz = _div(lat_x, norm), _div(lat_z, norm)
+    nk = p[_NECK]
+    sx, sy, sz = nk[0] - hmx, nk[1] - hmy, nk[2] - hmz
+    scale = math.sqrt(sx * sx + sy * sy + sz * sz) if sx == sx else _NAN
+    hand_l = _div(p[_LHAND][1] - ls[1], scale)
+    hand_r = _div(p[_RHAND][1] - rs[1], scale)
+    if hand_l > hand_r or (hand_r != hand_r and hand_l == hand_l):
+        p = list(p)
+        for a, b in zip(_L_ARM, _R_ARM, strict=True):
+            p[a], p[b] = p[b], p[a]
+    limbs = []
+    for a, b in _LIMB_PAIRS:
+        pa, pb = p[a], p[b]
+        dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz) if dx == dx else _NAN
+        dx, dy, dz = _div(dx, length), _div(dy, length), _div(dz, length)
+        limbs.append((dx, dy, dz))
+    fx, fz = -rz, rx
+    fxs = cos_phi * fx - sin_phi * fz
+    fzs = sin_phi * fx + cos_phi * fz
+    torso_yaw = math.atan2(fxs, -fzs) * _DEG if fxs == fxs and fzs == fzs else _NAN
+    c, s = math.cos(-phi / 2), math.sin(-phi / 2)
+    oq = orient.tolist()
+
+    def q_yaw(joint: int) -> float:
+        if cf[joint] <= 0.0:
+            return _NAN
+        x, y, z, w = oq[joint]
+        x, y, z, w = c * x + s * z, c * y + s * w, c * z - s * x, c * w - s * y
+        fwd_x = -2.0 * (x * z + w * y)
+        fwd_z = -(1.0 - 2.0 * (x * x + y * y))
+        return math.atan2(fwd_x, -fwd_z) * _DEG if fwd_x == fwd_x and fwd_z == fwd_z else _NAN
+
+    torso_q_yaw, head_yaw = q_yaw(TORSO), q_yaw(_HEAD)
+    head_rel = (head_yaw - torso_q_yaw + 180.0) % 360.0 - 180.0
+    pitch = math.atan2(sz * rx - sx * rz, sy) * _DEG if sy == sy and rx == rx else _NAN
+    sl = math.sqrt(sx * sx + sy * sy + sz * sz) if sx == sx else _NAN
+    su = (_div(sx, sl), _div(sy, sl), _div(sz, sl))
+
+    def angle(a: tuple, b: tuple) -> float:
+        return _acos_deg(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+
+    thigh_l, shin_l = limbs[_THIGHS[0]], limbs[_SHINS[0]]
+    thigh_r, shin_r = limbs[_THIGHS[1]], limbs[_SHINS[1]]
+    neg = lambda v: (-v[0], -v[1], -v[2])  # noqa: E731
+    hip_l, hip_r = angle(su, thigh_l), angle(su, thigh_r)
+    knee_l, knee_r = angle(neg(thigh_l), shin_l), angle(neg(thigh_r), shin_r)
+    ax, ay, az = limbs[_RAISED_ARM]
+    arm_r, arm_f = ax * rx + az * rz, az * rx - ax * rz
+    arm_yaw = math.atan2(-arm_r, arm_f) * _DEG if arm_r == arm_r and arm_f == arm_f else _NAN
+    arm_elevation = math.asin(min(max(ay, -1.0), 1.0)) * _DEG if ay == ay else _NAN
+    hand, sh = p[_RHAND], p[_RSH]
+    vx, vy, vz = hand[0] - sh[0], hand[1] - sh[1], hand[2] - sh[2]
+    arm_reach = _div(math.sqrt(vx * vx + vy * vy + vz * vz), scale) if vx == vx else _NAN
+    feet_y = _fmin(p[_LFOOT][1], p[_RFOOT][1])
+    hip_height = _div(hmy - feet_y, scale)
+    values = [torso_yaw, torso_q_yaw, head_yaw, head_rel, pitch, hip_l, hip_r, knee_l, knee_r,
+              _fmax(hand_l, hand_r), _fmin(hand_l, hand_r), arm_yaw, arm_elevation, arm_reach,
+              hip_height, ty]
+    for lx, ly, lz in limbs:
+        values += (lx * rx + lz * rz, ly, lz * rx - lx * rz)
+    return np.array(values, dtype=np.float32)

@@ -47,11 +47,11 @@ SAME_BODY_POSE = {
 CONFUSION_WARNING_FRACTION = 0.30
 _CV_MAX_TRAIN = 30000  # frames per fold fit when choosing the pruning (keeps training linear)
 _CV_MAX_TEST = 30000
-_N_ALPHAS = 24
+_ALPHA_GRID = np.concatenate(([0.0], np.logspace(-5, -1, 17)))
 
 
 def default_groups(labels: np.ndarray, users: np.ndarray | None = None,
-                   n_folds: int = 5) -> tuple[np.ndarray, str]:
+                   n_folds: int = 3) -> tuple[np.ndarray, str]:
     """Cross-validation groups for labelled frames (in recording order) and how they were made.
 
     Three or more users: one group per user. Else, when every label was recorded in two or
@@ -117,7 +117,7 @@ class PoseModel:
     """
 
     def __init__(self, feature_set: str = "body", language: str = "es",
-                 ccp_alpha: float | None = None, cv_folds: int = 5, random_state: int = 0):
+                 ccp_alpha: float | None = None, cv_folds: int = 3, random_state: int = 0):
         if feature_set != "auto":
             check_feature_set(feature_set)
         self.feature_set = feature_set
@@ -242,15 +242,9 @@ class PoseModel:
         def new_tree(alpha: float = 0.0) -> Any:
             return DecisionTreeClassifier(criterion="entropy", min_samples_leaf=2,
                                           ccp_alpha=alpha, random_state=self.random_state)
-        if self.ccp_alpha is not None:
-            alphas = np.array([float(self.ccp_alpha)])
-        else:
-            sample = _subsample(len(y), _CV_MAX_TRAIN, rng)
-            path = new_tree().cost_complexity_pruning_path(x[sample], y[sample])
-            alphas = np.unique(path.ccp_alphas[:-1])  # the last one prunes to the root
-            if len(alphas) > _N_ALPHAS:
-                alphas = np.unique(np.quantile(alphas, np.linspace(0, 1, _N_ALPHAS)))
-            alphas = np.concatenate(([0.0], alphas[alphas > 0]))
+        # a fixed geometric grid (the pruning path's own alphas would cost one more fit);
+        # alpha is impurity per leaf, relative to the whole training set
+        alphas = _ALPHA_GRID if self.ccp_alpha is None else np.array([float(self.ccp_alpha)])
         folds = GroupKFold(n_splits=min(self.cv_folds, n_groups))
         n_alpha = len(alphas)
         fold_acc = []

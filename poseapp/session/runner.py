@@ -8,8 +8,11 @@ session's clock exactly as they would live.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import queue
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -92,22 +95,38 @@ class AudioFeed:
 
 
 class MicFeed:
-    """Live microphone audio decoded by a Vosk recognizer; ``poll`` never blocks."""
+    """Live microphone audio decoded by a Vosk recognizer.
+
+    A reader thread queues audio blocks as PortAudio delivers them; ``poll`` decodes what
+    arrived (in the caller's thread) and never waits.
+    """
 
     def __init__(self, recognizer: Any, mic: Any) -> None:
         self.recognizer = recognizer
         self.mic = mic
+        self._blocks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._read, name="poseapp-mic", daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        for block in self.mic:
+            self._blocks.put(block)
 
     def poll(self, now: float) -> list[SpeechEvent]:
         events: list[SpeechEvent] = []
-        for block in self.mic.read_available():
-            events += self.recognizer.feed(block)
+        with contextlib.suppress(queue.Empty):
+            while True:
+                events += self.recognizer.feed(self._blocks.get_nowait())
         return events
 
     def finish(self) -> list[SpeechEvent]:
-        events = self.poll(float("inf"))
+        self.close()
+        return self.poll(float("inf")) + self.recognizer.finish()
+
+    def close(self) -> None:
+        """Stop capturing (idempotent)."""
         self.mic.close()
-        return events + self.recognizer.finish()
+        self._thread.join(timeout=2.0)
 
 
 def json_printer(stream: TextIO | None = None) -> Callable[[dict[str, Any]], None]:

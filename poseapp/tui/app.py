@@ -15,6 +15,7 @@ ready :class:`~poseapp.tui.sources.SimulatorSource` / ``ReplaySource``. Speech f
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -215,7 +216,8 @@ def demo_app(out_dir: str | Path | None = None, voice: str = "speak",
         def on_result(record: dict[str, Any], warnings: list[str]) -> None:
             result = record["result"]
             app.teach_result = result
-            lines.append(f"taught: {', '.join(f'{k} ({v} frames)' for k, v in sorted(result.counts.items()))}")
+            taught = ", ".join(f"{k} ({v} frames)" for k, v in sorted(result.counts.items()))
+            lines.append(f"taught: {taught}")
             if result.model_path is None:
                 lines.append("no model was trained")
                 app.push_screen(DemoEndScreen(lines))
@@ -238,7 +240,8 @@ def demo_app(out_dir: str | Path | None = None, voice: str = "speak",
                     voice_out=(voice_out or out / "voice") if voice == "wav" else None,
                     language=model.language,
                 )
-                return Teller(backend, language=model.language, notice_stream=_Discard())
+                # The screen shows the teller's fallback notice; nothing goes to the terminal.
+                return Teller(backend, language=model.language, notice_stream=io.StringIO())
 
             rdriver = recognize_driver(model, iter_script_frames(recognize_script),
                                        speed=speed, manual_clock=manual_clock, score=True,
@@ -247,7 +250,8 @@ def demo_app(out_dir: str | Path | None = None, voice: str = "speak",
 
             def on_end(record: dict[str, Any]) -> None:
                 app.recognize_events = list(rdriver.session.events)
-                lines.append("recognized two people never seen in training:")
+                people = len(recognize_script.people)
+                lines.append(f"recognized {people} people never seen in training:")
                 if record.get("frame_accuracy") is not None:
                     lines.append(f"  frame by frame: {record['frame_accuracy']:.1%} correct")
                 if record.get("stable_accuracy") is not None:
@@ -273,16 +277,6 @@ def demo_app(out_dir: str | Path | None = None, voice: str = "speak",
     app.title = "poseapp demo"
     app.sub_title = str(out)
     return app
-
-
-class _Discard:
-    """A text stream that drops what is written (the screen shows the teller's notice)."""
-
-    def write(self, text: str) -> int:
-        return len(text)
-
-    def flush(self) -> None:
-        pass
 
 
 def run_demo_tui(out_dir: str | Path | None = None, *, voice: str = "speak",

@@ -19,17 +19,24 @@ from textual.widget import Widget
 from textual.widgets import DataTable, Footer, Header, Input, RichLog, Static
 
 from poseapp.tui.sources import RecognizeDriver, SimulatorControl, TeachDriver
-from poseapp.tui.widgets import SkeletonView, TopView, UserPanel, user_style
+from poseapp.tui.widgets import NoticeBar, SkeletonView, TopView, UserPanel, user_style
 
 W = TypeVar("W", bound=Widget)
 
 LOADING_SPEECH = "loading speech recognition…"
+#: Phrases shown in the typing box, per grammar language.
+TYPING_EXAMPLES = {
+    "es": "de pie girado a la izquierda / cambio / para",
+    "en": "standing turned left / change / stop",
+    "ko": "일어서 돌아서 왼쪽 / 변경 / 정지",
+}
 
 #: Screen refresh: frames are pulled and the views redrawn this often (Hz).
 REFRESH_HZ = 24
 
 SIMULATOR_BINDINGS = [
-    Binding("s", "toggle_sit", "sit/stand"),
+    Binding("s", "position('SIT')", "sit"),
+    Binding("t", "position('STAND')", "stand"),
     Binding("1", "action('TURNED')", "turned"),
     Binding("2", "action('LOOKING')", "looking"),
     Binding("3", "action('POINTING')", "pointing"),
@@ -41,7 +48,7 @@ SIMULATOR_BINDINGS = [
     Binding("up", "walk(0, 1)", "walk", show=False),
     Binding("down", "walk(0, -1)", "walk", show=False),
 ]
-_SIMULATOR_ACTIONS = {"toggle_sit", "action", "direction", "walk"}
+_SIMULATOR_ACTIONS = {"position", "action", "direction", "walk"}
 
 
 class SimulatorKeysMixin:
@@ -58,9 +65,9 @@ class SimulatorKeysMixin:
         self.query_one("#body-pose", Static).update(Text.assemble(("simulated body: ", "dim"),
                                                                   label))
 
-    def action_toggle_sit(self) -> None:
+    def action_position(self, position: str) -> None:
         if self.control is not None:
-            self._steered(self.control.toggle_sit())
+            self._steered(self.control.set_position(position))
 
     def action_action(self, action: str) -> None:
         if self.control is not None:
@@ -73,6 +80,12 @@ class SimulatorKeysMixin:
     def action_walk(self, dx: int, dz: int) -> None:
         if self.control is not None:
             self.control.walk(dx, dz)
+
+
+class _NoticeMixin:
+    @property
+    def notice_bar(self) -> NoticeBar:
+        return self.query_one(NoticeBar)  # type: ignore[attr-defined]
 
 
 def _update(static: Static, content: Text) -> None:
@@ -98,7 +111,7 @@ def _body_views(control: SimulatorControl | None) -> ComposeResult:
         )
 
 
-class TeachScreen(SimulatorKeysMixin, Screen):
+class TeachScreen(SimulatorKeysMixin, _NoticeMixin, Screen):
     """Teaching: the body, the current label segment, frames per label, what was heard."""
 
     TITLE = "poseapp teach"
@@ -118,12 +131,11 @@ class TeachScreen(SimulatorKeysMixin, Screen):
         self.notices = list(notices or [])
         self.on_result = on_result
         self._segment = "waiting for a label"
-        self._training = False
         self.warnings: list[str] = []
 
     def compose(self) -> ComposeResult:
         yield Header()
-        yield Static(id="notice")
+        yield NoticeBar(self.notices)
         with Horizontal(id="main"):
             yield from _body_views(self.control)
             with Vertical(id="side"):
@@ -131,8 +143,10 @@ class TeachScreen(SimulatorKeysMixin, Screen):
                 yield _unfocusable(DataTable(id="counts", cursor_type="none", zebra_stripes=True))
                 yield _unfocusable(RichLog(id="heard", markup=False, wrap=True, min_width=20,
                                           max_lines=500))
-        yield Input(id="say", placeholder="type what you would say, Enter to send "
-                    "(e.g. de pie girado a la izquierda / cambio / para)")
+        language = getattr(getattr(self.driver.session, "grammar", None), "language", "")
+        example = TYPING_EXAMPLES.get(language)
+        yield Input(id="say", placeholder="type what you would say, Enter to send"
+                    + (f" (e.g. {example})" if example else ""))
         yield Footer()
 
     def on_mount(self) -> None:
@@ -141,12 +155,11 @@ class TeachScreen(SimulatorKeysMixin, Screen):
         table.add_column("frames", key="frames")
         self.query_one("#heard", RichLog).border_title = "heard"
         table.border_title = "frames per label"
-        self._show_notice()
         self._show_segment()
         if self.control is None:
             self.query_one("#say", Input).focus()
         self.driver.start()
-        self.set_interval(1 / REFRESH_HZ, self.refresh_frame)
+        self._timer = self.set_interval(1 / REFRESH_HZ, self.refresh_frame)
 
     # -- the frame path ----------------------------------------------------------------
 
@@ -185,23 +198,19 @@ class TeachScreen(SimulatorKeysMixin, Screen):
             log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("trained ", "bold green"),
                                     str(record.get("model"))))
         elif kind == "speech_loading":
-            self.notices.insert(0, LOADING_SPEECH)
-            self._show_notice()
+            self.notice_bar.add(LOADING_SPEECH)
         elif kind == "speech_ready":
-            self._drop_notice(LOADING_SPEECH)
+            self.notice_bar.drop(LOADING_SPEECH)
         elif kind == "speech_unavailable":
-            self._drop_notice(LOADING_SPEECH)
-            self.notices.insert(0, f"speech recognition unavailable: {record['message']} "
-                                "(type what you would say)")
-            self._show_notice()
+            self.notice_bar.drop(LOADING_SPEECH)
+            self.notice_bar.add(f"speech recognition unavailable: {record['message']} "
+                                "(press Enter and type what you would say)")
         elif kind == "notice":
-            self.notices.insert(0, record["message"])
-            self._show_notice()
+            self.notice_bar.add(record["message"])
         elif kind == "error":
-            self.notices.insert(0, f"error: {record['message']}")
-            self._show_notice()
+            self.notice_bar.add(f"error: {record['message']}")
         elif kind == "result":
-            self._training = False
+            self._timer.stop()  # the session is over: stop pulling frames
             self._segment = "trained" if record["result"].model_path else "finished (no model)"
             if self.on_result is not None:
                 self.on_result(record, self.warnings)
@@ -218,7 +227,6 @@ class TeachScreen(SimulatorKeysMixin, Screen):
         log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("→ ", "bold"), (what, "bold green"),
                                 extra))
         if kind == "STOP":
-            self._training = True
             self._segment = "training…"
 
     def _show_counts(self) -> None:
@@ -238,17 +246,10 @@ class TeachScreen(SimulatorKeysMixin, Screen):
             else "bold yellow"
         _update(self.query_one("#segment", Static), Text.assemble(
             ("now: ", "dim"), (self._segment, style),
-            (f"   t={snap.now:6.1f}s  {snap.frames_seen} frames", "dim"),
+            (f"\nt={snap.now:6.1f}s  {snap.frames_seen} frames"
+             + (f", {snap.waiting} not yet counted" if snap.waiting and not snap.finished else ""),
+             "dim"),
         ))
-
-    def _show_notice(self) -> None:
-        notice = self.query_one("#notice", Static)
-        notice.update(" · ".join(dict.fromkeys(self.notices)))
-        notice.display = bool(self.notices)
-
-    def _drop_notice(self, text: str) -> None:
-        self.notices = [n for n in self.notices if n != text]
-        self._show_notice()
 
     # -- typing ------------------------------------------------------------------------
 
@@ -338,7 +339,7 @@ def summary_text(record: dict[str, Any], warnings: list[str] | None = None) -> T
     return text
 
 
-class RecognizeScreen(SimulatorKeysMixin, Screen):
+class RecognizeScreen(SimulatorKeysMixin, _NoticeMixin, Screen):
     """Recognition: a panel per tracked user, the teller's announcements, the body."""
 
     TITLE = "poseapp recognize"
@@ -358,7 +359,7 @@ class RecognizeScreen(SimulatorKeysMixin, Screen):
 
     def compose(self) -> ComposeResult:
         yield Header()
-        yield Static(id="notice")
+        yield NoticeBar(self.notices)
         with Horizontal(id="main"):
             yield from _body_views(self.control)
             with Vertical(id="side"):
@@ -371,9 +372,8 @@ class RecognizeScreen(SimulatorKeysMixin, Screen):
         log = self.query_one("#announcements", RichLog)
         log.border_title = "announcements"
         self.query_one("#users").border_title = "people"
-        self._show_notice()
         self.driver.start()
-        self.set_interval(1 / REFRESH_HZ, self.refresh_frame)
+        self._timer = self.set_interval(1 / REFRESH_HZ, self.refresh_frame)
 
     def refresh_frame(self) -> None:
         self.driver.pump()
@@ -397,6 +397,7 @@ class RecognizeScreen(SimulatorKeysMixin, Screen):
             panels = self.query(f"#user-{record['user']}")
             for panel in panels:
                 if isinstance(panel, UserPanel):
+                    panel.lost = False
                     panel.label = record["label"]
                     panel.confidence = float(record.get("confidence") or 0.0)
                     panel.sentence = record.get("sentence", "")
@@ -406,18 +407,19 @@ class RecognizeScreen(SimulatorKeysMixin, Screen):
                     (f"user {record['user']}: ", user_style(int(record["user"]))),
                     record["sentence"],
                 ))
-        elif kind == "lost":
+        elif kind == "lost":  # the panel goes when the user's frames stop coming
             for panel in self.query(f"#user-{record['user']}"):
-                panel.remove()
+                if isinstance(panel, UserPanel):
+                    panel.lost = True
         elif kind == "error":
-            self.notices.insert(0, f"error: {record['message']}")
-            self._show_notice()
+            self.notice_bar.add(f"error: {record['message']}")
         elif kind == "end":
             accuracy = record.get("stable_accuracy")
             line = "end of the recording"
             if accuracy is not None:
                 line += f": announced pose matched the truth on {accuracy:.1%} of the frames"
             self.query_one("#announcements", RichLog).write(Text(line, "bold"))
+            self._timer.stop()
             if self.on_end is not None:
                 self.on_end(record)
 
@@ -425,13 +427,8 @@ class RecognizeScreen(SimulatorKeysMixin, Screen):
         notice = getattr(self.teller, "notice", None)
         if notice and not self._teller_notice_shown:
             self._teller_notice_shown = True
-            self.notices.insert(0, notice)
-            self._show_notice()
+            self.notice_bar.add(notice)
 
-    def _show_notice(self) -> None:
-        notice = self.query_one("#notice", Static)
-        notice.update(" · ".join(dict.fromkeys(self.notices)))
-        notice.display = bool(self.notices)
 
 
 class DemoEndScreen(Screen):

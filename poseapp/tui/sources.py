@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from poseapp.events import ACTIONS, DIRECTIONS, Utterance, label_name, split_label
+from poseapp.session.runner import MicFeed
 from poseapp.skeleton import Frame
 
 #: Typed phrases last this long per word on the session clock (as the script transcripts).
@@ -143,9 +144,11 @@ class SimulatorControl:
             self.sim.set_pose(label)
         return label
 
-    def toggle_sit(self) -> str:
-        p, _, _ = split_label(self.sim.pose)
-        return self._set(position="STAND" if p == "SIT" else "SIT")
+    def set_position(self, position: str) -> str:
+        """``SIT`` or ``STAND``, keeping the action and direction."""
+        if position not in ("SIT", "STAND"):
+            raise ValueError(f"unknown position {position!r}")
+        return self._set(position=position)
 
     def set_action(self, action: str) -> str:
         if action not in ACTIONS:
@@ -166,48 +169,20 @@ class SimulatorControl:
 # -- live speech -----------------------------------------------------------------------------
 
 
-class MicSpeech:
-    """A SpeechFeed over the microphone: a reader thread queues audio blocks as PortAudio
-    delivers them; ``poll`` decodes what arrived (in the session thread) and never waits."""
-
-    def __init__(self, recognizer: Any, mic: Any) -> None:
-        self.recognizer = recognizer
-        self.mic = mic
-        self._blocks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
-        self._thread = threading.Thread(target=self._read, name="poseapp-mic", daemon=True)
-        self._thread.start()
-
-    def _read(self) -> None:
-        for block in self.mic:
-            self._blocks.put(block)
-
-    def poll(self, now: float) -> list[Any]:
-        events: list[Any] = []
-        with contextlib.suppress(queue.Empty):
-            while True:
-                events += self.recognizer.feed(self._blocks.get_nowait())
-        return events
-
-    def finish(self) -> list[Any]:
-        self.mic.close()
-        self._thread.join(timeout=2.0)
-        return self.poll(float("inf")) + self.recognizer.finish()
-
-
 def mic_speech(grammar: Any, model_path: Any = None, device: int | str | None = None
-               ) -> Callable[[], MicSpeech]:
-    """A factory of :class:`MicSpeech` for :class:`TeachDriver`: finding and loading the Vosk
+               ) -> Callable[[], MicFeed]:
+    """A factory of :class:`~poseapp.session.runner.MicFeed` for :class:`TeachDriver`: finding and loading the Vosk
     model (``model_path`` None: the installed one for the grammar's language) and opening the
     microphone happen in the session thread; a failure becomes a notice, typing still works."""
 
-    def make() -> MicSpeech:
+    def make() -> MicFeed:
         from poseapp.speech.asr import VoskRecognizer
         from poseapp.speech.audio import MicSource
         from poseapp.speech.models import resolve_model
 
         path = resolve_model(model_path, language=grammar.language)
         recognizer = VoskRecognizer(path, grammar)
-        return MicSpeech(recognizer, MicSource(device).open())
+        return MicFeed(recognizer, MicSource(device).open())
 
     return make
 
@@ -228,6 +203,7 @@ class Snapshot:
     now: float = 0.0
     frames_seen: int = 0
     counts: dict[str, int] = field(default_factory=dict)
+    waiting: int = 0  # frames received, not yet committed to the dataset
     finished: bool = False
 
 
@@ -357,11 +333,12 @@ class SessionDriver:
         session = self.session
         if session is None:
             return
-        counts = getattr(getattr(session, "trainer", None), "counts", {})
+        trainer = getattr(session, "trainer", None)
         self.snapshot = Snapshot(
             now=float(getattr(session, "now", self.clock.now())),
             frames_seen=int(getattr(session, "frames_seen", 0)),
-            counts=dict(counts),
+            counts=dict(getattr(trainer, "counts", {})),
+            waiting=int(getattr(trainer, "pending", 0)),
             finished=bool(getattr(session, "finished", False)),
         )
 
@@ -445,14 +422,12 @@ class TeachDriver(SessionDriver):
         return self._speech is not None
 
     def _close_session(self) -> None:
-        """Quit before STOP: close the session's files (the folder stays trainable)."""
-        session = self.session
-        if session.finished:
-            return
-        for part in ("frames", "dataset", "log"):
-            closer = getattr(getattr(session, part, None), "close", None)
-            if closer is not None:
-                closer()
+        """Quit before STOP: stop the microphone, close the session's files (the folder
+        stays trainable with ``poseapp train``)."""
+        closer = getattr(self.feed, "close", None)
+        if closer is not None:
+            closer()
+        self.session.abandon()
 
     def stop_now(self) -> None:
         """End the session as the recording ending would (train on what was recorded)."""

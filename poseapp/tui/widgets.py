@@ -268,7 +268,8 @@ class UserPanel(Static):
 
     label: reactive[str | None] = reactive(None)
     confidence: reactive[float] = reactive(0.0)
-    sentence: reactive[str] = reactive("")
+    sentence: reactive[str] = reactive("", layout=True)  # one more line: relayout
+    lost: reactive[bool] = reactive(False, layout=True)
 
     def __init__(self, user: int) -> None:
         super().__init__(id=f"user-{user}", classes="user-panel")
@@ -277,6 +278,9 @@ class UserPanel(Static):
     def render(self) -> Text:
         style = user_style(self.user)
         text = Text.assemble((f"user {self.user}  ", style))
+        if self.lost:
+            text.append("tracking lost", "italic")
+            return text
         if self.label is None:
             text.append("watching…", "italic")
         else:
@@ -285,3 +289,27 @@ class UserPanel(Static):
         if self.sentence:
             text.append(f"\n“{self.sentence}”", "italic")
         return text
+
+
+class NoticeBar(Static):
+    """One line of notices (missing microphone or model, voice fallback...); hidden if none."""
+
+    def __init__(self, notices: list[str] | None = None, *, id: str | None = "notice") -> None:
+        super().__init__(id=id)
+        self.notices: list[str] = list(dict.fromkeys(notices or []))
+
+    def on_mount(self) -> None:
+        self._show()
+
+    def add(self, text: str) -> None:
+        """Show ``text`` first (once)."""
+        self.notices = [text, *(n for n in self.notices if n != text)]
+        self._show()
+
+    def drop(self, text: str) -> None:
+        self.notices = [n for n in self.notices if n != text]
+        self._show()
+
+    def _show(self) -> None:
+        self.update(" · ".join(self.notices))
+        self.display = bool(self.notices)
