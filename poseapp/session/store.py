@@ -4,7 +4,7 @@ Layout of ``SESSION_DIR``::
 
     frames.jsonl    every frame received, flushed per frame (poseapp frame format)
     events.jsonl    the event log: utterances, commands, segments, warnings, training summary
-    dataset.arff    the labelled frames (thesis attributes: position, orientation, confidence),
+    dataset.arff    the labelled frames (the thesis's 120 attributes, feature set ``all``),
                     appended and flushed as frames are committed; opens in Weka as it is
     model.json      the trained model (after STOP)
     summary.json    a short summary, rewritten at each segment change and at the end
@@ -24,7 +24,8 @@ from typing import Any, TextIO
 import numpy as np
 
 from poseapp.events import ALL_LABELS, Command
-from poseapp.skeleton import JOINTS, Frame, FrameBatch
+from poseapp.learning.features import compute_frame_features, feature_names
+from poseapp.skeleton import Frame, FrameBatch
 
 FRAMES = "frames.jsonl"
 EVENTS = "events.jsonl"
@@ -42,35 +43,20 @@ def is_session_dir(path: str | Path) -> bool:
     return path.is_dir() and (path / FRAMES).exists() and (path / EVENTS).exists()
 
 
-def raw_attribute_names() -> list[str]:
-    """The thesis's 120 attributes in its order: per joint position, orientation, confidence."""
-    names = []
-    for joint in JOINTS:
-        names += [f"{joint}_pos_{a}" for a in "xyz"]
-        names += [f"{joint}_orient_{a}" for a in "xyzw"]
-        names.append(f"{joint}_conf")
-    return names
-
-
-def raw_row(frame: Frame) -> np.ndarray:
-    """One frame as the thesis's 120 values."""
-    return np.concatenate([frame.pos, frame.orient, frame.conf[:, None]], axis=1).ravel()
-
-
 class ArffAppender:
     """Writes an ARFF header once, then one flushed data row per labelled frame."""
 
     def __init__(self, path: Path, relation: str, labels: tuple[str, ...] = ALL_LABELS) -> None:
         self._file: TextIO = open(path, "w", encoding="utf-8")  # noqa: SIM115 - long-lived
         self._file.write(f"% poseapp teaching session dataset\n@relation {relation}\n\n")
-        for name in raw_attribute_names():
+        for name in feature_names("all"):
             self._file.write(f"@attribute {name} numeric\n")
         self._file.write("@attribute class {" + ",".join(labels) + "}\n\n@data\n")
         self._file.flush()
         self.rows = 0
 
     def write(self, frame: Frame, label: str) -> None:
-        values = ",".join(f"{v:.5g}" for v in raw_row(frame))
+        values = ",".join(f"{v:.5g}" for v in compute_frame_features("all", frame))
         self._file.write(f"{values},{label}\n")
         self.rows += 1
 
