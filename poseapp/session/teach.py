@@ -112,6 +112,7 @@ class TeachSession:
         if isinstance(event, SpeechStart):
             self.trainer.speech_started(event.t)
             return
+        reading = self.grammar.interpret(event.text)
         self._record(
             {
                 "event": "utterance",
@@ -119,6 +120,12 @@ class TeachSession:
                 "start": event.start,
                 "end": event.end,
                 "text": event.text,
+                "interpretation": {
+                    "kind": reading.kind,
+                    "label": reading.label,
+                    "missing": list(reading.missing),
+                    "reason": reading.reason,
+                },
             }
         )
         for cmd in self.labeler.feed(event):
