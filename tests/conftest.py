@@ -11,6 +11,13 @@ import shutil
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# CI runs the property tests on a fixed sequence of examples, so a run is reproducible;
+# developers' runs keep exploring new ones.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 #: The project's shared folder (thesis, reference results, real Kinect data) lies beside
 #: the checkout, as in CI; POSEAPP_SHARED overrides it.

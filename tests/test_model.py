@@ -213,3 +213,72 @@ def test_real_kinect_recordings_sit_against_stand():
     test = test.select(test.tracked)
     model = PoseModel().fit(train)
     assert (model.predict(test) == test.labels).mean() > 0.95
+
+
+def test_equally_good_splits_are_chosen_by_their_margin():
+    """Two features separate the classes perfectly (equal gain): the one whose gap is wide
+    compared with the classes' own spread wins, whatever its column."""
+    from poseapp.learning.model import grow_tree
+
+    rng = np.random.default_rng(0)
+    y = np.repeat([0, 1], 200)
+    narrow = np.where(y == 0, rng.uniform(0.0, 1.0, 400), rng.uniform(1.05, 2.0, 400))
+    wide = np.where(y == 0, rng.normal(0.0, 0.1, 400), rng.normal(5.0, 0.1, 400))
+    for columns, wide_index in (((narrow, wide), 1), ((wide, narrow), 0)):
+        tree, risk = grow_tree(np.stack(columns, axis=1).astype(np.float32), y, 2)
+        assert tree.feature[0] == wide_index and tree.n_leaves == 2
+        assert 1.0 < tree.threshold[0] < 4.0
+        assert risk[0] == pytest.approx(1.0) and risk[1] == risk[2] == 0.0
+    # a clearly better gain still beats a wide margin that separates less
+    z = np.repeat(np.arange(8), 50)
+    good = z.astype(float) + rng.normal(0, 0.05, 400)  # halves the classes: 1 bit
+    lonely = np.where(z == 7, 100.0, 0.0) + rng.normal(0, 0.05, 400)  # one class: 0.54 bit
+    tree, _ = grow_tree(np.stack((lonely, good), axis=1), z, 8)
+    assert tree.feature[0] == 1 and 3.0 < tree.threshold[0] < 4.0
+
+
+def test_missing_values_go_to_the_larger_child():
+    train = synthetic_batch(ALL_LABELS, 40, seed=11)
+    train.conf[::3, [5, 8, 11, 13]] = 0.0
+    model = PoseModel(ccp_alpha=0.0).fit(train)
+    tree = model.tree_
+    internal = np.flatnonzero(~tree.is_leaf)
+    sizes = tree.value.sum(axis=1)
+    assert len(internal) > 5
+    for node in internal:
+        left, right = tree.children_left[node], tree.children_right[node]
+        assert tree.missing_go_to_left[node] == (sizes[left] >= sizes[right])
+
+
+def test_the_same_body_pose_is_split_last():
+    """Labels of one body pose (a group) are one class for the split choice until a node
+    holds nothing else: here splitting A from B would gain more, but A and B are a group."""
+    from poseapp.learning.model import _same_pose_groups, grow_tree
+
+    rng = np.random.default_rng(1)
+    y = np.repeat([0, 1, 2], [100, 100, 50])  # A, B, C
+    a_vs_bc = np.where(y == 0, 0.0, 1.0) + rng.normal(0, 0.05, 250)
+    ab_vs_c = np.where(y == 2, 1.0, 0.0) + rng.normal(0, 0.05, 250)
+    x = np.stack((a_vs_bc, ab_vs_c), axis=1)
+    assert grow_tree(x, y, 3)[0].feature[0] == 0
+    grouped, _ = grow_tree(x, y, 3, group=np.array([0, 0, 2]))
+    assert grouped.feature[0] == 1 and grouped.n_leaves == 3  # then A | B below
+    classes = np.array(["SIT_LOOKING_FORWARD", "SIT_TURNED_FORWARD", "STAND_LOOKING_FORWARD",
+                        "STAND_TURNED_FORWARD", "STAND_TURNED_LEFT"])
+    assert _same_pose_groups(classes).tolist() == [0, 0, 2, 2, 4]
+
+
+def test_one_teacher_is_recognised_in_other_people():
+    """The demo's situation on the simulator: one teacher, six poses, two other people."""
+    from poseapp.sim.simulator import Person, simulate_batch
+
+    poses = ("STAND_TURNED_FORWARD", "STAND_TURNED_LEFT", "STAND_TURNED_RIGHT",
+             "STAND_POINTING_RIGHT", "SIT_LOOKING_LEFT", "SIT_POINTING_FORWARD")
+    teacher = Person(1.72, seed=11)
+    others = [Person(1.60, pointing_arm="left", seed=23), Person(1.85, seed=24)]
+    train = simulate_batch([teacher], poses, 6.0, wander=True, seed=1)
+    test = simulate_batch(others, poses, 4.0, wander=True, seed=2)
+    train = train.select(train.tracked & np.array([v is not None for v in train.labels]))
+    test = test.select(test.tracked & np.array([v is not None for v in test.labels]))
+    model = PoseModel().fit(train)
+    assert (model.predict(test) == test.labels).mean() > 0.95

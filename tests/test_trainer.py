@@ -144,9 +144,12 @@ def run_streaming(frames, commands, speech_delay, result_delay, settle=0.5, hori
     sink = ListSink()
     trainer = StreamingTrainer(settle=settle, sink=sink, horizon=horizon)
     events = [(f.t, 1, "frame", f) for f in frames]
+    delivered = -np.inf
     for c, d1, d2 in zip(commands, speech_delay, result_delay, strict=True):
         events.append((c.start + d1, 0, "speech", c.start))
-        events.append((c.end + d2, 2, "command", c))
+        # the labeler emits commands in the order they were said
+        delivered = max(delivered, c.end + d2)
+        events.append((delivered, 2, "command", c))
     events.sort(key=lambda e: (e[0], e[1]))
     for now, _, kind, item in events:
         if kind == "frame":

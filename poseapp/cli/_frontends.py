@@ -134,7 +134,8 @@ def teach_headless(args: argparse.Namespace) -> int:
         )
     except SessionFolderError as exc:
         raise CliError(str(exc)) from None
-    result = run_teach(session, watch_skipped(frames, reader, session.warn), feed, args.realtime)
+    realtime = args.realtime or args.mic  # live speech: the frames must keep its pace
+    result = run_teach(session, watch_skipped(frames, reader, session.warn), feed, realtime)
     if result.model_path is None:
         notice(f"no model trained; the recording is kept in {result.out_dir}")
         return 1

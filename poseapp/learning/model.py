@@ -1,16 +1,18 @@
 """The pose model: a feature set and a C4.5-like decision tree, trained and used on frames.
 
-Training (``PoseModel.fit``) uses scikit-learn's ``DecisionTreeClassifier`` with
-``criterion="entropy"`` (C4.5's information measure) and ``min_samples_leaf=2`` (J48's
-``-M 2``). Where J48 prunes with its confidence factor, we prune by cost complexity:
-``ccp_alpha`` is picked from the tree's pruning path by grouped cross-validation (folds
-hold out whole users, whole recording segments, or contiguous blocks of every segment:
-never shuffled frames, which would leak neighbouring, nearly identical frames), taking the
-simplest tree whose accuracy is within one standard error of the best.
+Training (``PoseModel.fit``) grows a C4.5-like tree (:func:`grow_tree`: entropy gain,
+at least two frames per leaf like J48's ``-M 2``) whose choice among equally good splits
+is made for other people: the split with the widest gap in units of the classes' own
+spread wins (one teacher's poses are separated by many features, most of them personal).
+Where J48 prunes with its confidence factor, we prune by cost complexity: ``ccp_alpha`` is
+picked from a fixed grid by grouped cross-validation (folds hold out whole users, whole
+recording segments, or contiguous blocks of every segment: never shuffled frames, which
+would leak neighbouring, nearly identical frames), taking the simplest tree whose accuracy
+is within one standard error of the best.
 
-Prediction never needs scikit-learn: the fitted tree is exported to arrays
-(:class:`~poseapp.learning.modelfile.TreeArrays`) and walked in numpy for batches or in
-plain Python for one frame; a saved model is JSON, rebuilt from the arrays.
+Prediction never needs scikit-learn (training uses it for the folds only): the tree is
+held as arrays (:class:`~poseapp.learning.modelfile.TreeArrays`) and walked in numpy for
+batches or in plain Python for one frame; a saved model is JSON, rebuilt from the arrays.
 """
 
 from __future__ import annotations
@@ -181,9 +183,11 @@ class PoseModel:
         if len(classes) < 2:
             raise ValueError(f"only one label ({classes[0]}) in the training data: need two or more")
         rng = np.random.default_rng(self.random_state)
+        group = _same_pose_groups(classes)
         candidates = {}
         for name, x in matrices.items():
-            candidates[name] = self._choose_alpha(x, y_idx, len(classes), groups, rng)
+            candidates[name] = self._choose_alpha(x, y_idx, len(classes), groups, rng, group,
+                                                  split_tolerance(name))
         # best cross-validated accuracy; ties go to the order of FEATURE_SETS preference
         preference = ("body", "orientation", "all")
         best = max(candidates, key=lambda n: (
@@ -191,10 +195,10 @@ class PoseModel:
             -preference.index(n)))
         chosen = candidates[best]
         x = matrices[best]
-        tree = _widest_margin_tree(x, y_idx, chosen["alpha"], self.random_state)
+        full, risk = grow_tree(x, y_idx, len(classes), group, split_tolerance(best))
         self.feature_set = best
         self.classes_ = classes.astype(object)
-        self.tree_ = TreeArrays.from_sklearn(tree.tree_)
+        self.tree_ = _compact(full, _pruned_nodes(full, risk, chosen["alpha"]))
         # classes absent from a fold's training data still have their own column
         cv = chosen["cv"]
         warnings = []
@@ -229,21 +233,17 @@ class PoseModel:
         return self.training_summary
 
     def _choose_alpha(self, x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
-                      rng: np.random.Generator) -> dict[str, Any]:
-        """Pruning strength by grouped CV over the pruning path (1-SE rule)."""
+                      rng: np.random.Generator, group: np.ndarray,
+                      tolerance: float) -> dict[str, Any]:
+        """Pruning strength by grouped CV over a fixed grid of alphas (1-SE rule)."""
         from sklearn.model_selection import GroupKFold
-        from sklearn.tree import DecisionTreeClassifier
 
         n_groups = len(np.unique(groups))
         if self.ccp_alpha is not None and n_groups < 2:
             return {"alpha": float(self.ccp_alpha), "cv": None}
         if n_groups < 2:
             return {"alpha": 0.0, "cv": None}
-        def new_tree(alpha: float = 0.0) -> Any:
-            return DecisionTreeClassifier(criterion="entropy", min_samples_leaf=2,
-                                          ccp_alpha=alpha, random_state=self.random_state)
-        # a fixed geometric grid (the pruning path's own alphas would cost one more fit);
-        # alpha is impurity per leaf, relative to the whole training set
+        # a fixed geometric grid; alpha is impurity per leaf, relative to the whole training set
         alphas = _ALPHA_GRID if self.ccp_alpha is None else np.array([float(self.ccp_alpha)])
         folds = GroupKFold(n_splits=min(self.cv_folds, n_groups))
         n_alpha = len(alphas)
@@ -252,16 +252,12 @@ class PoseModel:
         for train, test in folds.split(x, y, groups):
             train = train[_subsample(len(train), _CV_MAX_TRAIN, rng)]
             test = test[_subsample(len(test), _CV_MAX_TEST, rng)]
-            tree = new_tree().fit(x[train], y[train])
-            arrays = TreeArrays.from_sklearn(tree.tree_)
-            fold_classes = tree.classes_
-            weight = tree.tree_.weighted_n_node_samples / tree.tree_.weighted_n_node_samples[0]
-            risk = tree.tree_.impurity * weight
+            arrays, risk = grow_tree(x[train], y[train], k, group, tolerance)
             accs = []
             for a, alpha in enumerate(alphas):
                 prune = _pruned_nodes(arrays, risk, alpha)
                 node = arrays.apply(x[test], prune)
-                pred = fold_classes[np.argmax(arrays.value[node], axis=1)]
+                pred = np.argmax(arrays.value[node], axis=1)
                 predictions[a, test] = pred
                 accs.append(float((pred == y[test]).mean()))
             fold_acc.append(accs)
@@ -420,58 +416,192 @@ class PoseModel:
         return "\n".join(out) + "\n"
 
 
-_TIE_BREAK_MAX_FRAMES = 20000
-_TIE_BREAK_TREES = 8
+#: C4.5's ``-M 2``: at least two frames on each side of a split.
+MIN_SAMPLES_LEAF = 2
+#: Splits whose information gain is within this fraction of the node's best are equally good;
+#: among them the one with the widest margin is taken.
+SPLIT_GAIN_TOLERANCE = 0.2
+#: The margin ignores this fraction of outlying frames on each side of the threshold.
+MARGIN_QUANTILE = 0.02
+_COLUMN_BLOCK = 16  # features evaluated at once (bounds the memory of a node's sort)
 
 
-def _widest_margin_tree(x: np.ndarray, y: np.ndarray, alpha: float, random_state: int) -> Any:
-    """Fit the tree; when several features split equally well, prefer wide-margin splits.
+def split_tolerance(feature_set: str) -> float:
+    """The gain tolerance for a feature set: the margin choice is made for ``body``; the
+    thesis's raw sets keep C4.5's plain best gain (their confidences and quaternion parts
+    would win on margin by encoding occlusion, not pose)."""
+    return SPLIT_GAIN_TOLERANCE if feature_set == "body" else 0.0
 
-    A teaching session often has many features that separate its poses perfectly (the
-    trainer's hand height, thigh direction, torso height ...); scikit-learn then takes the
-    first one in a random order. A split whose threshold lies in a wide empty gap between the
-    classes (relative to the feature's spread) is the one most likely to hold for other
-    people, so for sessions up to 20,000 frames we fit trees with 8 feature orders and keep
-    the one, among those fitting the training data as well as the best, whose splits leave
-    the widest normalised gaps (weighted by the frames at each split).
+
+def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = None,
+              tolerance: float = SPLIT_GAIN_TOLERANCE) -> tuple[TreeArrays, np.ndarray]:
+    """Grow the full C4.5-like tree; returns it and each node's pruning risk.
+
+    Split search is C4.5's: per feature, the threshold with the largest information gain
+    (entropy in bits; frames with a missing value do not count, and the gain is scaled by
+    the fraction of frames that have the value). The choice *between* features is ours:
+    one teacher's poses are usually separated perfectly by many features, most of them
+    personal (how this teacher rests the arms, where the chair stood), so every split whose
+    gain is within ``tolerance`` (a fraction) of the node's best is a candidate, and the
+    candidate with the widest empty gap around its threshold, measured in units of the
+    classes' own spread (pooled within-class standard deviation), wins. Such a split still
+    holds when another person's values differ a little from the teacher's.
+
+    ``group`` maps class index -> group index: labels of one body pose (TURNED_FORWARD and
+    LOOKING_FORWARD) are one class for the split choice until a node holds nothing else, so
+    the tree does not spend its top splits on telling apart what cannot be told apart.
+    Missing values (NaN) go to the child with more frames, in training too, so that child's
+    subtree learns to place such frames by the features they do have.
+
+    Node indices are in creation order (children after their parent). The risk of a node
+    is its entropy times its share of the frames (sklearn's cost-complexity measure).
     """
-    from sklearn.tree import DecisionTreeClassifier
+    n_all, d = x.shape
+    group = np.arange(k) if group is None else np.asarray(group)
+    count = np.arange(n_all + 1, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        clog = np.where(count > 0, count * np.log2(count), 0.0)  # c * log2(c), by count
+    left_of: list[int] = []
+    right_of: list[int] = []
+    feature: list[int] = []
+    threshold: list[float] = []
+    nan_left: list[bool] = []
+    values: list[np.ndarray] = []
+    entropy: list[float] = []
 
-    def fit(state: int) -> Any:
-        return DecisionTreeClassifier(criterion="entropy", min_samples_leaf=2, ccp_alpha=alpha,
-                                      random_state=state).fit(x, y)
+    def new_node(rows: np.ndarray) -> int:
+        counts = np.bincount(y[rows], minlength=k)
+        n = len(rows)
+        left_of.append(-1)
+        right_of.append(-1)
+        feature.append(-2)
+        threshold.append(-2.0)
+        nan_left.append(False)
+        values.append(counts.astype(np.float64))
+        entropy.append(max(float((clog[n] - clog[counts].sum()) / n), 0.0) if n else 0.0)
+        return len(left_of) - 1
 
-    if len(y) > _TIE_BREAK_MAX_FRAMES:
-        return fit(random_state)
-    q75, q25 = np.nanpercentile(x, [75, 25], axis=0) if len(x) else (0, 0)
-    spread = np.where(q75 - q25 > 0, q75 - q25, 1.0)
-    best, best_key = None, None
-    for k in range(_TIE_BREAK_TREES):
-        tree = fit(random_state + k)
-        train_acc = float((tree.predict(x) == y).mean())
-        key = (round(train_acc, 3), _margin_score(tree, x, spread))
-        if best_key is None or key > best_key:
-            best, best_key = tree, key
-    return best
-
-
-def _margin_score(tree: Any, x: np.ndarray, spread: np.ndarray) -> float:
-    t = tree.tree_
-    paths = tree.decision_path(x).tocsc()
-    total = 0.0
-    n = len(x)
-    for node in range(t.node_count):
-        if t.children_left[node] < 0:
+    stack = [(new_node(np.arange(n_all)), np.arange(n_all))]
+    while stack:
+        node, rows = stack.pop()
+        n = len(rows)
+        if entropy[node] <= 1e-12 or n < 2 * MIN_SAMPLES_LEAF:
             continue
-        rows = paths.indices[paths.indptr[node] : paths.indptr[node + 1]]
-        values = x[rows, t.feature[node]]
-        values = values[~np.isnan(values)]
-        left = values <= t.threshold[node]
-        if left.all() or not left.any():
+        present = np.flatnonzero(values[node])
+        labels = y[rows]
+        if len(np.unique(group[present])) > 1:
+            labels, present = group[labels], np.unique(group[present])
+        split = _best_split(x[rows], labels, present, clog, tolerance)
+        if split is None:
             continue
-        gap = (values[~left].min() - values[left].max()) / spread[t.feature[node]]
-        total += len(rows) / n * min(float(gap), 1.0)
-    return total
+        j, thr, left_larger = split
+        column = x[rows, j]
+        go_left = (column <= thr) | (np.isnan(column) & left_larger)
+        feature[node], threshold[node], nan_left[node] = j, thr, left_larger
+        left, right = new_node(rows[go_left]), new_node(rows[~go_left])
+        left_of[node], right_of[node] = left, right
+        stack.append((right, rows[~go_left]))
+        stack.append((left, rows[go_left]))
+    tree = TreeArrays(np.array(left_of), np.array(right_of), np.array(feature),
+                      np.array(threshold), np.array(nan_left, dtype=bool), np.array(values))
+    frames = tree.value.sum(axis=1)
+    return tree, np.array(entropy) * frames / frames[0]
+
+
+def _best_split(xs: np.ndarray, labels: np.ndarray, present: np.ndarray, clog: np.ndarray,
+                tolerance: float) -> tuple[int, float, bool] | None:
+    """(feature, threshold, NaN goes left) of a node's chosen split, None if none helps."""
+    n, d = xs.shape
+    gains, cuts, sorted_cols, known = [], [], [], []
+    for start in range(0, d, _COLUMN_BLOCK):
+        block = xs[:, start : start + _COLUMN_BLOCK]
+        cols = np.arange(block.shape[1])
+        order = np.argsort(block, axis=0, kind="stable")  # NaN last
+        vs = np.take_along_axis(block, order, 0)
+        m = (~np.isnan(block)).sum(axis=0)
+        ys = labels[order]
+        last = np.maximum(m - 1, 0)
+        s_left = np.zeros((n - 1, len(cols)))
+        s_right = np.zeros((n - 1, len(cols)))
+        s_known = np.zeros(len(cols))
+        for cls in present:
+            cum = np.cumsum(ys == cls, axis=0)
+            total = cum[last, cols] * (m > 0)
+            s_left += clog[cum[:-1]]
+            s_right += clog[np.maximum(total - cum[:-1], 0)]
+            s_known += clog[total]
+        n_left = np.arange(1, n)[:, None]
+        n_right = m[None, :] - n_left
+        children = (clog[n_left] - s_left) + (clog[np.maximum(n_right, 0)] - s_right)
+        gain = ((clog[m] - s_known) - children) / n  # C4.5: scaled by the known fraction
+        with np.errstate(invalid="ignore"):
+            ok = ((n_left >= MIN_SAMPLES_LEAF) & (n_right >= MIN_SAMPLES_LEAF)
+                  & (vs[1:] > vs[:-1]))
+        gain = np.where(ok, gain, -np.inf)
+        pos = np.argmax(gain, axis=0)
+        gains.append(gain[pos, cols])
+        cuts.append(pos)
+        sorted_cols += [vs[:, c] for c in cols]
+        known += m.tolist()
+    gain = np.concatenate(gains)
+    cut = np.concatenate(cuts)
+    if not np.isfinite(gain).any() or gain.max() <= 1e-9:
+        return None
+    best, best_margin = -1, -np.inf
+    for j in np.flatnonzero(gain >= (1.0 - tolerance) * gain.max() - 1e-12):
+        margin = _margin(sorted_cols[j][: known[j]], int(cut[j]) + 1, xs[:, j], labels)
+        if margin > best_margin:
+            best, best_margin = int(j), margin
+    vs, i, m = sorted_cols[best], int(cut[best]), known[best]
+    thr = 0.5 * (float(vs[i]) + float(vs[i + 1]))
+    if thr >= vs[i + 1]:  # float rounding between neighbours
+        thr = float(vs[i])
+    return best, thr, bool(i + 1 >= m - i - 1)
+
+
+def _margin(values: np.ndarray, n_left: int, column: np.ndarray, labels: np.ndarray) -> float:
+    """Empty gap around a split (sorted known values, the first n_left go left), in units
+    of the pooled within-class standard deviation of the feature at this node."""
+    n_right = len(values) - n_left
+    below = values[int(np.floor((n_left - 1) * (1.0 - MARGIN_QUANTILE)))]
+    above = values[n_left + int(np.ceil((n_right - 1) * MARGIN_QUANTILE))]
+    known = ~np.isnan(column)
+    v, c = column[known].astype(np.float64), labels[known]
+    counts = np.bincount(c)
+    sums, squares = np.bincount(c, v), np.bincount(c, v * v)
+    within = (squares - sums * sums / np.maximum(counts, 1)).sum()
+    dof = max(len(v) - int((counts > 0).sum()), 1)
+    return float(above - below) / (np.sqrt(max(within / dof, 0.0)) + 1e-9)
+
+
+def _compact(tree: TreeArrays, prune: np.ndarray) -> TreeArrays:
+    """The tree with the subtrees below the ``prune`` nodes removed (they become leaves)."""
+    keep, stack = [], [0]
+    while stack:
+        node = stack.pop()
+        keep.append(node)
+        if not tree.is_leaf[node] and not prune[node]:
+            stack += [tree.children_right[node], tree.children_left[node]]
+    keep_arr = np.array(keep)
+    new = np.full(tree.n_nodes, -1)
+    new[keep_arr] = np.arange(len(keep_arr))
+    cut = tree.is_leaf[keep_arr] | prune[keep_arr]
+    left = np.where(cut, -1, new[tree.children_left[keep_arr]])
+    right = np.where(cut, -1, new[tree.children_right[keep_arr]])
+    return TreeArrays(left, right, np.where(cut, -2, tree.feature[keep_arr]),
+                      np.where(cut, -2.0, tree.threshold[keep_arr]),
+                      tree.missing_go_to_left[keep_arr] & ~cut, tree.value[keep_arr])
+
+
+def _same_pose_groups(classes: np.ndarray) -> np.ndarray:
+    """Class index -> group index, one group for the labels of one body pose."""
+    group = np.arange(len(classes))
+    index = {str(c): i for i, c in enumerate(classes)}
+    for pair in SAME_BODY_POSE:
+        a, b = sorted(pair)
+        if a in index and b in index:
+            group[index[b]] = group[index[a]]
+    return group
 
 
 def _fmt_threshold(value: float) -> str:

@@ -218,6 +218,8 @@ class StreamingTrainer:
         return bool(self._speech_starts)
 
     def speech_started(self, t: float) -> None:
+        if any(c.start <= t <= c.end for c in self._commands):
+            return  # reported after its own command already arrived: nothing to hold back
         self._speech_starts.append(t)
 
     def speech_discarded(self, until: float | None = None) -> None:
