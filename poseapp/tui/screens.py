@@ -82,10 +82,25 @@ class SimulatorKeysMixin:
             self.control.walk(dx, dz)
 
 
-class _NoticeMixin:
+class _LiveSessionMixin:
+    """What the teach and recognize screens share: the notice bar, the session driver's
+    timer, and drawing the latest bodies."""
+
     @property
     def notice_bar(self) -> NoticeBar:
         return self.query_one(NoticeBar)  # type: ignore[attr-defined]
+
+    def _start_driver(self) -> None:
+        self.driver.start()  # type: ignore[attr-defined]
+        self._timer = self.set_interval(1 / REFRESH_HZ, self.refresh_frame)  # type: ignore[attr-defined]
+
+    def _draw_bodies(self) -> dict:
+        """Pull the frames that are due and redraw both body views; returns the latest."""
+        self.driver.pump()  # type: ignore[attr-defined]
+        latest = self.driver.latest  # type: ignore[attr-defined]
+        self.query_one("#front", SkeletonView).show(latest)  # type: ignore[attr-defined]
+        self.query_one("#top", TopView).show(latest)  # type: ignore[attr-defined]
+        return latest
 
 
 def _update(static: Static, content: Text) -> None:
@@ -111,7 +126,7 @@ def _body_views(control: SimulatorControl | None) -> ComposeResult:
         )
 
 
-class TeachScreen(SimulatorKeysMixin, _NoticeMixin, Screen):
+class TeachScreen(SimulatorKeysMixin, _LiveSessionMixin, Screen):
     """Teaching: the body, the current label segment, frames per label, what was heard."""
 
     TITLE = "poseapp teach"
@@ -158,17 +173,13 @@ class TeachScreen(SimulatorKeysMixin, _NoticeMixin, Screen):
         self._show_segment()
         if self.control is None:
             self.query_one("#say", Input).focus()
-        self.driver.start()
-        self._timer = self.set_interval(1 / REFRESH_HZ, self.refresh_frame)
+        self._start_driver()
 
     # -- the frame path ----------------------------------------------------------------
 
     def refresh_frame(self) -> None:
         """Pull frames, redraw the body, apply the session's records (never blocks)."""
-        self.driver.pump()
-        latest = self.driver.latest
-        self.query_one("#front", SkeletonView).show(latest)
-        self.query_one("#top", TopView).show(latest)
+        self._draw_bodies()
         for record in self.driver.drain():
             self.apply(record)
         self._show_counts()
@@ -339,7 +350,7 @@ def summary_text(record: dict[str, Any], warnings: list[str] | None = None) -> T
     return text
 
 
-class RecognizeScreen(SimulatorKeysMixin, _NoticeMixin, Screen):
+class RecognizeScreen(SimulatorKeysMixin, _LiveSessionMixin, Screen):
     """Recognition: a panel per tracked user, the teller's announcements, the body."""
 
     TITLE = "poseapp recognize"
@@ -372,14 +383,10 @@ class RecognizeScreen(SimulatorKeysMixin, _NoticeMixin, Screen):
         log = self.query_one("#announcements", RichLog)
         log.border_title = "announcements"
         self.query_one("#users").border_title = "people"
-        self.driver.start()
-        self._timer = self.set_interval(1 / REFRESH_HZ, self.refresh_frame)
+        self._start_driver()
 
     def refresh_frame(self) -> None:
-        self.driver.pump()
-        latest = self.driver.latest
-        self.query_one("#front", SkeletonView).show(latest)
-        self.query_one("#top", TopView).show(latest)
+        latest = self._draw_bodies()
         users = self.query_one("#users", VerticalScroll)
         shown = {panel.user: panel for panel in users.query(UserPanel)}
         for user in sorted(set(latest) - set(shown)):
