@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from poseapp.cli import CliError
-from poseapp.cli._common import load_grammar, notice, open_frames
+from poseapp.cli._common import load_grammar, load_model, notice, open_frames
 from poseapp.skeleton import Frame
 
 # -- inputs ------------------------------------------------------------------------------
@@ -86,18 +86,6 @@ def resolve_asr_model(explicit: str | None, grammar: Any) -> Path:
         raise CliError(str(exc)) from None
 
 
-def load_model(path: str) -> Any:
-    from poseapp.learning.model import PoseModel
-    from poseapp.learning.modelfile import ModelFileError
-
-    try:
-        return PoseModel.load(path)
-    except ModelFileError as exc:
-        raise CliError(str(exc)) from None
-    except FileNotFoundError:
-        raise CliError(f"no such model file: {path}") from None
-
-
 def watch_skipped(frames: Iterable[Frame], reader: Any, warn: Any) -> Iterator[Frame]:
     """Pass frames through, reporting each malformed line the reader skipped."""
     seen = 0
@@ -120,6 +108,8 @@ def teach_headless(args: argparse.Namespace) -> int:
     from poseapp.session.store import SessionFolderError
     from poseapp.session.teach import TeachSession, TeachSettings
 
+    if args.out is None:
+        raise CliError("headless teaching needs -o SESSION_DIR")
     grammar = load_grammar(args.grammar)
     frames, reader, script = frames_from_args(args)
     feed, how = speech_from_args(args, grammar, script)

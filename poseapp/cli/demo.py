@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from poseapp.cli._common import interactive_terminal, notice
+from poseapp.cli._common import run_front_end
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,12 +29,4 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not args.headless and interactive_terminal():
-        from poseapp.cli._frontends import demo_tui
-
-        return demo_tui(args)
-    if not args.headless:
-        notice("no terminal for the TUI: running the demo headless")
-    from poseapp.cli._frontends import demo_headless
-
-    return demo_headless(args)
+    return run_front_end(args, "demo")

@@ -21,14 +21,10 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from poseapp.cli import CliError
+    from poseapp.cli._common import load_model
     from poseapp.cli.train import load_training_data
     from poseapp.learning.evaluation import evaluate
-    from poseapp.learning.model import ModelFileError, PoseModel
-
-    try:
-        model = PoseModel.load(args.model)
-    except ModelFileError as exc:
-        raise CliError(str(exc)) from None
+    model = load_model(args.model)
     data = load_training_data(args.inputs)
     x, labels = data.features(model.feature_set)
     if len(labels) == 0:

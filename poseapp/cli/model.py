@@ -22,12 +22,8 @@ def run_show(args: argparse.Namespace) -> int:
     import json
 
     from poseapp.cli import CliError
-    from poseapp.learning.model import ModelFileError, PoseModel
-
-    try:
-        model = PoseModel.load(args.model)
-    except ModelFileError as exc:
-        raise CliError(str(exc)) from None
+    from poseapp.cli._common import load_model
+    model = load_model(args.model)
     summary = model.training_summary
     if args.json:
         print(json.dumps({"feature_set": model.feature_set, "classes": list(model.classes_),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from poseapp.cli._common import interactive_terminal, notice
+from poseapp.cli._common import run_front_end
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,12 +26,4 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not args.headless and interactive_terminal():
-        from poseapp.cli._frontends import recognize_tui
-
-        return recognize_tui(args)
-    if not args.headless:
-        notice("no terminal for the TUI: running headless")
-    from poseapp.cli._frontends import recognize_headless
-
-    return recognize_headless(args)
+    return run_front_end(args, "recognize")

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from poseapp.cli import CliError
-from poseapp.cli._common import add_grammar_option, interactive_terminal, notice
+from poseapp.cli._common import add_grammar_option, run_front_end
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,14 +39,4 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not args.headless and interactive_terminal():
-        from poseapp.cli._frontends import teach_tui
-
-        return teach_tui(args)
-    if not args.headless:
-        notice("no terminal for the TUI: running headless")
-    from poseapp.cli._frontends import teach_headless
-
-    if args.out is None:
-        raise CliError("headless teaching needs -o SESSION_DIR")
-    return teach_headless(args)
+    return run_front_end(args, "teach")
