@@ -60,7 +60,7 @@ def simulated_stream(n_users: int, seconds: float, seed: int):
 def latency(model, batch) -> dict[str, float]:
     """Wall-clock and CPU (this thread) time per update(): on a shared machine the wall p99
     includes preemption by other processes, the CPU p99 is the work itself."""
-    from poseapp.live.classifier import PoseTracker
+    from poseapp.live.tracker import PoseTracker
 
     frames = list(batch)
     tracker = PoseTracker(model)
@@ -124,7 +124,7 @@ def main() -> None:
     pinned = pin_one_core()
     from poseapp.formats.jsonl import read_batch
     from poseapp.learning.model import PoseModel
-    from poseapp.live.classifier import PoseTracker
+    from poseapp.live.tracker import PoseTracker
 
     start = time.perf_counter()
     model = PoseModel.load(args.model) if args.model else train_model(args.seed)

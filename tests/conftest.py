@@ -81,3 +81,11 @@ def cad60_dir() -> Path:
     """The real CAD-60 recordings in the shared folder (skip, or fail under CI, without)."""
     require(CAD60_DIR.is_dir(), f"CAD-60 recordings not present at {CAD60_DIR}")
     return CAD60_DIR
+
+
+@pytest.fixture(scope="session")
+def pose_model():
+    """A real PoseModel (body features) taught all 18 poses by three simulated people."""
+    from builders import taught_pose_model
+
+    return taught_pose_model()

@@ -11,6 +11,7 @@ import importlib
 import sys
 
 from poseapp import __version__
+from poseapp.errors import PoseappError
 
 #: Modules under poseapp.cli, each defining ``register(subparsers)``.
 COMMAND_MODULES = (
@@ -21,15 +22,15 @@ COMMAND_MODULES = (
     "script",
     "frames",
     "grammar",
-    "models",
+    "vosk_models",
     "dataset",
     "train",
     "evaluate",
-    "model",
+    "pose_model",
 )
 
 
-class CliError(Exception):
+class CliError(PoseappError):
     """A user-facing error: printed as one line, exit status 2."""
 
 
@@ -54,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return int(func(args) or 0)
-    except CliError as exc:
+    except PoseappError as exc:
         print(f"poseapp: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

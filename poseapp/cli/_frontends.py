@@ -78,7 +78,7 @@ def speech_from_args(args: argparse.Namespace, grammar: Any, script: Any) -> tup
 
 
 def resolve_asr_model(explicit: str | None, grammar: Any) -> Path:
-    from poseapp.speech.models import ModelNotFound, resolve_model
+    from poseapp.speech.vosk_models import ModelNotFound, resolve_model
 
     try:
         return resolve_model(explicit, language=grammar.language)
@@ -133,8 +133,8 @@ def teach_headless(args: argparse.Namespace) -> int:
 
 
 def recognize_headless(args: argparse.Namespace) -> int:
-    from poseapp.live.classifier import IncompatibleStream
     from poseapp.live.teller import Teller, make_backend
+    from poseapp.live.tracker import IncompatibleStream
     from poseapp.session.recognize import RecognizeSession
     from poseapp.session.runner import json_printer, run_recognize
 
@@ -277,7 +277,7 @@ def teach_tui(args: argparse.Namespace) -> int:
     from poseapp.session.store import SessionFolderError
     from poseapp.session.teach import TeachSettings
     from poseapp.tui.app import run_teach_tui
-    from poseapp.tui.sources import mic_speech
+    from poseapp.tui.drivers import mic_speech
 
     grammar = load_grammar(args.grammar)
     if args.frames or args.script:

@@ -28,6 +28,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from poseapp.errors import InputError
 from poseapp.skeleton import JOINTS, N_JOINTS, Frame, FrameBatch
 
 try:  # orjson parses about 1.5x faster; it is optional and json gives the same results
@@ -59,7 +60,7 @@ _REQUIRED = ("t", "user", "pos", "orient", "conf")
 _SHAPES = {"pos": (N_JOINTS, 3), "orient": (N_JOINTS, 4), "conf": (N_JOINTS,)}
 
 
-class FrameFileError(Exception):
+class FrameFileError(InputError):
     """The file is not a readable poseapp frame file (missing/bad header, unreadable)."""
 
 

@@ -17,8 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from poseapp.errors import InputError
 
-class ArffError(ValueError):
+
+class ArffError(InputError):
     """A malformed ARFF or CSV file; the message has the file and line."""
 
 

@@ -24,12 +24,14 @@ from typing import Any
 
 import numpy as np
 
+from poseapp.errors import InputError
+
 FORMAT = "poseapp-model"
 VERSION = 1
 _BLOCK = 65536
 
 
-class ModelFileError(Exception):
+class ModelFileError(InputError):
     """A model file that cannot be used, with the reason in words."""
 
 

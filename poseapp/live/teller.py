@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple, Protocol, TextIO
 
+from poseapp.errors import DeviceUnavailable
 from poseapp.events import UNKNOWN, PoseEvent, split_label
 
 LANGUAGES = ("es", "en", "ko")
@@ -103,7 +104,7 @@ def sentence(label: str | None, language: str = "es", user: int | None = None,
 # --- backends -----------------------------------------------------------------------------
 
 
-class BackendUnavailable(RuntimeError):
+class BackendUnavailable(DeviceUnavailable):
     """The speech backend cannot run here (no espeak-ng, no voice for the language...)."""
 
 

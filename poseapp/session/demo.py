@@ -54,7 +54,7 @@ def plan_speech(
     if not prefer_audio:
         return SpeechPlan(transcript, "timed transcript (audio not requested)")
     try:
-        from poseapp.speech.models import ModelNotFound, resolve_model
+        from poseapp.speech.vosk_models import ModelNotFound, resolve_model
     except ImportError:  # pragma: no cover - the speech package is part of poseapp
         return SpeechPlan(transcript, "timed transcript")
     try:

@@ -26,7 +26,7 @@ class RecognizeSession:
         settings: Any | None = None,
         emit: Emit | None = None,
     ) -> None:
-        from poseapp.live.classifier import PoseTracker, TrackerSettings
+        from poseapp.live.tracker import PoseTracker, TrackerSettings
 
         self.model = model
         self.tracker = PoseTracker(model, settings or TrackerSettings())
@@ -41,7 +41,7 @@ class RecognizeSession:
 
     def on_frame(self, frame: Frame) -> list[dict[str, Any]]:
         if not self.checked:
-            from poseapp.live.classifier import check_stream
+            from poseapp.live.tracker import check_stream
 
             self.checked = bool(check_stream(self.model, frame))
         self.frames_seen += 1

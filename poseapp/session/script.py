@@ -33,6 +33,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from poseapp.errors import InputError
 from poseapp.events import ALL_LABELS, Utterance
 
 SCRIPT_MAGIC = "poseapp-script"
@@ -44,7 +45,7 @@ SECONDS_PER_WORD = 0.38
 MIN_UTTERANCE_SECONDS = 0.45
 
 
-class ScriptError(ValueError):
+class ScriptError(InputError):
     """A malformed script: the message names the line."""
 
 

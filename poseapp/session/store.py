@@ -23,6 +23,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from poseapp.errors import PoseappError
 from poseapp.events import ALL_LABELS, Command
 from poseapp.learning.features import compute_frame_features, feature_names
 from poseapp.skeleton import Frame, FrameBatch
@@ -34,7 +35,7 @@ MODEL = "model.json"
 SUMMARY = "summary.json"
 
 
-class SessionFolderError(Exception):
+class SessionFolderError(PoseappError):
     """The folder is not a poseapp session (or cannot be written)."""
 
 

@@ -49,6 +49,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from poseapp.defaults import FRAME_RATE, USER_AREA_X, USER_AREA_Z
 from poseapp.events import ALL_LABELS, split_label
 from poseapp.sim.body import ANGLES, NO_ORIENTATION, BodyDims, matrix_to_quat, pose_skeleton
 from poseapp.sim.body import rotvec_to_matrix as _rotvec_to_matrix
@@ -70,10 +71,10 @@ class UserArea:
     ``margin`` is the half-width of a body that must stay inside the horizontal field of view.
     """
 
-    x_min: float = -0.9
-    x_max: float = 0.9
-    z_min: float = 1.4
-    z_max: float = 3.8
+    x_min: float = USER_AREA_X[0]
+    x_max: float = USER_AREA_X[1]
+    z_min: float = USER_AREA_Z[0]
+    z_max: float = USER_AREA_Z[1]
     margin: float = 0.3
 
     @property
@@ -411,7 +412,7 @@ class BodySimulator:
         self,
         person: Person,
         seed: int | np.random.Generator | None = 0,
-        rate: float = 30.0,
+        rate: float = FRAME_RATE,
         *,
         user: int = 1,
         t0: float = 0.0,
@@ -699,7 +700,7 @@ def simulate_batches(
     wander: bool = False,
     seed: int = 0,
     *,
-    rate: float = 30.0,
+    rate: float = FRAME_RATE,
     together: bool = False,
     shuffle: bool = False,
     area: UserArea = DEFAULT_AREA,

@@ -24,12 +24,14 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from itertools import product
 
+from poseapp.errors import InputError
+
 #: An expansion that grows past this many phrases or sequences is refused (it would not be a
 #: usable recognizer grammar anyway).
 MAX_EXPANSIONS = 50_000
 
 
-class GrammarError(ValueError):
+class GrammarError(InputError):
     """A grammar that cannot be used. ``line``/``col`` (1-based) locate the problem when known."""
 
     def __init__(
@@ -86,7 +88,7 @@ class Garbage:
 
 
 @dataclass(frozen=True)
-class Sequence:
+class Concatenation:
     items: tuple[Node, ...]
 
 
@@ -96,7 +98,7 @@ class Alternatives:
 
 
 @dataclass(frozen=True)
-class Optional:
+class OptionalGroup:
     item: Node
 
 
@@ -114,7 +116,7 @@ class Tagged:
     col: int
 
 
-Node = Terminal | RuleRef | Garbage | Sequence | Alternatives | Optional | Tagged
+Node = Terminal | RuleRef | Garbage | Concatenation | Alternatives | OptionalGroup | Tagged
 
 
 @dataclass(frozen=True)
@@ -420,7 +422,7 @@ class _Parser:
             items.append(item)
         if not items:
             raise self.scan.error(_ITEM_START, self.scan.peek())
-        return items[0] if len(items) == 1 else Sequence(tuple(items))
+        return items[0] if len(items) == 1 else Concatenation(tuple(items))
 
     def item(self) -> Node:
         node = self.primary()
@@ -451,7 +453,7 @@ class _Parser:
             if token.text == "GARBAGE":
                 return Garbage(token.line, token.col)
             if token.text == "NULL":
-                return Sequence(())
+                return Concatenation(())
             if token.text == "VOID":
                 raise GrammarError("$VOID is not supported", token.line, token.col, self.source)
             return RuleRef(token.text, token.line, token.col)
@@ -462,7 +464,7 @@ class _Parser:
         if token.kind == "SYM" and token.text == "[":
             inner = self.expansion(closers=("]",))
             self.expect_sym("]", f"to close the '[' on line {token.line}, col {token.col}")
-            return Optional(inner)
+            return OptionalGroup(inner)
         raise self.scan.error(_ITEM_START, token)
 
 
@@ -471,13 +473,13 @@ _SPECIAL_RULES = ("GARBAGE", "NULL", "VOID")
 
 def _walk(node: Node) -> Iterable[Node]:
     yield node
-    if isinstance(node, Sequence):
+    if isinstance(node, Concatenation):
         for item in node.items:
             yield from _walk(item)
     elif isinstance(node, Alternatives):
         for option in node.options:
             yield from _walk(option)
-    elif isinstance(node, (Optional, Tagged)):
+    elif isinstance(node, (OptionalGroup, Tagged)):
         yield from _walk(node.item)
 
 
@@ -604,11 +606,11 @@ class _Expander:
                 return self.enumerate(rule.expansion)
             finally:
                 self._stack.pop()
-        if isinstance(node, Optional):
+        if isinstance(node, OptionalGroup):
             return _dedupe([((), ()), *self.enumerate(node.item)])
         if isinstance(node, Alternatives):
             return _dedupe([entry for option in node.options for entry in self.enumerate(option)])
-        if isinstance(node, Sequence):
+        if isinstance(node, Concatenation):
             result: _Enumerated = [((), ())]
             for item in node.items:
                 parts = self.enumerate(item)
@@ -690,11 +692,11 @@ class _Expander:
                 return self.skeletons(rule.expansion)
             finally:
                 self._stack.pop()
-        if isinstance(node, Optional):
+        if isinstance(node, OptionalGroup):
             return _dedupe_skeletons([(), *self.skeletons(node.item)])
         if isinstance(node, Alternatives):
             return _dedupe_skeletons([s for option in node.options for s in self.skeletons(option)])
-        assert isinstance(node, Sequence)
+        assert isinstance(node, Concatenation)
         result = [()]
         for item in node.items:
             parts = self.skeletons(item)

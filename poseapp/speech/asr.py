@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from poseapp.errors import PoseappError
 from poseapp.events import SpeechStart, Utterance
 
 #: Kaldi severities: warning -1, error -2, assert -3. Below all of them = silent.
@@ -35,7 +36,7 @@ PIECE_SECONDS = 0.1
 SpeechEvent = SpeechStart | Utterance
 
 
-class AsrError(Exception):
+class AsrError(PoseappError):
     """A speech model or grammar problem, with a one-line message for the user."""
 
 

@@ -18,15 +18,17 @@ from typing import Any
 
 import numpy as np
 
+from poseapp.errors import DeviceUnavailable, InputError
+
 TARGET_RATE = 16000
 DEFAULT_CHUNK_SECONDS = 0.1
 
 
-class AudioUnavailable(RuntimeError):
+class AudioUnavailable(DeviceUnavailable):
     """No usable audio input (PortAudio missing, no input device, device busy)."""
 
 
-class WavError(ValueError):
+class WavError(InputError):
     """A WAV file that cannot be read, with a one-line reason."""
 
 

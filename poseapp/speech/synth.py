@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from poseapp.errors import DeviceUnavailable
 from poseapp.events import Utterance
 from poseapp.speech.audio import TARGET_RATE, to_int16_mono
 
@@ -33,7 +34,7 @@ TRIM_THRESHOLD = 0.01  # fraction of full scale, like sox's "silence ... 1%"
 NOISE_DBFS = -65.0  # noise floor of the rendered timeline (a quiet room); see render_timeline
 
 
-class SynthError(RuntimeError):
+class SynthError(DeviceUnavailable):
     """espeak-ng is missing or failed, or the timeline is impossible."""
 
 

@@ -19,13 +19,14 @@ import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
+from poseapp.errors import InputError
 from poseapp.events import SpeechStart, Utterance
 
 SpeechEvent = SpeechStart | Utterance
 _FIELDS = re.compile(r"\s+")
 
 
-class TranscriptError(ValueError):
+class TranscriptError(InputError):
     """A malformed transcript: ``file:line: reason``."""
 
 

@@ -8,7 +8,7 @@ Each ``*_app`` function builds the :class:`PoseApp` without running it (tests us
 ``App.run_test()``); the ``run_*`` functions run it in the terminal and return what the
 session produced. Frame sources: a ``BodySimulator`` (steerable with keys), a list of
 them, any iterable of ``Frame`` (a recording, replayed on the session clock), or a
-ready :class:`~poseapp.tui.sources.SimulatorSource` / ``ReplaySource``. Speech feeds follow
+ready :class:`~poseapp.tui.drivers.SimulatorSource` / ``ReplaySource``. Speech feeds follow
 ``poseapp.session.runner.SpeechFeed``, or are a zero-argument factory run off the UI thread
 (loading a Vosk model must not delay the first screen); None means typed phrases only.
 """
@@ -24,8 +24,7 @@ from textual.app import App
 from textual.binding import Binding
 from textual.screen import Screen
 
-from poseapp.tui.screens import DemoEndScreen, RecognizeScreen, ResultScreen, TeachScreen
-from poseapp.tui.sources import (
+from poseapp.tui.drivers import (
     RecognizeDriver,
     ReplaySource,
     SessionClock,
@@ -33,6 +32,7 @@ from poseapp.tui.sources import (
     SimulatorSource,
     TeachDriver,
 )
+from poseapp.tui.screens import DemoEndScreen, RecognizeScreen, ResultScreen, TeachScreen
 
 #: Demo speed: session seconds per wall-clock second.
 DEMO_SPEED = 2.5

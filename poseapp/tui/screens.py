@@ -1,6 +1,6 @@
 """Screens of the poseapp TUI: teaching, the training result, recognition, the demo's end.
 
-Screens only show things and turn keys into calls: the drivers (:mod:`poseapp.tui.sources`)
+Screens only show things and turn keys into calls: the drivers (:mod:`poseapp.tui.drivers`)
 feed the session objects, which do the work.
 """
 
@@ -18,7 +18,7 @@ from textual.screen import Screen
 from textual.widget import Widget
 from textual.widgets import DataTable, Footer, Header, Input, RichLog, Static
 
-from poseapp.tui.sources import RecognizeDriver, SimulatorControl, TeachDriver
+from poseapp.tui.drivers import RecognizeDriver, SimulatorControl, TeachDriver
 from poseapp.tui.widgets import NoticeBar, SkeletonView, TopView, UserPanel, user_style
 
 W = TypeVar("W", bound=Widget)

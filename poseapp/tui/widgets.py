@@ -15,6 +15,7 @@ from textual.reactive import reactive
 from textual.widget import Widget
 from textual.widgets import Static
 
+from poseapp.defaults import USER_AREA_X, USER_AREA_Z
 from poseapp.skeleton import JOINT_INDEX, Frame
 
 #: Bones drawn between joints (pairs of joint names).
@@ -46,8 +47,6 @@ USER_STYLES = ("bold bright_cyan", "bold bright_magenta", "bold bright_yellow", 
 LOW_CONFIDENCE_STYLE = "grey50"
 AREA_STYLE = "green"
 #: The thesis's user area (Fig. 5.1): 180 cm wide, 240 cm deep, in front of the sensor.
-AREA_X = (-0.9, 0.9)
-AREA_Z = (1.4, 3.8)
 
 _BRAILLE = 0x2800
 _DOTS = ((0x01, 0x08), (0x02, 0x10), (0x04, 0x20), (0x40, 0x80))  # [y % 4][x % 2]
@@ -58,12 +57,8 @@ def user_style(user: int) -> str:
 
 
 def user_area() -> tuple[tuple[float, float], tuple[float, float]]:
-    """The simulator's user area (x range, z range), or the thesis's when it is absent."""
-    try:
-        from poseapp.sim.simulator import DEFAULT_AREA
-    except ImportError:
-        return AREA_X, AREA_Z
-    return (DEFAULT_AREA.x_min, DEFAULT_AREA.x_max), (DEFAULT_AREA.z_min, DEFAULT_AREA.z_max)
+    """The user area (x range, z range) in metres, as the simulator uses it."""
+    return USER_AREA_X, USER_AREA_Z
 
 
 class BrailleCanvas:

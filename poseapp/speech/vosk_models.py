@@ -26,6 +26,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from poseapp.errors import PoseappError
+
 ENV_VAR = "POSEAPP_VOSK_MODEL"
 MODEL_URL = "https://alphacephei.com/vosk/models/{name}.zip"
 #: The small grammar-capable model poseapp downloads for each language.
@@ -40,11 +42,11 @@ REQUIRED_MEMBERS = ("am/final.mdl", "graph/HCLr.fst", "graph/Gr.fst")
 MIN_ZIP_BYTES = 1_000_000  # the small models are ~40 MB; anything tiny is an error page
 
 
-class ModelNotFound(LookupError):
+class ModelNotFound(PoseappError, LookupError):
     """No usable model: the message says where we looked and how to get one."""
 
 
-class ModelDownloadError(RuntimeError):
+class ModelDownloadError(PoseappError, RuntimeError):
     """Download or verification failed; one line, nothing half-written is left behind."""
 
 

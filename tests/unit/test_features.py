@@ -12,105 +12,16 @@ import time
 
 import numpy as np
 import pytest
+from builders import TURNED, synthetic_batch
 
-from poseapp.events import ALL_LABELS, split_label
+from poseapp.events import ALL_LABELS
 from poseapp.learning.features import (
     FEATURE_SETS,
     compute_features,
     compute_frame_features,
     feature_names,
 )
-from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, TORSO, FrameBatch
-
-# Joint offsets in the body frame (right, up, forward), metres, for a 1.75 m standing person,
-# origin between the feet.
-_STAND = {
-    "head": (0.0, 1.62, 0.0), "neck": (0.0, 1.45, 0.0), "torso": (0.0, 1.20, 0.0),
-    "left_shoulder": (-0.20, 1.42, 0.0), "left_elbow": (-0.23, 1.14, 0.0),
-    "left_hand": (-0.24, 0.88, 0.02), "right_shoulder": (0.20, 1.42, 0.0),
-    "right_elbow": (0.23, 1.14, 0.0), "right_hand": (0.24, 0.88, 0.02),
-    "left_hip": (-0.10, 0.95, 0.0), "left_knee": (-0.10, 0.52, 0.02),
-    "left_foot": (-0.10, 0.08, 0.0), "right_hip": (0.10, 0.95, 0.0),
-    "right_knee": (0.10, 0.52, 0.02), "right_foot": (0.10, 0.08, 0.0),
-}
-_TURN = {"LEFT": 45.0, "FORWARD": 0.0, "RIGHT": -45.0}  # degrees towards the person's left
-
-
-def _quat_y(angle: np.ndarray) -> np.ndarray:
-    half = np.radians(angle) / 2
-    q = np.zeros(angle.shape + (4,))
-    q[..., 1], q[..., 3] = np.sin(-half), np.cos(half)  # yaw to the left = -rotation about y
-    return q
-
-
-def synthetic_batch(
-    labels, n_per_label: int, seed: int = 0, wander: bool = True, size: float = 1.0,
-    user: int = 1, noise: float = 0.01,
-) -> FrameBatch:
-    """Labelled frames, one contiguous segment per label (in the order given)."""
-    rng = np.random.default_rng(seed)
-    batches = []
-    t0 = 0.0
-    base = np.array([_STAND[j] for j in JOINTS]) * size
-    for label in labels:
-        position, action, direction = split_label(label)
-        n = n_per_label
-        body = np.repeat(base[None], n, axis=0)
-        if position == "SIT":
-            hips = [JOINT_INDEX[j] for j in ("left_hip", "right_hip", "torso", "neck", "head",
-                                             "left_shoulder", "right_shoulder", "left_elbow",
-                                             "right_elbow", "left_hand", "right_hand")]
-            body[:, hips, 1] -= 0.45 * size
-            for side in ("left", "right"):
-                knee, hip = JOINT_INDEX[f"{side}_knee"], JOINT_INDEX[f"{side}_hip"]
-                body[:, knee, 1] = body[:, hip, 1]
-                body[:, knee, 2] = 0.45 * size
-                body[:, JOINT_INDEX[f"{side}_foot"], 2] = 0.45 * size
-        yaw = np.full(n, 0.0)
-        head_yaw = np.zeros(n)
-        if action == "TURNED":
-            yaw += _TURN[direction]
-        elif action == "LOOKING":
-            head_yaw += _TURN[direction] * 1.3
-        else:  # POINTING with the right arm to the left, forward or right
-            ang = np.radians(_TURN[direction] * 1.6)
-            sh = body[:, JOINT_INDEX["right_shoulder"]]
-            for joint, reach in (("right_elbow", 0.28), ("right_hand", 0.55)):
-                body[:, JOINT_INDEX[joint]] = sh + reach * size * np.array(
-                    [-np.sin(ang), 0.0, np.cos(ang)])
-        yaw = yaw + rng.normal(0, 5, n)
-        head_yaw = head_yaw + rng.normal(0, 4, n)
-        body += rng.normal(0, noise, body.shape)
-        # place: somewhere in the 1.8 x 2.4 m area 1.2-3.6 m in front of the sensor
-        if wander:
-            x = np.cumsum(rng.normal(0, 0.01, n)) + rng.uniform(-0.9, 0.9)
-            z = np.cumsum(rng.normal(0, 0.01, n)) + rng.uniform(1.5, 3.3)
-            x, z = np.clip(x, -0.9, 0.9), np.clip(z, 1.2, 3.6)
-        else:
-            x, z = rng.normal(0, 0.02, n), 2.4 + rng.normal(0, 0.02, n)
-        # turned towards the sensor: yaw is relative to the line of sight
-        phi = np.degrees(np.arctan2(x, z))
-        world_yaw = yaw - phi
-        a = np.radians(world_yaw)[:, None]
-        # body (right, up, forward) -> camera for a person facing the sensor: (-x, y, -z),
-        # then turned by world_yaw to the person's left.
-        right, up, fwd = body[..., 0], body[..., 1], body[..., 2]
-        cx = -right * np.cos(a) + fwd * np.sin(a)
-        cz = -fwd * np.cos(a) - right * np.sin(a)
-        pos = np.stack((cx + x[:, None], up, cz + z[:, None]), axis=-1)
-        orient = _quat_y(np.repeat(world_yaw[:, None], N_JOINTS, axis=1))
-        orient[:, JOINT_INDEX["head"]] = _quat_y(world_yaw + head_yaw)
-        for j in ("left_hand", "right_hand", "left_foot", "right_foot"):
-            orient[:, JOINT_INDEX[j]] = (0.0, 0.0, 0.0, 1.0)
-        conf = np.ones((n, N_JOINTS))
-        batches.append(FrameBatch(
-            t=t0 + np.arange(n) / 30.0, user=np.full(n, user), pos=pos, orient=orient,
-            conf=conf, labels=np.full(n, label, dtype=object)))
-        t0 += n / 30.0 + 1.0
-    return FrameBatch.concat(batches)
-
-
-TURNED = ("STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "STAND_TURNED_RIGHT")
+from poseapp.skeleton import JOINT_INDEX, TORSO
 
 
 def test_names_and_sizes():

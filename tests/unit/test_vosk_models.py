@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from poseapp.cli import main
-from poseapp.speech import models
-from poseapp.speech.models import (
+from poseapp.speech import vosk_models as models
+from poseapp.speech.vosk_models import (
     DEFAULT_MODELS,
     ModelDownloadError,
     ModelNotFound,

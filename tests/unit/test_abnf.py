@@ -11,7 +11,7 @@ from poseapp.speech.abnf import (
     Alternatives,
     GrammarError,
     GrammarSyntaxError,
-    Optional,
+    OptionalGroup,
     Tagged,
     Terminal,
     compile_grammar,
@@ -49,7 +49,7 @@ def test_parses_header_rules_and_tags() -> None:
     assert isinstance(first, Terminal) and first.words == ("para",) and first.value == "STOP"
     assert (first.line, first.col) == (9, 10)
     pose = g.rules["pose"].expansion
-    assert isinstance(pose.items[0], Optional)
+    assert isinstance(pose.items[0], OptionalGroup)
 
 
 def test_expansion_gives_slot_phrases_with_values() -> None:

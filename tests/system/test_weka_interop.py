@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from builders import synthetic_batch
 from conftest import require, require_program
-from test_features import synthetic_batch
 
 from poseapp.cli import main
 from poseapp.events import ALL_LABELS

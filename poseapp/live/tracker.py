@@ -26,6 +26,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from poseapp.errors import InputError
 from poseapp.events import UNKNOWN, PoseEvent
 from poseapp.skeleton import JOINTS, N_JOINTS, TORSO, TRACKING_LOST_CONF, Frame, FrameBatch
 
@@ -42,7 +43,7 @@ class ProbabilisticModel(Protocol):
     def predict_proba_frame(self, frame: Frame) -> np.ndarray: ...  # (k,)
 
 
-class IncompatibleStream(ValueError):
+class IncompatibleStream(InputError):
     """The frame stream cannot give the features the model was trained on."""
 
 

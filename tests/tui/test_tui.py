@@ -190,7 +190,7 @@ async def test_quitting_before_stop_keeps_a_trainable_session(tmp_path, grammar)
 
 
 async def test_speech_that_cannot_start_falls_back_to_typing(tmp_path, grammar):
-    from poseapp.speech.models import resolve_model
+    from poseapp.speech.vosk_models import resolve_model
     from poseapp.tui.app import teach_app, teach_driver
 
     def no_model():
@@ -399,7 +399,7 @@ def stick_figure(t: float):
 
 def test_teach_screen_layout(tmp_path, grammar, snap_compare):
     from poseapp.tui.app import teach_app, teach_driver
-    from poseapp.tui.sources import ReplaySource
+    from poseapp.tui.drivers import ReplaySource
 
     frames = ReplaySource([stick_figure(i / 30) for i in range(90)])
     driver = teach_driver(tmp_path / "s", grammar, frames, manual_clock=True)

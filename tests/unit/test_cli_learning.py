@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from test_features import TURNED, synthetic_batch
+from builders import TURNED, synthetic_batch
 
 from poseapp.cli import main
 from poseapp.formats.jsonl import write_frames

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from builders import PEOPLE, RATE, scenario_frames
 from sklearn.tree import DecisionTreeClassifier
 
 from poseapp.events import ALL_LABELS, UNKNOWN
 from poseapp.learning.model import PoseModel
-from poseapp.live.classifier import (
+from poseapp.live.tracker import (
     IncompatibleStream,
     PoseTracker,
     ProbabilisticModel,
@@ -16,10 +17,9 @@ from poseapp.live.classifier import (
     check_stream,
     used_feature_names,
 )
-from poseapp.sim.simulator import BodySimulator, random_people, simulate_batch
+from poseapp.sim.simulator import BodySimulator, simulate_batch
 from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, Frame, FrameBatch
 
-RATE = 30.0
 HAND = JOINT_INDEX["right_hand"]
 POSES = ("STAND_TURNED_LEFT", "SIT_POINTING_FORWARD", "SIT_LOOKING_RIGHT", "STAND_POINTING_RIGHT",
          "SIT_TURNED_LEFT", "STAND_LOOKING_FORWARD")
@@ -64,62 +64,6 @@ class HandTreeModel:
 
 
 # --- the simulated scenario (H2's simulator, H5's PoseModel) ------------------------------
-
-PEOPLE = random_people(3, seed=5)
-
-
-@pytest.fixture(scope="module")
-def pose_model() -> PoseModel:
-    """A real PoseModel (body features) taught all 18 poses by the three simulated people."""
-    batch = simulate_batch(PEOPLE, ALL_LABELS, seconds_per_pose=3.0, seed=11)
-    return PoseModel("body", ccp_alpha=0.0).fit(batch)
-
-
-def _hold(person, user: int, pose: str, t0: float, seconds: float, seed: int,
-          position=None) -> list[Frame]:
-    sim = BodySimulator(person, seed, RATE, user=user, t0=t0, pose=pose, position=position)
-    return list(sim.run(int(round(seconds * RATE))))
-
-
-def scenario_frames(seed: int = 3) -> list[Frame]:
-    """User 1 (a person the model was taught by) goes through poses with real simulated
-    transitions, two bursts of wrong frames shorter than the dwell, 2 s of unstable frames
-    (alternating poses: nothing is confident), and 0.5 s of tracking loss; user 2 enters at
-    3 s and walks out of view at 8 s (no lost frame: the timeout notices)."""
-    p1, p2 = PEOPLE[0], PEOPLE[1]
-    # User 1 starts in the pose: standing forward is taught both as TURNED_FORWARD and
-    # LOOKING_FORWARD (the same body pose), so a start there would be announced as either.
-    sim = BodySimulator(p1, seed, RATE, user=1, t0=0.0, pose="STAND_TURNED_LEFT")
-    out: list[Frame] = []
-
-    def run_until(t_end: float) -> None:
-        out.extend(sim.run(int(round((t_end - sim.t) * RATE))))
-
-    def splice(frames: list[Frame]) -> None:
-        index = {round(f.t * RATE): i for i, f in enumerate(out)}
-        for f in frames:
-            out[index[round(f.t * RATE)]] = f
-
-    run_until(4.0)
-    splice(_hold(p1, 1, "SIT_LOOKING_RIGHT", 2.5, 5 / RATE, seed + 1))  # 5 wrong frames
-    sim.set_pose("SIT_POINTING_FORWARD")
-    run_until(11.0)
-    splice(_hold(p1, 1, "STAND_TURNED_LEFT", 7.0, 10 / RATE, seed + 2))  # 10 wrong frames
-    mix = [_hold(p1, 1, pose, 9.0, 2.0, seed + 3 + k) for k, pose in
-           enumerate(("STAND_TURNED_LEFT", "SIT_LOOKING_RIGHT", "STAND_POINTING_RIGHT"))]
-    splice([mix[i % 3][i] for i in range(len(mix[0]))])  # 9-11 s: unstable
-    sim.set_pose("SIT_LOOKING_RIGHT")
-    run_until(14.0)
-    sim.set_pose("STAND_TURNED_LEFT")
-    run_until(14.5)
-    for i in range(len(out) - 15, len(out)):  # 14.0-14.5 s: tracking lost
-        f = out[i]
-        out[i] = Frame(f.t, f.user, f.pos, f.orient, np.zeros_like(f.conf), None)
-    run_until(17.0)
-    out += _hold(p2, 2, "STAND_POINTING_RIGHT", 3.0, 5.0, seed + 9, position=(0.6, 2.8))
-    out.sort(key=lambda f: (f.t, f.user))
-    return out
-
 
 EXPECTED_EVENTS = [  # (user, label, earliest t, latest t)
     (1, "STAND_TURNED_LEFT", 0.35, 0.5),  # in the pose from the start: dwell 0.4 s

@@ -9,11 +9,10 @@ import wave
 from pathlib import Path
 
 import pytest
+from builders import scenario_frames
 from conftest import require_program
-from test_classifier import pose_model, scenario_frames  # noqa: F401 (pose_model: fixture)
 
 from poseapp.events import UNKNOWN, PoseEvent
-from poseapp.live.classifier import PoseTracker
 from poseapp.live.teller import (
     PrintBackend,
     SpeakBackend,
@@ -23,6 +22,7 @@ from poseapp.live.teller import (
     make_backend,
     sentence,
 )
+from poseapp.live.tracker import PoseTracker
 
 
 def ev(t: float, user: int, label: str | None) -> PoseEvent:

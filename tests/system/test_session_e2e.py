@@ -18,7 +18,7 @@ from poseapp.formats.jsonl import FrameReader
 from poseapp.session import store
 from poseapp.session.script import iter_script_frames, load_script
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def poseapp(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:

@@ -40,7 +40,7 @@ def list_models(args: argparse.Namespace) -> int:
     """Print every model found, then every place searched."""
     import os
 
-    from poseapp.speech import models
+    from poseapp.speech import vosk_models as models
 
     found = models.find_models()
     if found:
@@ -62,7 +62,7 @@ def list_models(args: argparse.Namespace) -> int:
 def download_model(args: argparse.Namespace) -> int:
     """Download (or install from --zip) and print the installed directory."""
     from poseapp.cli import CliError
-    from poseapp.speech import models
+    from poseapp.speech import vosk_models as models
 
     try:
         path = models.download(

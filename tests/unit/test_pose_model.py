@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from test_features import TURNED, synthetic_batch
+from builders import TURNED, synthetic_batch
 
 from poseapp.events import ALL_LABELS
 from poseapp.learning.features import compute_features

@@ -11,7 +11,7 @@ from poseapp.formats.jsonl import FrameWriter
 from poseapp.session.script import iter_script_frames, load_script
 from poseapp.speech.transcript import write_transcript
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def run(capsys, *args: str) -> tuple[int, list[dict], str]:

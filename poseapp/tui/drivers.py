@@ -178,7 +178,7 @@ def mic_speech(grammar: Any, model_path: Any = None, device: int | str | None = 
     def make() -> MicFeed:
         from poseapp.speech.asr import VoskRecognizer
         from poseapp.speech.audio import MicSource
-        from poseapp.speech.models import resolve_model
+        from poseapp.speech.vosk_models import resolve_model
 
         path = resolve_model(model_path, language=grammar.language)
         recognizer = VoskRecognizer(path, grammar)
