@@ -13,16 +13,17 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
-# CI runs the property tests on a fixed sequence of examples, so a run is reproducible;
+# CI (CI or POSEAPP_REQUIRE_ALL=1, as .ci/run sets) runs the property tests on a fixed sequence of examples, so a run is reproducible;
 # developers' runs keep exploring new ones.
 settings.register_profile("ci", derandomize=True, print_blob=True)
-if os.environ.get("CI"):
+if os.environ.get("CI") or os.environ.get("POSEAPP_REQUIRE_ALL") == "1":
     settings.load_profile("ci")
 
-#: The project's shared folder (thesis, reference results, real Kinect data) lies beside
-#: the checkout, as in CI; POSEAPP_SHARED overrides it.
-SHARED = Path(os.environ.get("POSEAPP_SHARED", Path(__file__).resolve().parents[2] / "shared"))
-CAD60_DIR = SHARED / "data" / "cad60-subject1"
+#: Trimmed excerpts of real data kept in the repository (sources: tests/data/README.md), so
+#: the suite passes from a fresh clone with nothing beside it.
+DATA = Path(__file__).resolve().parent / "data"
+CAD60_DIR = DATA / "cad60"
+REFERENCE_DIR = DATA / "reference"
 
 
 def require(condition: bool, reason: str) -> None:
@@ -78,8 +79,8 @@ def korean_speech_model(korean_model: str):
 
 @pytest.fixture
 def cad60_dir() -> Path:
-    """The real CAD-60 recordings in the shared folder (skip, or fail under CI, without)."""
-    require(CAD60_DIR.is_dir(), f"CAD-60 recordings not present at {CAD60_DIR}")
+    """Excerpts of real CAD-60 recordings (tests/data/cad60, 250-300 frames each)."""
+    require(CAD60_DIR.is_dir(), f"CAD-60 excerpts not present at {CAD60_DIR}")
     return CAD60_DIR
 
 

@@ -187,7 +187,7 @@ def test_convert_real_cad60_via_the_installed_command(cad60_dir, tmp_path: Path)
     )
     assert info.returncode == 0, info.stderr
     summary = json.loads(info.stdout)
-    assert summary["frames"] == 1029 and summary["skipped"] == 0
-    assert summary["labels"] == {"STAND_LOOKING_FORWARD": 1029}
+    assert summary["frames"] == 300 and summary["skipped"] == 0  # the excerpt's 300 lines
+    assert summary["labels"] == {"STAND_LOOKING_FORWARD": 300}
     assert summary["rate"] == pytest.approx(30.0, rel=1e-3)
-    assert summary["duration"] == pytest.approx(1028 / 30, abs=1e-3)
+    assert summary["duration"] == pytest.approx(299 / 30, abs=1e-3)

@@ -7,16 +7,16 @@ import json
 
 import numpy as np
 import pytest
-from conftest import SHARED
+from conftest import REFERENCE_DIR
 
 from poseapp.learning.evaluation import evaluate, report_from_confusion
 
-REFERENCE = SHARED / "reference" / "thesis-results.json"
+REFERENCE = REFERENCE_DIR / "thesis-results.json"
 
 
 def _reference() -> dict:
     if not REFERENCE.exists():
-        pytest.fail(f"thesis-results.json not found at {REFERENCE} (set POSEAPP_SHARED)")
+        pytest.fail(f"thesis-results.json not found at {REFERENCE}")
     return json.loads(REFERENCE.read_text())
 
 
