@@ -39,7 +39,7 @@ def pin_one_core() -> str:
 
 def train_model(seed: int = 0):
     from poseapp.events import ALL_LABELS
-    from poseapp.learning.model import PoseModel
+    from poseapp.learning.tree import PoseModel
     from poseapp.sim.simulator import simulate_batch
 
     batch = simulate_batch(4, ALL_LABELS, seconds_per_pose=4.0, seed=seed)
@@ -123,7 +123,7 @@ def main() -> None:
 
     pinned = pin_one_core()
     from poseapp.formats.jsonl import read_batch
-    from poseapp.learning.model import PoseModel
+    from poseapp.learning.tree import PoseModel
     from poseapp.live.tracker import PoseTracker
 
     start = time.perf_counter()

@@ -31,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from poseapp.events import ALL_LABELS  # noqa: E402
 from poseapp.learning.arff import write_arff  # noqa: E402
 from poseapp.learning.features import compute_features, feature_names  # noqa: E402
-from poseapp.learning.model import PoseModel  # noqa: E402
+from poseapp.learning.tree import PoseModel  # noqa: E402
 from poseapp.sim.simulator import random_people, simulate_batch  # noqa: E402
 
 TURNED = ("STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "STAND_TURNED_RIGHT")

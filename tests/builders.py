@@ -13,7 +13,7 @@ import functools
 import numpy as np
 
 from poseapp.events import ALL_LABELS, split_label
-from poseapp.learning.model import PoseModel
+from poseapp.learning.tree import PoseModel
 from poseapp.sim.simulator import BodySimulator, random_people, simulate_batch
 from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, Frame, FrameBatch
 

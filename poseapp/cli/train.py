@@ -201,7 +201,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from poseapp.cli import CliError
-    from poseapp.learning.model import PoseModel
+    from poseapp.learning.tree import PoseModel
 
     data = load_training_data(args.inputs)
     for note in data.notes:

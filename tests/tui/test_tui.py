@@ -30,7 +30,7 @@ def grammar():
 @pytest.fixture(scope="module")
 def model():
     """A small real model trained on simulated frames of one person (three poses)."""
-    from poseapp.learning.model import PoseModel
+    from poseapp.learning.tree import PoseModel
     from poseapp.sim.simulator import Person, simulate_batch
 
     labels = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "SIT_LOOKING_RIGHT"]

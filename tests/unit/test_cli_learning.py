@@ -10,7 +10,7 @@ from builders import TURNED, synthetic_batch
 from poseapp.cli import main
 from poseapp.formats.jsonl import write_frames
 from poseapp.learning.arff import read_arff
-from poseapp.learning.model import PoseModel
+from poseapp.learning.tree import PoseModel
 
 
 @pytest.fixture(scope="module")

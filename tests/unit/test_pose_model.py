@@ -12,8 +12,9 @@ from builders import TURNED, synthetic_batch
 
 from poseapp.events import ALL_LABELS
 from poseapp.learning.features import compute_features
-from poseapp.learning.model import ModelFileError, PoseModel, confusion_warnings, default_groups
+from poseapp.learning.model_selection import confusion_warnings, default_groups
 from poseapp.learning.modelfile import TreeArrays
+from poseapp.learning.tree import ModelFileError, PoseModel
 
 
 @pytest.fixture(scope="module")
@@ -218,7 +219,7 @@ def test_real_kinect_recordings_sit_against_stand():
 def test_equally_good_splits_are_chosen_by_their_margin():
     """Two features separate the classes perfectly (equal gain): the one whose gap is wide
     compared with the classes' own spread wins, whatever its column."""
-    from poseapp.learning.model import grow_tree
+    from poseapp.learning.tree.builder import grow_tree
 
     rng = np.random.default_rng(0)
     y = np.repeat([0, 1], 200)
@@ -253,7 +254,8 @@ def test_missing_values_go_to_the_larger_child():
 def test_the_same_body_pose_is_split_last():
     """Labels of one body pose (a group) are one class for the split choice until a node
     holds nothing else: here splitting A from B would gain more, but A and B are a group."""
-    from poseapp.learning.model import _same_pose_groups, grow_tree
+    from poseapp.learning.model_selection import same_pose_groups
+    from poseapp.learning.tree.builder import grow_tree
 
     rng = np.random.default_rng(1)
     y = np.repeat([0, 1, 2], [100, 100, 50])  # A, B, C
@@ -265,7 +267,7 @@ def test_the_same_body_pose_is_split_last():
     assert grouped.feature[0] == 1 and grouped.n_leaves == 3  # then A | B below
     classes = np.array(["SIT_LOOKING_FORWARD", "SIT_TURNED_FORWARD", "STAND_LOOKING_FORWARD",
                         "STAND_TURNED_FORWARD", "STAND_TURNED_LEFT"])
-    assert _same_pose_groups(classes).tolist() == [0, 0, 2, 2, 4]
+    assert same_pose_groups(classes).tolist() == [0, 0, 2, 2, 4]
 
 
 def test_one_teacher_is_recognised_in_other_people():

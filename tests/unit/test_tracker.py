@@ -8,7 +8,7 @@ from builders import PEOPLE, RATE, scenario_frames
 from sklearn.tree import DecisionTreeClassifier
 
 from poseapp.events import ALL_LABELS, UNKNOWN
-from poseapp.learning.model import PoseModel
+from poseapp.learning.tree import PoseModel
 from poseapp.live.tracker import (
     IncompatibleStream,
     PoseTracker,

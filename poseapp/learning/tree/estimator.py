@@ -1,0 +1,273 @@
+"""The pose model estimator: a feature set and a C4.5-like decision tree, fit on frames.
+
+Training (``PoseModel.fit``) grows a C4.5-like tree (:mod:`.builder`: entropy gain, at
+least two frames per leaf like J48's ``-M 2``, the choice among equally good splits made for
+other people) and prunes it by cost complexity, ``ccp_alpha`` chosen by grouped
+cross-validation (:mod:`poseapp.learning.model_selection`). Prediction never needs
+scikit-learn: the tree is held as arrays (:class:`~poseapp.learning.modelfile.TreeArrays`)
+and walked in numpy for batches or in plain Python for one frame; a saved model is JSON.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from poseapp import __version__
+from poseapp.learning.features import (
+    FEATURE_SETS,
+    check_feature_set,
+    compute_features,
+    compute_frame_features,
+    feature_names,
+)
+from poseapp.learning.model_selection import (
+    choose_alpha,
+    confusion_warnings,
+    default_groups,
+    same_pose_groups,
+)
+from poseapp.learning.modelfile import (
+    ModelFileError,
+    TreeArrays,
+    read_model_file,
+    write_model_file,
+)
+from poseapp.learning.tree.builder import grow_tree, split_tolerance
+from poseapp.learning.tree.export import export_dot, export_text
+from poseapp.learning.tree.pruning import compact, pruned_nodes
+from poseapp.skeleton import Frame, FrameBatch
+
+__all__ = ["PoseModel", "ModelFileError"]
+
+
+class PoseModel:
+    """Feature set + decision tree. sklearn-like: fit / predict / predict_proba / classes_.
+
+    ``ccp_alpha=None`` chooses the pruning by grouped cross-validation; a number fixes it.
+    """
+
+    def __init__(self, feature_set: str = "body", language: str = "es",
+                 ccp_alpha: float | None = None, cv_folds: int = 3, random_state: int = 0):
+        if feature_set != "auto":
+            check_feature_set(feature_set)
+        self.feature_set = feature_set
+        self.language = language
+        self.ccp_alpha = ccp_alpha
+        self.cv_folds = cv_folds
+        self.random_state = random_state
+        self.classes_: np.ndarray = np.array([], dtype=object)
+        self.tree_: TreeArrays | None = None
+        self.training_summary: dict[str, Any] = {}
+
+    # ---------------------------------------------------------------- training
+    def fit(self, batch: FrameBatch, labels: Sequence[str | None] | np.ndarray | None = None,
+            groups: np.ndarray | None = None, feature_set: str | None = None) -> PoseModel:
+        """Train on the labelled, tracked frames (label None and lost tracking are skipped)."""
+        labels = batch.labels if labels is None else np.asarray(labels, dtype=object)
+        if len(labels) != len(batch):
+            raise ValueError(f"{len(labels)} labels for {len(batch)} frames")
+        use = np.array([lab is not None for lab in labels], dtype=bool) & batch.tracked
+        if groups is not None:
+            groups, strategy = np.asarray(groups)[use], "by given groups"
+        else:
+            groups, strategy = default_groups(labels[use], batch.user[use], self.cv_folds)
+        sub = batch.select(use)
+        y = labels[use].astype(str)
+        if feature_set is not None:
+            self.feature_set = feature_set
+        wanted = FEATURE_SETS if self.feature_set == "auto" else (self.feature_set,)
+        matrices = {name: compute_features(name, sub) for name in wanted}
+        result = self._fit_matrices(matrices, y, groups, strategy)
+        result["skipped_frames"] = {
+            "unlabelled": int(sum(lab is None for lab in labels)),
+            "tracking_lost": int((~batch.tracked & np.array([lab is not None for lab in labels]))
+                                 .sum()),
+        }
+        return self
+
+    def fit_features(self, x: np.ndarray, labels: Sequence[str] | np.ndarray, feature_set: str,
+                     groups: np.ndarray | None = None) -> PoseModel:
+        """Train on a precomputed feature table (columns as ``feature_names(feature_set)``)."""
+        check_feature_set(feature_set)
+        x = np.asarray(x, dtype=np.float32)
+        y = np.asarray(labels, dtype=object).astype(str)
+        if x.shape != (len(y), len(feature_names(feature_set))):
+            raise ValueError(f"feature table has shape {x.shape}, expected "
+                             f"({len(y)}, {len(feature_names(feature_set))})")
+        if groups is None:
+            groups, strategy = default_groups(y, None, self.cv_folds)
+        else:
+            strategy = "by given groups"
+        self.feature_set = feature_set
+        self._fit_matrices({feature_set: x}, y, np.asarray(groups), strategy)
+        return self
+
+    def _fit_matrices(self, matrices: dict[str, np.ndarray], y: np.ndarray, groups: np.ndarray,
+                      strategy: str) -> dict[str, Any]:
+
+        if len(y) < 2:
+            raise ValueError("not enough labelled frames to train (need at least 2)")
+        classes, y_idx = np.unique(y, return_inverse=True)
+        if len(classes) < 2:
+            raise ValueError(f"only one label ({classes[0]}) in the training data: need two or more")
+        rng = np.random.default_rng(self.random_state)
+        group = same_pose_groups(classes)
+        candidates = {}
+        for name, x in matrices.items():
+            candidates[name] = choose_alpha(x, y_idx, len(classes), groups, rng, group,
+                                           split_tolerance(name), self.ccp_alpha,
+                                           self.cv_folds)
+        # best cross-validated accuracy; ties go to the order of FEATURE_SETS preference
+        preference = ("body", "orientation", "all")
+        best = max(candidates, key=lambda n: (
+            -1 if candidates[n]["cv"] is None else candidates[n]["cv"]["accuracy"],
+            -preference.index(n)))
+        chosen = candidates[best]
+        x = matrices[best]
+        full, risk = grow_tree(x, y_idx, len(classes), group, split_tolerance(best))
+        self.feature_set = best
+        self.classes_ = classes.astype(object)
+        self.tree_ = compact(full, pruned_nodes(full, risk, chosen["alpha"]))
+        # classes absent from a fold's training data still have their own column
+        cv = chosen["cv"]
+        warnings = []
+        if cv is not None:
+            cv["confusion"] = cv["confusion"].tolist()
+            warnings = confusion_warnings(np.array(cv["confusion"]), list(classes))
+        else:
+            warnings.append({"kind": "no_cross_validation", "labels": [],
+                             "message": "too little data for cross-validation: the tree is not "
+                                        "pruned and its accuracy on new people is unknown"})
+        counts = {str(c): int((y_idx == i).sum()) for i, c in enumerate(classes)}
+        for label, count in counts.items():
+            if count < 30:
+                warnings.append({"kind": "few_frames", "labels": [label],
+                                 "message": f"{label} has only {count} frames (one second is 30): "
+                                            "teach it for longer"})
+        self.training_summary = {
+            "frames": int(len(y)),
+            "frames_per_label": counts,
+            "feature_set": best,
+            "feature_set_cv_accuracy": {n: (None if c["cv"] is None else c["cv"]["accuracy"])
+                                        for n, c in candidates.items()},
+            "ccp_alpha": chosen["alpha"],
+            "cross_validation": None if cv is None else {
+                "grouping": strategy, **cv, "classes": [str(c) for c in classes]},
+            "tree": {"nodes": self.tree_.n_nodes, "leaves": self.tree_.n_leaves,
+                     "depth": int(self.tree_.depth)},
+            "warnings": warnings,
+            "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "poseapp_version": __version__,
+        }
+        return self.training_summary
+
+    # ---------------------------------------------------------------- prediction
+    def _check_fitted(self) -> TreeArrays:
+        if self.tree_ is None:
+            raise RuntimeError("this PoseModel is not trained yet: call fit() or load()")
+        return self.tree_
+
+    @property
+    def feature_names(self) -> list[str]:
+        return feature_names(self.feature_set)
+
+    def features(self, batch: FrameBatch) -> np.ndarray:
+        return compute_features(self.feature_set, batch)
+
+    def predict_proba(self, batch: FrameBatch) -> np.ndarray:
+        """Class probabilities ``(n, k)``, columns in the order of ``classes_``."""
+        return self._check_fitted().predict_proba(self.features(batch))
+
+    def predict_proba_features(self, x: np.ndarray) -> np.ndarray:
+        return self._check_fitted().predict_proba(np.asarray(x, dtype=np.float32))
+
+    def predict(self, batch: FrameBatch) -> np.ndarray:
+        """Most probable label of every frame (object array of str)."""
+        return self.classes_[np.argmax(self.predict_proba(batch), axis=1)]
+
+    def predict_proba_frame(self, frame: Frame) -> np.ndarray:
+        """Class probabilities of one frame (the live path)."""
+        tree = self._check_fitted()
+        return tree.predict_proba_one(compute_frame_features(self.feature_set, frame))
+
+    # ---------------------------------------------------------------- files
+    def to_payload(self) -> dict[str, Any]:
+        tree = self._check_fitted()
+        return {
+            "feature_set": self.feature_set,
+            "feature_names": self.feature_names,
+            "classes": [str(c) for c in self.classes_],
+            "language": self.language,
+            "tree": tree.to_json(),
+            "training": _jsonable(self.training_summary),
+            "poseapp_version": __version__,
+        }
+
+    def save(self, path: str | Path) -> None:
+        """Write the safe JSON model file (gzip when the name ends in .gz)."""
+        write_model_file(path, self.to_payload())
+
+    @classmethod
+    def load(cls, path: str | Path) -> PoseModel:
+        """Read and validate a model file; ``ModelFileError`` says why one is refused."""
+        payload = read_model_file(path)
+        return cls.from_payload(payload, str(path))
+
+    @classmethod
+    def from_payload(cls, payload: dict[str, Any], where: str = "model") -> PoseModel:
+        feature_set = payload.get("feature_set")
+        if feature_set not in FEATURE_SETS:
+            raise ModelFileError(f"{where}: unknown feature set {feature_set!r}")
+        names = payload.get("feature_names")
+        if names != feature_names(feature_set):
+            raise ModelFileError(
+                f"{where}: its feature names do not match this poseapp's {feature_set!r} feature "
+                "set (made by a different version?): retrain the model")
+        classes = payload.get("classes")
+        if (not isinstance(classes, list) or not classes
+                or not all(isinstance(c, str) and c for c in classes)
+                or len(set(classes)) != len(classes)):
+            raise ModelFileError(f"{where}: the classes must be a list of distinct names")
+        language = payload.get("language", "es")
+        if not isinstance(language, str):
+            raise ModelFileError(f"{where}: the language must be a string")
+        try:
+            tree = TreeArrays.from_json(payload.get("tree"), len(names), len(classes))
+        except ModelFileError as exc:
+            raise ModelFileError(f"{where}: {exc}") from None
+        training = payload.get("training", {})
+        model = cls(feature_set=feature_set, language=language)
+        model.classes_ = np.array(classes, dtype=object)
+        model.tree_ = tree
+        model.training_summary = training if isinstance(training, dict) else {}
+        return model
+
+    # ---------------------------------------------------------------- reading the tree
+    def describe(self) -> str:
+        """The tree as J48 prints it: indented tests, leaves ``LABEL (frames/errors)``."""
+        return export_text(self._check_fitted(), self.feature_names, list(self.classes_))
+
+    def to_dot(self) -> str:
+        """Graphviz dot of the tree (``dot -Tpng tree.dot -o tree.png``)."""
+        return export_dot(self._check_fitted(), self.feature_names, list(self.classes_))
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
