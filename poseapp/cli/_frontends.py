@@ -13,6 +13,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
+from poseapp import records
 from poseapp.cli import CliError
 from poseapp.cli._common import load_grammar, load_model, notice, open_frames
 from poseapp.skeleton import Frame
@@ -152,7 +153,7 @@ def recognize_headless(args: argparse.Namespace) -> int:
     session = RecognizeSession(model, teller=teller, emit=emit)
 
     def warn(message: str) -> None:
-        emit({"event": "warning", "message": message})
+        emit(records.Warning(message=message).to_json())
 
     try:
         run_recognize(session, watch_skipped(frames, reader, warn), args.realtime)
@@ -160,19 +161,14 @@ def recognize_headless(args: argparse.Namespace) -> int:
         if teller is not None:
             teller.close()
         raise CliError(f"these frames cannot be used with this model: {exc}") from None
-    summary: dict[str, Any] = {
-        "event": "summary",
-        "frames": session.frames_seen,
-        "pose_events": sum(1 for e in session.events if e["event"] == "pose"),
-    }
+    poses = [r for r in map(records.from_json, session.events) if isinstance(r, records.Pose)]
+    spoken = wavs = notice_text = None
     if teller is not None:
-        summary["spoken"] = [s.text for s in teller.spoken]
-        wavs = [str(s.path) for s in teller.spoken if s.path is not None]
-        if wavs:
-            summary["wavs"] = wavs
-        if teller.notice:
-            summary["notice"] = teller.notice
-    emit(summary)
+        spoken = tuple(s.text for s in teller.spoken)
+        wavs = tuple(str(s.path) for s in teller.spoken if s.path is not None) or None
+        notice_text = teller.notice or None
+    emit(records.Summary(frames=session.frames_seen, pose_events=len(poses), spoken=spoken,
+                         wavs=wavs, notice=notice_text).to_json())
     return 0
 
 
@@ -182,37 +178,37 @@ class DemoPrinter:
     def __init__(self, stream: Any = None) -> None:
         self.out = stream or sys.stdout
 
-    def __call__(self, r: dict[str, Any]) -> None:
-        kind = r.get("event")
-        t = f"[{r.get('t', 0):6.1f}s]"
+    def __call__(self, data: dict[str, Any]) -> None:
+        r = records.from_json(data)
+        t = f"[{r.t:6.1f}s]" if r is not None else ""
         line = None
-        if kind == "session":
-            line = f"Teaching: a simulated teacher; speech from {r.get('speech')}"
-        elif kind == "utterance":
-            line = f"{t} heard  \u00ab{r['text']}\u00bb"
-        elif kind == "command":
-            if r["kind"] == "LABEL":
-                extra = " (position kept from before)" if r.get("position_inferred") else ""
-                line = f"{'':9} -> label {r['label']}{extra}"
-            elif r["kind"] in ("CHANGE", "STOP"):
-                line = f"{'':9} -> {r['kind']}"
-        elif kind == "rejected":
-            line = f"{'':9} -> not understood: {r['reason']}"
-        elif kind == "notice":
-            line = f"note: {r['message']}"
-        elif kind == "warning":
-            line = f"warning: {r['message']}"
-        elif kind == "trained":
-            acc = r.get("cv_accuracy")
+        if isinstance(r, records.Session):
+            line = f"Teaching: a simulated teacher; speech from {r.speech}"
+        elif isinstance(r, records.Utterance):
+            line = f"{t} heard  \u00ab{r.text}\u00bb"
+        elif isinstance(r, records.Command):
+            if r.kind == "LABEL":
+                extra = " (position kept from before)" if r.position_inferred else ""
+                line = f"{'':9} -> label {r.label}{extra}"
+            elif r.kind in ("CHANGE", "STOP", "UNDO"):
+                line = f"{'':9} -> {r.kind}"
+        elif isinstance(r, records.Rejected):
+            line = f"{'':9} -> not understood: {r.reason}"
+        elif isinstance(r, records.Notice):
+            line = f"note: {r.message}"
+        elif isinstance(r, records.Warning):
+            line = f"warning: {r.message}"
+        elif isinstance(r, records.Trained):
+            acc = r.cv_accuracy
             acc_text = f", cross-validated accuracy {acc:.1%}" if acc is not None else ""
             line = (
-                f"Trained a decision tree on {sum(r['frames_per_label'].values())} frames "
-                f"(features: {r['feature_set']}{acc_text})"
+                f"Trained a decision tree on {sum(r.frames_per_label.values())} frames "
+                f"(features: {r.feature_set}{acc_text})"
             )
-        elif kind == "pose":
-            line = f"{t} person {r['user']}: {r['label']:<22} \u00ab{r['sentence']}\u00bb"
-        elif kind == "lost":
-            line = f"{t} person {r['user']} left"
+        elif isinstance(r, records.Pose):
+            line = f"{t} person {r.user}: {r.label or '':<22} \u00ab{r.sentence}\u00bb"
+        elif isinstance(r, records.Lost):
+            line = f"{t} person {r.user} left"
         if line is not None:
             self.out.write(line + "\n")
             self.out.flush()
@@ -245,13 +241,12 @@ def demo_headless(args: argparse.Namespace) -> int:
         return 1
     if args.json:
         emit(
-            {
-                "event": "demo_result",
-                "session": str(result.out_dir),
-                "frame_accuracy": result.frame_accuracy,
-                "stable_accuracy": result.stable_accuracy,
-                "announcements": len(result.announcements),
-            }
+            records.DemoResult(
+                session=str(result.out_dir),
+                frame_accuracy=result.frame_accuracy,
+                stable_accuracy=result.stable_accuracy,
+                announcements=len(result.announcements),
+            ).to_json()
         )
         return 0
     if result.frame_accuracy is not None:
@@ -323,7 +318,8 @@ def recognize_tui(args: argparse.Namespace) -> int:
         backend = make_backend(voice_out=args.voice_out, language=model.language)
         teller = Teller(backend, language=model.language, notice_stream=io.StringIO())
     events = run_recognize_tui(model, frames, teller=teller)
-    print(f"{sum(1 for e in events if e['event'] == 'pose')} pose announcements")
+    poses = [r for r in map(records.from_json, events) if isinstance(r, records.Pose)]
+    print(f"{len(poses)} pose announcements")
     return 0
 
 

@@ -22,6 +22,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from poseapp import records
 from poseapp.session.script import SessionScript, iter_script_frames, load_script
 
 Emit = Callable[[dict[str, Any]], None]
@@ -118,7 +119,7 @@ def run_teach_phase(out_dir: Path, emit: Emit | None = None, prefer_audio: bool 
     grammar = Grammar.load(script.grammar)
     plan = plan_speech(script, grammar, out_dir, prefer_audio)
     if plan.notice and emit is not None:
-        emit({"event": "notice", "t": 0.0, "message": plan.notice})
+        emit(records.Notice(message=plan.notice).to_json())
     session = TeachSession(
         out_dir / "teach", grammar, emit=emit, source={"speech": plan.how, "frames": "simulator"}
     )
@@ -193,5 +194,7 @@ def run_demo(
         model, teller, emit
     )
     result.recognize_events = events
-    result.announcements = [e["sentence"] for e in events if e["event"] == "pose"]
+    result.announcements = [
+        rec.sentence for rec in map(records.from_json, events) if isinstance(rec, records.Pose)
+    ]
     return result

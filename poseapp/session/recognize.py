@@ -10,6 +10,7 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
+from poseapp import records
 from poseapp.events import PoseEvent
 from poseapp.skeleton import Frame
 
@@ -67,15 +68,15 @@ class RecognizeSession:
             if event.label is not None
             else ""
         )
-        record = {
-            "event": "pose" if event.label is not None else "lost",
-            "t": round(event.t, 3),
-            "user": event.user,
-            "label": event.label,
-            "confidence": round(float(event.confidence), 3),
-            "sentence": text,
-            "spoken": spoken is not None,
-        }
+        kind = records.Pose if event.label is not None else records.Lost
+        record = kind(
+            t=round(float(event.t), 3),
+            user=int(event.user),
+            label=event.label,
+            confidence=round(float(event.confidence), 3),
+            sentence=text,
+            spoken=spoken is not None,
+        ).to_json()
         self.events.append(record)
         if self._emit is not None:
             self._emit(record)

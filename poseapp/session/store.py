@@ -17,14 +17,14 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
 
+from poseapp import records
 from poseapp.errors import PoseappError
-from poseapp.events import ALL_LABELS, Command
+from poseapp.events import ALL_LABELS
 from poseapp.learning.features import compute_frame_features, feature_names
 from poseapp.skeleton import Frame, FrameBatch
 
@@ -80,7 +80,8 @@ def rewrite_dataset(path: Path, batch: FrameBatch) -> None:
 
 
 class EventLog:
-    """Line-buffered JSON Lines log; each record is flushed before ``write`` returns."""
+    """Line-buffered JSON Lines log of records (:mod:`poseapp.records`, as their JSON
+    objects); each record is flushed before ``write`` returns."""
 
     def __init__(self, path: Path) -> None:
         self._file: TextIO = open(path, "a", encoding="utf-8", buffering=1)  # noqa: SIM115
@@ -113,40 +114,10 @@ def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
-def read_events(path: str | Path) -> Iterator[dict[str, Any]]:
-    """Records of an event log; a torn last line (killed writer) is ignored."""
-    with open(path, encoding="utf-8") as file:
-        for line in file:
-            try:
-                yield json.loads(line)
-            except json.JSONDecodeError:
-                continue
-
-
-def command_from_record(record: dict[str, Any]) -> Command:
-    return Command(
-        kind=record["kind"],
-        start=float(record["start"]),
-        end=float(record["end"]),
-        text=record.get("text", ""),
-        label=record.get("label"),
-        reason=record.get("reason", ""),
-        position_inferred=bool(record.get("position_inferred", False)),
-    )
-
-
-def command_record(cmd: Command) -> dict[str, Any]:
-    return {
-        "event": "command",
-        "t": cmd.end,
-        "kind": cmd.kind,
-        "start": cmd.start,
-        "end": cmd.end,
-        "text": cmd.text,
-        "label": cmd.label,
-        "reason": cmd.reason,
-        "position_inferred": cmd.position_inferred,
-    }
+def read_events(path: str | Path) -> records.RecordsRead:
+    """The records of an event log; unknown kinds and malformed lines (a torn last line of
+    a killed writer, a line that is not an object, ...) are counted, never fatal."""
+    return records.read_records_file(path)
 
 
 def load_session(path: str | Path, settle: float | None = None) -> tuple[FrameBatch, list]:
@@ -162,12 +133,22 @@ def load_session(path: str | Path, settle: float | None = None) -> tuple[FrameBa
     if not is_session_dir(path):
         raise SessionFolderError(f"{path} is not a session folder (no {FRAMES} and {EVENTS})")
     batch, skipped = read_batch(path / FRAMES)
-    commands = []
-    for record in read_events(path / EVENTS):
-        if record.get("event") == "command":
-            commands.append(command_from_record(record))
-        elif record.get("event") == "session" and settle is None:
-            settle = record.get("settle")
+    log = read_events(path / EVENTS)
+    commands = [rec.command() for rec in log.of(records.Command)]
+    if settle is None:
+        sessions = log.of(records.Session)
+        settle = sessions[0].settle if sessions else None
     labels = fuse(batch, commands, settle=DEFAULT_SETTLE if settle is None else float(settle))
+    drop_segments(batch.t, labels, log.of(records.SegmentDropped))
     batch.labels = labels
     return batch.select(np.array([label is not None for label in labels], dtype=bool)), skipped
+
+
+def drop_segments(t: np.ndarray, labels: np.ndarray, dropped: list[records.SegmentDropped]) -> int:
+    """Unlabel (None) the frames of each dropped segment, in place; returns how many."""
+    n = 0
+    for drop in dropped:
+        hit = (t >= drop.start) & (t < drop.end) & (labels == drop.label)
+        n += int(hit.sum())
+        labels[hit] = None
+    return n

@@ -15,10 +15,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from poseapp import records
 from poseapp.events import Command, SpeechStart, Utterance
 from poseapp.session import store
 from poseapp.skeleton import Frame
 
+#: Receives each record as its JSON object (``records.Record.to_json``).
 Emit = Callable[[dict[str, Any]], None]
 
 
@@ -83,16 +85,15 @@ class TeachSession:
         self.summary: dict[str, Any] = {}
         self.finished = False
         self._started = time.time()
+        source = source or {}
         self._record(
-            {
-                "event": "session",
-                "t": 0.0,
-                "kind": "teach",
-                "grammar": getattr(grammar, "language", "?"),
-                "settle": self.settings.settle,
-                "features": self.settings.features,
-                **(source or {}),
-            }
+            records.Session(
+                grammar=getattr(grammar, "language", "?"),
+                settle=self.settings.settle,
+                features=self.settings.features,
+                frames=_text_or_none(source.get("frames")),
+                speech=_text_or_none(source.get("speech")),
+            )
         )
 
     # -- input ---------------------------------------------------------------------------
@@ -114,19 +115,18 @@ class TeachSession:
             return
         reading = self.grammar.interpret(event.text)
         self._record(
-            {
-                "event": "utterance",
-                "t": event.end,
-                "start": event.start,
-                "end": event.end,
-                "text": event.text,
-                "interpretation": {
+            records.Utterance(
+                t=event.end,
+                start=event.start,
+                end=event.end,
+                text=event.text,
+                interpretation={
                     "kind": reading.kind,
                     "label": reading.label,
                     "missing": list(reading.missing),
                     "reason": reading.reason,
                 },
-            }
+            )
         )
         for cmd in self.labeler.feed(event):
             self._on_command(cmd)
@@ -146,31 +146,31 @@ class TeachSession:
     def _on_command(self, cmd: Command) -> None:
         if self.finished:
             return
-        self._record(store.command_record(cmd))
+        self._record(records.Command.of(cmd))
         self.trainer.add_command(cmd)
         if cmd.kind == "REJECT":
-            self._record({"event": "rejected", "t": cmd.end, "text": cmd.text, "reason": cmd.reason})
+            self._record(records.Rejected(t=cmd.end, text=cmd.text, reason=cmd.reason))
             return
         self._close_segment(cmd.start)
         if cmd.kind == "LABEL":
             self.current = cmd.label
+            assert cmd.label is not None
             self._record(
-                {
-                    "event": "segment_open",
-                    "t": cmd.end + self.settings.settle,
-                    "label": cmd.label,
-                    "position_inferred": cmd.position_inferred,
-                }
+                records.SegmentOpen(
+                    t=cmd.end + self.settings.settle,
+                    label=cmd.label,
+                    position_inferred=cmd.position_inferred,
+                )
             )
         elif cmd.kind == "CHANGE":
-            self._record({"event": "transition", "t": cmd.start})
+            self._record(records.Transition(t=cmd.start))
         elif cmd.kind == "STOP":
             self.finish(reason="stop")
 
     def _close_segment(self, t: float) -> None:
         if self.current is None:
             return
-        self._record({"event": "segment_close", "t": t, "label": self.current})
+        self._record(records.SegmentClose(t=t, label=self.current))
         self.current = None
         self._write_summary(final=False)
 
@@ -191,23 +191,13 @@ class TeachSession:
         counts = self.trainer.close()
         self.dataset.close()
         if self.trainer.late_commands:
-            self._record(
-                {
-                    "event": "warning",
-                    "t": self.now,
-                    "message": f"{len(self.trainer.late_commands)} command(s) arrived after their "
-                    "frames were committed; dataset.arff was rebuilt from frames.jsonl",
-                }
+            self.warn(
+                f"{len(self.trainer.late_commands)} command(s) arrived after their "
+                "frames were committed; dataset.arff was rebuilt from frames.jsonl"
             )
         self.frames.close()
         if reason != "stop":
-            self._record(
-                {
-                    "event": "warning",
-                    "t": self.now,
-                    "message": "no STOP was heard: training on what was recorded",
-                }
-            )
+            self.warn("no STOP was heard: training on what was recorded")
         self._train(counts)
         self._write_summary(final=True)
         self.log.close()
@@ -221,7 +211,7 @@ class TeachSession:
         if self.finished:
             return
         self.finished = True
-        self._record({"event": "abandoned", "t": self.now})
+        self._record(records.Abandoned(t=self.now))
         self._write_summary(final=False)
         for part in (self.dataset, self.frames, self.log):
             part.close()
@@ -237,22 +227,12 @@ class TeachSession:
         usable = {k: v for k, v in counts.items() if v >= self.settings.min_frames_per_label}
         for label, n in counts.items():
             if label not in usable:
-                self._record(
-                    {
-                        "event": "warning",
-                        "t": self.now,
-                        "message": f"{label} has only {n} frames: left out of the model "
-                        f"(hold a pose at least {self.settings.min_frames_per_label / 30:.1f} s)",
-                    }
+                self.warn(
+                    f"{label} has only {n} frames: left out of the model "
+                    f"(hold a pose at least {self.settings.min_frames_per_label / 30:.1f} s)"
                 )
         if len(usable) < 2:
-            self._record(
-                {
-                    "event": "warning",
-                    "t": self.now,
-                    "message": "fewer than two poses were taught: no model was trained",
-                }
-            )
+            self.warn("fewer than two poses were taught: no model was trained")
             return
         batch, _ = store.load_session(self.out_dir, settle=self.settings.settle)
         store.rewrite_dataset(self.out_dir / store.DATASET, batch)
@@ -266,20 +246,19 @@ class TeachSession:
         self.model = model
         summary = model.training_summary
         for warning in summary.get("warnings", []):
-            self._record({"event": "warning", "t": self.now, "message": warning["message"]})
+            self.warn(warning["message"])
         cv = summary.get("cross_validation") or {}
         self._record(
-            {
-                "event": "trained",
-                "t": self.now,
-                "model": str(self.model_path),
-                "feature_set": summary["feature_set"],
-                "frames_per_label": summary["frames_per_label"],
-                "cv_accuracy": cv.get("accuracy"),
-                "cv_grouping": cv.get("grouping"),
-                "feature_set_cv_accuracy": summary.get("feature_set_cv_accuracy"),
-                "tree": summary.get("tree"),
-            }
+            records.Trained(
+                t=self.now,
+                model=str(self.model_path),
+                feature_set=summary["feature_set"],
+                frames_per_label={k: int(v) for k, v in summary["frames_per_label"].items()},
+                cv_accuracy=_float_or_none(cv.get("accuracy")),
+                cv_grouping=cv.get("grouping"),
+                feature_set_cv_accuracy=summary.get("feature_set_cv_accuracy"),
+                tree=summary.get("tree"),
+            )
         )
 
     def _write_summary(self, final: bool) -> None:
@@ -295,12 +274,21 @@ class TeachSession:
 
     def warn(self, message: str) -> None:
         """Log and report a warning (e.g. a malformed input frame that was skipped)."""
-        self._record({"event": "warning", "t": self.now, "message": message})
+        self._record(records.Warning(t=self.now, message=message))
 
     # -- events ----------------------------------------------------------------------------
 
-    def _record(self, record: dict[str, Any]) -> None:
-        self.log.write(record)
+    def _record(self, record: records.Record) -> None:
+        data = record.to_json()
+        self.log.write(data)
         if self._emit_fn is not None:
-            self._emit_fn(record)
+            self._emit_fn(data)
+
+
+def _text_or_none(value: Any) -> str | None:
+    return None if value is None else str(value)
+
+
+def _float_or_none(value: Any) -> float | None:
+    return None if value is None else float(value)
 

@@ -24,6 +24,7 @@ from textual.app import App
 from textual.binding import Binding
 from textual.screen import Screen
 
+from poseapp import records
 from poseapp.tui.drivers import (
     RecognizeDriver,
     ReplaySource,
@@ -204,8 +205,8 @@ def demo_app(out_dir: str | Path | None = None, voice: str = "speak",
 
         def speech() -> Any:
             plan = demo.plan_speech(teach_script, grammar, out, prefer_audio)
-            driver.emit({"event": "notice", "t": 0.0,
-                         "message": plan.notice or f"the teacher's words: {plan.how}"})
+            driver.emit(records.Notice(
+                message=plan.notice or f"the teacher's words: {plan.how}").to_json())
             return plan.feed
 
         driver = teach_driver(out / "teach", grammar, iter_script_frames(teach_script), speech,
@@ -252,11 +253,13 @@ def demo_app(out_dir: str | Path | None = None, voice: str = "speak",
                 app.recognize_events = list(rdriver.session.events)
                 people = len(recognize_script.people)
                 lines.append(f"recognized {people} people never seen in training:")
-                if record.get("frame_accuracy") is not None:
-                    lines.append(f"  frame by frame: {record['frame_accuracy']:.1%} correct")
-                if record.get("stable_accuracy") is not None:
-                    lines.append(f"  announced pose: {record['stable_accuracy']:.1%} of the frames")
-                said = [e["sentence"] for e in app.recognize_events if e.get("sentence")]
+                end = records.End.from_json(record)
+                if end.frame_accuracy is not None:
+                    lines.append(f"  frame by frame: {end.frame_accuracy:.1%} correct")
+                if end.stable_accuracy is not None:
+                    lines.append(f"  announced pose: {end.stable_accuracy:.1%} of the frames")
+                said = [r.sentence for r in map(records.from_json, app.recognize_events)
+                        if isinstance(r, records.Pose) and r.sentence]
                 lines.append(f"  {len(said)} announcements, e.g. “{said[0]}”" if said else
                              "  no announcements")
                 lines.append(f"session folder: {out}")

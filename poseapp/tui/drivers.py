@@ -25,6 +25,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
+from poseapp import records
 from poseapp.events import ACTIONS, DIRECTIONS, Utterance, label_name, split_label
 from poseapp.session.runner import MicFeed
 from poseapp.skeleton import Frame
@@ -310,8 +311,8 @@ class SessionDriver:
             fn(*args)
         except Exception as exc:  # a broken source or session: tell the screen, stop feeding
             self._closed = True
-            self.emit({"event": "error", "t": self.clock.now(),
-                       "message": f"{type(exc).__name__}: {exc}"})
+            self.emit(records.Error(t=self.clock.now(),
+                                    message=f"{type(exc).__name__}: {exc}").to_json())
         self._publish()
 
     def _prepare_and_start(self) -> None:
@@ -350,7 +351,9 @@ class TeachDriver(SessionDriver):
     """Feeds a ``TeachSession``: frames, speech (a feed or a factory) and typed phrases.
 
     When the session finishes (STOP, or the end of a recording) it trains in this thread;
-    a ``{"event": "result", ...}`` record then carries the tree text for the screen.
+    a ``{"event": "result", ...}`` message then carries the tree text for the screen (the
+    one driver-to-screen message that is not a :mod:`poseapp.records` record: it holds the
+    in-memory TeachResult).
     """
 
     def __init__(self, make_session: Callable[[Callable[[dict], None]], Any],
@@ -370,14 +373,14 @@ class TeachDriver(SessionDriver):
         if hasattr(speech, "poll"):
             self.feed = speech
             return
-        self.emit({"event": "speech_loading", "t": 0.0})
+        self.emit(records.SpeechLoading().to_json())
         try:
             self.feed = speech()
         except Exception as exc:  # no model, no microphone...: typing still works
             self.speech_error = str(exc) or type(exc).__name__
-            self.emit({"event": "speech_unavailable", "t": 0.0, "message": self.speech_error})
+            self.emit(records.SpeechUnavailable(message=self.speech_error).to_json())
             return
-        self.emit({"event": "speech_ready", "t": 0.0})
+        self.emit(records.SpeechReady().to_json())
 
     def say(self, text: str) -> Utterance | None:
         """A typed phrase: an Utterance at the current session time through the labeler."""
@@ -467,7 +470,7 @@ class RecognizeDriver(SessionDriver):
 
     def _prepare(self) -> None:
         self.session = self._make_session(self.emit)
-        self.emit({"event": "ready", "t": 0.0})
+        self.emit(records.Ready().to_json())
 
     def _feed(self, frames: list[Frame], now: float) -> None:
         if self._finished or self.session is None:
@@ -485,7 +488,7 @@ class RecognizeDriver(SessionDriver):
         scores = recognition_scores(self.session)
         if self._scored_frames:
             scores["frame_accuracy"] = frame_accuracy(self.session.model, self._scored_frames)
-        self.emit({"event": "end", "t": now, **scores})
+        self.emit(records.End(t=now, **scores).to_json())
 
     def _close_session(self) -> None:
         if not self._finished and self.session is not None:

@@ -18,6 +18,7 @@ from textual.screen import Screen
 from textual.widget import Widget
 from textual.widgets import DataTable, Footer, Header, Input, RichLog, Static
 
+from poseapp import records
 from poseapp.tui.drivers import RecognizeDriver, SimulatorControl, TeachDriver
 from poseapp.tui.widgets import NoticeBar, SkeletonView, TopView, UserPanel, user_style
 
@@ -185,56 +186,62 @@ class TeachScreen(SimulatorKeysMixin, _LiveSessionMixin, Screen):
         self._show_counts()
         self._show_segment()
 
-    def apply(self, record: dict[str, Any]) -> None:
-        kind = record.get("event")
-        log = self.query_one("#heard", RichLog)
-        t = float(record.get("t") or 0.0)
-        if kind == "utterance":
-            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("heard ", "dim"),
-                                    (f"“{record['text']}”", "bold")))
-        elif kind == "command":
-            self._on_command(record, log, t)
-        elif kind == "rejected":
-            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("rejected: ", "bold red"),
-                                    record.get("reason") or "not a command"))
-        elif kind == "segment_open":
-            self._segment = record["label"]
-        elif kind == "transition":
-            self._segment = "transition"
-        elif kind == "warning":
-            self.warnings.append(record["message"])
-            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("warning: ", "bold yellow"),
-                                    record["message"]))
-        elif kind == "trained":
-            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("trained ", "bold green"),
-                                    str(record.get("model"))))
-        elif kind == "speech_loading":
-            self.notice_bar.add(LOADING_SPEECH)
-        elif kind == "speech_ready":
-            self.notice_bar.drop(LOADING_SPEECH)
-        elif kind == "speech_unavailable":
-            self.notice_bar.drop(LOADING_SPEECH)
-            self.notice_bar.add(f"speech recognition unavailable: {record['message']} "
-                                "(press Enter and type what you would say)")
-        elif kind == "notice":
-            self.notice_bar.add(record["message"])
-        elif kind == "error":
-            self.notice_bar.add(f"error: {record['message']}")
-        elif kind == "result":
+    def apply(self, data: dict[str, Any]) -> None:
+        """Show one record of the session (a :mod:`poseapp.records` JSON object), or the
+        driver's ``result`` message."""
+        if data.get("event") == "result":
             self._timer.stop()  # the session is over: stop pulling frames
-            self._segment = "trained" if record["result"].model_path else "finished (no model)"
+            self._segment = "trained" if data["result"].model_path else "finished (no model)"
             if self.on_result is not None:
-                self.on_result(record, self.warnings)
+                self.on_result(data, self.warnings)
             else:
-                self.app.push_screen(ResultScreen(record, self.warnings))
+                self.app.push_screen(ResultScreen(data, self.warnings))
+            return
+        record = records.from_json(data)
+        log = self.query_one("#heard", RichLog)
+        t = record.t if record is not None else 0.0
+        if isinstance(record, records.Utterance):
+            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("heard ", "dim"),
+                                    (f"“{record.text}”", "bold")))
+        elif isinstance(record, records.Command):
+            self._on_command(record, log, t)
+        elif isinstance(record, records.Rejected):
+            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("rejected: ", "bold red"),
+                                    record.reason or "not a command"))
+        elif isinstance(record, records.SegmentOpen):
+            self._segment = record.label
+        elif isinstance(record, records.Transition):
+            self._segment = "transition"
+        elif isinstance(record, records.SegmentDropped):
+            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("dropped ", "bold yellow"),
+                                    f"{record.label} ({record.why})"))
+        elif isinstance(record, records.Warning):
+            self.warnings.append(record.message)
+            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("warning: ", "bold yellow"),
+                                    record.message))
+        elif isinstance(record, records.Trained):
+            log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("trained ", "bold green"),
+                                    record.model))
+        elif isinstance(record, records.SpeechLoading):
+            self.notice_bar.add(LOADING_SPEECH)
+        elif isinstance(record, records.SpeechReady):
+            self.notice_bar.drop(LOADING_SPEECH)
+        elif isinstance(record, records.SpeechUnavailable):
+            self.notice_bar.drop(LOADING_SPEECH)
+            self.notice_bar.add(f"speech recognition unavailable: {record.message} "
+                                "(press Enter and type what you would say)")
+        elif isinstance(record, records.Notice):
+            self.notice_bar.add(record.message)
+        elif isinstance(record, records.Error):
+            self.notice_bar.add(f"error: {record.message}")
 
-    def _on_command(self, record: dict[str, Any], log: RichLog, t: float) -> None:
-        kind = record["kind"]
+    def _on_command(self, record: records.Command, log: RichLog, t: float) -> None:
+        kind = record.kind
         if kind == "REJECT":
             return  # the "rejected" record says why
-        what = {"LABEL": record.get("label") or "", "CHANGE": "change (transition)",
-                "STOP": "stop: training…"}[kind]
-        extra = " (position kept from before)" if record.get("position_inferred") else ""
+        what = {"LABEL": record.label or "", "CHANGE": "change (transition)",
+                "STOP": "stop: training…", "UNDO": "undo: last segment dropped"}.get(kind, kind)
+        extra = " (position kept from before)" if record.position_inferred else ""
         log.write(Text.assemble((f"{t:7.2f} ", "dim"), ("→ ", "bold"), (what, "bold green"),
                                 extra))
         if kind == "STOP":
@@ -398,37 +405,37 @@ class RecognizeScreen(SimulatorKeysMixin, _LiveSessionMixin, Screen):
             self.apply(record)
         self._check_teller()
 
-    def apply(self, record: dict[str, Any]) -> None:
-        kind = record.get("event")
-        if kind == "pose":
-            panels = self.query(f"#user-{record['user']}")
-            for panel in panels:
+    def apply(self, data: dict[str, Any]) -> None:
+        """Show one record of the session (a :mod:`poseapp.records` JSON object)."""
+        record = records.from_json(data)
+        if isinstance(record, records.Pose):
+            for panel in self.query(f"#user-{record.user}"):
                 if isinstance(panel, UserPanel):
                     panel.lost = False
-                    panel.label = record["label"]
-                    panel.confidence = float(record.get("confidence") or 0.0)
-                    panel.sentence = record.get("sentence", "")
-            if record.get("sentence"):
+                    panel.label = record.label
+                    panel.confidence = record.confidence
+                    panel.sentence = record.sentence
+            if record.sentence:
                 self.query_one("#announcements", RichLog).write(Text.assemble(
-                    (f"{float(record['t']):7.2f} ", "dim"),
-                    (f"user {record['user']}: ", user_style(int(record["user"]))),
-                    record["sentence"],
+                    (f"{record.t:7.2f} ", "dim"),
+                    (f"user {record.user}: ", user_style(record.user)),
+                    record.sentence,
                 ))
-        elif kind == "lost":  # the panel goes when the user's frames stop coming
-            for panel in self.query(f"#user-{record['user']}"):
+        elif isinstance(record, records.Lost):  # the panel goes when the frames stop coming
+            for panel in self.query(f"#user-{record.user}"):
                 if isinstance(panel, UserPanel):
                     panel.lost = True
-        elif kind == "error":
-            self.notice_bar.add(f"error: {record['message']}")
-        elif kind == "end":
-            accuracy = record.get("stable_accuracy")
+        elif isinstance(record, records.Error):
+            self.notice_bar.add(f"error: {record.message}")
+        elif isinstance(record, records.End):
+            accuracy = record.stable_accuracy
             line = "end of the recording"
             if accuracy is not None:
                 line += f": announced pose matched the truth on {accuracy:.1%} of the frames"
             self.query_one("#announcements", RichLog).write(Text(line, "bold"))
             self._timer.stop()
             if self.on_end is not None:
-                self.on_end(record)
+                self.on_end(data)
 
     def _check_teller(self) -> None:
         notice = getattr(self.teller, "notice", None)
