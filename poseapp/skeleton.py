@@ -3,6 +3,14 @@
 Coordinates: camera frame in metres, x to the sensor's right as it looks out at the scene,
 y up, z away from the sensor. "left"/"right" in joint names are the person's own sides.
 Orientations are unit quaternions (x, y, z, w); confidences are in [0, 1].
+
+Position-only frames. Most sources (cameras, most public Kinect datasets) give no joint
+orientations. A :class:`Frame` then has ``orient = None``; in a :class:`FrameBatch` such a
+frame's ``(15, 4)`` orientation block is all NaN (``FrameBatch.has_orient`` says which frames
+have them). A NaN block rather than an optional array or a separate flag keeps every batch
+computation one vectorised expression over the same shapes: features computed from a
+missing orientation come out NaN, which the decision tree already routes as a missing
+value, and concatenating or selecting mixed batches needs no special case.
 """
 
 from __future__ import annotations
@@ -39,6 +47,14 @@ TRACKING_LOST_CONF = 0.0
 IDENTITY_QUAT = np.array([0.0, 0.0, 0.0, 1.0])
 
 
+def no_orientations(n: int) -> np.ndarray:
+    """The orientation array ``(n, 15, 4)`` of ``n`` position-only frames (all NaN)."""
+    return np.full((n, N_JOINTS, 4), np.nan)
+
+
+_NO_ORIENT = no_orientations(1)[0]
+
+
 @dataclass(slots=True)
 class Frame:
     """One skeleton of one user at time ``t`` (seconds on the session clock)."""
@@ -46,7 +62,7 @@ class Frame:
     t: float
     user: int
     pos: np.ndarray  # (15, 3) metres
-    orient: np.ndarray  # (15, 4) quaternions x, y, z, w
+    orient: np.ndarray | None  # (15, 4) quaternions x, y, z, w; None: positions only
     conf: np.ndarray  # (15,) in [0, 1]
     label: str | None = None
 
@@ -63,12 +79,14 @@ class FrameBatch:
     t: np.ndarray  # (n,) float64
     user: np.ndarray  # (n,) int64
     pos: np.ndarray  # (n, 15, 3) float64
-    orient: np.ndarray  # (n, 15, 4) float64
+    orient: np.ndarray  # (n, 15, 4) float64; all NaN for a frame without orientations
     conf: np.ndarray  # (n, 15) float64
     labels: np.ndarray = field(default=None)  # type: ignore[assignment]  # (n,) object: str or None
 
     def __post_init__(self) -> None:
         n = len(self.t)
+        if self.orient is None:
+            self.orient = no_orientations(n)
         if self.labels is None:
             self.labels = np.full(n, None, dtype=object)
         for name, arr, shape in (
@@ -89,6 +107,11 @@ class FrameBatch:
         """Boolean mask: frames where the tracker still has the user."""
         return self.conf[:, TORSO] > TRACKING_LOST_CONF
 
+    @property
+    def has_orient(self) -> np.ndarray:
+        """Boolean mask: frames that carry joint orientations (not position-only)."""
+        return ~np.isnan(self.orient[:, :, 3]).all(axis=1)
+
     @classmethod
     def empty(cls) -> FrameBatch:
         return cls(
@@ -108,7 +131,8 @@ class FrameBatch:
             t=np.array([f.t for f in frames], dtype=np.float64),
             user=np.array([f.user for f in frames], dtype=np.int64),
             pos=np.stack([f.pos for f in frames]).astype(np.float64, copy=False),
-            orient=np.stack([f.orient for f in frames]).astype(np.float64, copy=False),
+            orient=np.stack([_NO_ORIENT if f.orient is None else f.orient for f in frames]
+                            ).astype(np.float64, copy=False),
             conf=np.stack([f.conf for f in frames]).astype(np.float64, copy=False),
             labels=np.array([f.label for f in frames], dtype=object),
         )
@@ -139,11 +163,12 @@ class FrameBatch:
         )
 
     def frame(self, i: int) -> Frame:
+        orient = self.orient[i]
         return Frame(
             t=float(self.t[i]),
             user=int(self.user[i]),
             pos=self.pos[i],
-            orient=self.orient[i],
+            orient=None if np.isnan(orient[:, 3]).all() else orient,
             conf=self.conf[i],
             label=self.labels[i],
         )

@@ -3,7 +3,9 @@
 Columns: ``t``, ``user``, then per joint (in JOINTS order) ``<joint>_pos_x``, ``_pos_y``,
 ``_pos_z``, ``_orient_x``, ``_orient_y``, ``_orient_z``, ``_orient_w``, ``_conf``, then ``label``
 (empty for an unlabelled frame). Values are rounded as in the JSON Lines format, so
-JSONL -> CSV -> JSONL is lossless. A ``.gz`` suffix compresses.
+JSONL -> CSV -> JSONL is lossless. A ``.gz`` suffix compresses. A position-only frame (no
+orientations) has ``?`` in its 60 orientation columns (Weka's missing value); ``?`` is
+accepted nowhere else.
 """
 
 from __future__ import annotations
@@ -33,6 +35,12 @@ _N_VALUES = N_JOINTS * len(_PER_JOINT)
 def column_names() -> list[str]:
     """``["t", "user", "head_pos_x", ..., "right_foot_conf", "label"]`` (123 names)."""
     return ["t", "user", *(f"{j}_{s}" for j in JOINTS for s in _PER_JOINT), "label"]
+
+
+def _orient_columns() -> np.ndarray:
+    """Indices of the orientation columns within a row without its label."""
+    per = len(_PER_JOINT)
+    return np.array([2 + j * per + k for j in range(N_JOINTS) for k in range(3, 7)])
 
 
 def _open_text(path: Path, mode: str) -> IO[str]:
@@ -67,6 +75,8 @@ def write_csv(path: str | Path, batch: FrameBatch | Iterable[FrameBatch]) -> int
             ts = (np.round(part.t, T_DECIMALS) + 0.0).tolist()
             users = part.user.tolist()
             values = _joint_values(part).tolist()
+            if not part.has_orient.all():
+                values = [["?" if v != v else v for v in row] for row in values]
             labels = ["" if label is None else label for label in part.labels.tolist()]
             writer.writerows(
                 [t, u, *v, label] for t, u, v, label in zip(ts, users, values, labels, strict=True)
@@ -102,6 +112,13 @@ def read_csv(path: str | Path) -> FrameBatch:
         raise FrameFileError(f"{path}: cannot read ({exc})") from None
     if not numbers:
         return FrameBatch.empty()
+    orient_cols = _orient_columns()
+    missing = [[c == "?" for c in row] for row in numbers]
+    for row, marks in zip(numbers, missing, strict=True):
+        if any(marks):
+            for k, mark in enumerate(marks):
+                if mark:
+                    row[k] = "nan"
     try:
         table = np.array(numbers, dtype=np.float64)
     except ValueError:
@@ -111,8 +128,17 @@ def read_csv(path: str | Path) -> FrameBatch:
             except ValueError:
                 raise FrameFileError(f"{path}: line {i + 2} has a non-numeric value") from None
         raise
-    if not np.isfinite(table).all():
-        bad = int(np.flatnonzero(~np.isfinite(table).all(axis=1))[0])
+    mask = np.array(missing, dtype=bool)
+    orient_missing = mask[:, orient_cols]
+    partial = orient_missing.any(axis=1) & ~orient_missing.all(axis=1)
+    elsewhere = mask.copy()
+    elsewhere[:, orient_cols] = False
+    if elsewhere.any() or partial.any():
+        bad = int(np.flatnonzero(elsewhere.any(axis=1) | partial)[0])
+        raise FrameFileError(f"{path}: line {bad + 2} has '?' outside a position-only frame's "
+                             "orientation columns")
+    if not np.isfinite(table[~mask]).all():
+        bad = int(np.flatnonzero(~(np.isfinite(table) | mask).all(axis=1))[0])
         raise FrameFileError(f"{path}: line {bad + 2} has NaN or infinite values")
     users = table[:, 1]
     if (users != np.round(users)).any() or (users < 0).any():

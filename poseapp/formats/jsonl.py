@@ -3,7 +3,11 @@
 Line 1 is the header ``{"format": "poseapp-frames", "version": 1, "joints": [...], "units": "m"}``
 (extra keys are kept in ``FrameReader.header``); every other line is one frame
 ``{"t": ..., "user": ..., "pos": [[x, y, z] x15], "orient": [[x, y, z, w] x15], "conf": [c x15]}``
-with an optional ``"label"``.
+with an optional ``"label"``. ``"orient"`` may be absent or null: a position-only frame (a camera,
+most public Kinect datasets); it reads as an all-NaN orientation block (see ``poseapp.skeleton``)
+and is written without ``"orient"``. The header may describe the sensor under ``"sensor"``:
+``{"kind": "kinect-sdk", "gives_orientations": false, "height_m": 1.0}`` (each key optional;
+``sensor_of(header)`` reads it).
 
 Reading streams the file in chunks of lines (a 1 GB file is never loaded whole) and is
 forgiving per line: a malformed frame line is skipped and recorded as ``(line number, reason)``
@@ -56,7 +60,8 @@ CHUNK_LINES = 256
 
 _GZIP_MAGIC = b"\x1f\x8b"
 _NOT_PARSED = object()
-_REQUIRED = ("t", "user", "pos", "orient", "conf")
+_REQUIRED = ("t", "user", "pos", "conf")  # "orient" may be absent or null (positions only)
+_NAN_ORIENT: list[list[float]] = [[math.nan] * 4 for _ in range(N_JOINTS)]
 _SHAPES = {"pos": (N_JOINTS, 3), "orient": (N_JOINTS, 4), "conf": (N_JOINTS,)}
 
 
@@ -76,6 +81,12 @@ def header_dict(extra: dict[str, Any] | None = None) -> dict[str, Any]:
         if key not in header:
             header[key] = value
     return header
+
+
+def sensor_of(header: dict[str, Any]) -> dict[str, Any]:
+    """The header's sensor description (``kind``, ``gives_orientations``, ``height_m``), or {}."""
+    sensor = header.get("sensor")
+    return dict(sensor) if isinstance(sensor, dict) else {}
 
 
 def _open_binary(path: Path) -> IO[bytes]:
@@ -130,6 +141,8 @@ def _contains_bool(value: Any) -> bool:
 def _as_array(value: Any, name: str) -> np.ndarray | str:
     """A float array of the field's shape, or the reason it is not one."""
     shape = _SHAPES[name]
+    if value is _NAN_ORIENT:
+        return np.full(shape, np.nan)
     if not isinstance(value, list):
         return f"'{name}' is not a list"
     try:
@@ -166,6 +179,7 @@ def _parse_chunk(
     labels: list[str | None] = []
     pos_l: list[Any] = []
     orient_l: list[Any] = []
+    has_o: list[bool] = []
     conf_l: list[Any] = []
     for number, raw in lines:
         if not raw.strip():
@@ -207,7 +221,9 @@ def _parse_chunk(
         users.append(user)
         labels.append(label)
         pos_l.append(obj["pos"])
-        orient_l.append(obj["orient"])
+        orient = obj.get("orient")
+        has_o.append(orient is not None)
+        orient_l.append(_NAN_ORIENT if orient is None else orient)
         conf_l.append(obj["conf"])
 
     n = len(numbers)
@@ -244,9 +260,11 @@ def _parse_chunk(
                 arrays[name][i] = result
     if n:
         pos, orient, conf = arrays["pos"], arrays["orient"], arrays["conf"]
+        oriented = np.array(has_o, dtype=bool)
         checks = (
             (np.isfinite(pos).all(axis=(1, 2)), "'pos' has NaN or infinite values"),
-            (np.isfinite(orient).all(axis=(1, 2)), "'orient' has NaN or infinite values"),
+            (~oriented | np.isfinite(orient).all(axis=(1, 2)),
+             "'orient' has NaN or infinite values"),
             (np.isfinite(conf).all(axis=1), "'conf' has NaN or infinite values"),
         )
         for good, reason in checks:
@@ -255,7 +273,7 @@ def _parse_chunk(
                 ok[i] = False
         with np.errstate(invalid="ignore"):
             norms = np.linalg.norm(orient, axis=2)
-            bad_quat = ~(norms >= MIN_QUAT_NORM).all(axis=1)
+            bad_quat = oriented & ~(norms >= MIN_QUAT_NORM).all(axis=1)
             bad_conf = ~((conf >= 0.0) & (conf <= 1.0)).all(axis=1)
         for i in np.flatnonzero(ok & bad_quat):
             joint = JOINTS[int(np.argmin(norms[i]))]
@@ -264,7 +282,7 @@ def _parse_chunk(
         for i in np.flatnonzero(ok & bad_conf):
             reasons[numbers[i]] = "'conf' has values outside [0, 1]"
             ok[i] = False
-        off = ok[:, None] & (np.abs(norms - 1.0) > QUAT_NORM_TOLERANCE)
+        off = (ok & oriented)[:, None] & (np.abs(norms - 1.0) > QUAT_NORM_TOLERANCE)
         if off.any():
             orient[off] /= norms[off][:, None]
         for i in np.flatnonzero(ok):
@@ -375,7 +393,10 @@ def _clean(values: np.ndarray, decimals: int) -> Any:
 
 
 def _line(t: float, user: int, pos: Any, orient: Any, conf: Any, label: str | None) -> bytes:
-    obj: dict[str, Any] = {"t": t, "user": user, "pos": pos, "orient": orient, "conf": conf}
+    obj: dict[str, Any] = {"t": t, "user": user, "pos": pos}
+    if orient is not None:
+        obj["orient"] = orient
+    obj["conf"] = conf
     if label is not None:
         obj["label"] = label
     return (json.dumps(obj, separators=(",", ":"), ensure_ascii=False) + "\n").encode("utf-8")
@@ -387,17 +408,25 @@ def frame_line(frame: Frame) -> bytes:
         round(float(frame.t), T_DECIMALS) + 0.0,
         int(frame.user),
         _clean(np.asarray(frame.pos), POS_DECIMALS),
-        _clean(np.asarray(frame.orient), QUAT_DECIMALS),
+        None if _no_orient(frame.orient) else _clean(np.asarray(frame.orient), QUAT_DECIMALS),
         _clean(np.asarray(frame.conf), CONF_DECIMALS),
         frame.label,
     )
 
 
+def _no_orient(orient: Any) -> bool:
+    """True for a position-only frame's orientation (None or all NaN)."""
+    return orient is None or bool(np.isnan(np.asarray(orient, dtype=np.float64)).all())
+
+
 def _check_arrays(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, t: np.ndarray) -> None:
-    """Raise ValueError for values the reader would refuse (leading axis: frames)."""
+    """Raise ValueError for values the reader would refuse (leading axis: frames). A frame
+    whose orientation block is all NaN is a position-only frame, written without "orient"."""
     for name, arr in (("pos", pos), ("orient", orient), ("conf", conf)):
         if arr.shape[1:] != _SHAPES[name]:
             raise ValueError(f"frame {name} has shape {arr.shape[1:]}, expected {_SHAPES[name]}")
+    orient = orient[~np.isnan(orient).all(axis=(1, 2))]
+    for name, arr in (("pos", pos), ("orient", orient), ("conf", conf)):
         if not np.isfinite(arr).all():
             raise ValueError(f"frame {name} has NaN or infinite values")
     if not np.isfinite(t).all():
@@ -446,7 +475,9 @@ class FrameWriter:
 
     def write(self, frame: Frame, flush: bool = True) -> None:
         """Append one frame line and flush it to disk."""
-        pos, orient, conf = (np.asarray(a, dtype=np.float64) for a in (frame.pos, frame.orient, frame.conf))
+        pos, conf = (np.asarray(a, dtype=np.float64) for a in (frame.pos, frame.conf))
+        orient = (np.full((N_JOINTS, 4), np.nan) if frame.orient is None
+                  else np.asarray(frame.orient, dtype=np.float64))
         _check_arrays(pos[None], orient[None], conf[None], np.array([frame.t], dtype=np.float64))
         line = frame_line(frame)
         self._check_time(int(frame.user), round(float(frame.t), T_DECIMALS) + 0.0)
@@ -466,8 +497,12 @@ class FrameWriter:
         users = batch.user.tolist()
         for user, t in zip(users, ts, strict=True):
             self._check_time(user, t)
+        orients = _clean(batch.orient, QUAT_DECIMALS)
+        has_orient = batch.has_orient
+        if not has_orient.all():
+            orients = [o if h else None for o, h in zip(orients, has_orient.tolist(), strict=True)]
         lines = map(
-            _line, ts, users, _clean(batch.pos, POS_DECIMALS), _clean(batch.orient, QUAT_DECIMALS),
+            _line, ts, users, _clean(batch.pos, POS_DECIMALS), orients,
             _clean(batch.conf, CONF_DECIMALS), batch.labels.tolist(),
         )
         for line in lines:
@@ -509,5 +544,6 @@ __all__ = [
     "frame_line",
     "header_dict",
     "read_batch",
+    "sensor_of",
     "write_frames",
 ]

@@ -49,9 +49,18 @@ import math
 
 import numpy as np
 
-from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, TORSO, Frame, FrameBatch
+from poseapp.skeleton import (
+    JOINT_INDEX,
+    JOINTS,
+    N_JOINTS,
+    TORSO,
+    Frame,
+    FrameBatch,
+    no_orientations,
+)
 
 FEATURE_SETS: tuple[str, ...] = ("all", "orientation", "body")
+_NO_ORIENT = no_orientations(1)[0]
 
 _J = JOINT_INDEX
 _HEAD, _NECK = _J["head"], _J["neck"]
@@ -148,6 +157,16 @@ _NAMES: dict[str, tuple[str, ...]] = {
     "body": tuple(_names_body()),
 }
 
+#: ``body`` features computed from joint orientations although their names do not say "orient".
+_ORIENTATION_DERIVED = frozenset({"head_yaw", "head_yaw_rel_torso"})
+
+
+def needs_orientations(names: list[str] | tuple[str, ...]) -> bool:
+    """Whether any of these feature columns is computed from joint orientations (a model
+    splitting on one cannot read a position-only stream)."""
+    return any("orient" in name or name in _ORIENTATION_DERIVED for name in names)
+
+
 def feature_names(name: str) -> list[str]:
     """Column names of a feature set (Weka-style, e.g. ``right_knee_orient_z``)."""
     return list(_NAMES[check_feature_set(name)])
@@ -168,9 +187,10 @@ def compute_features(name: str, batch: FrameBatch) -> np.ndarray:
 def compute_frame_features(name: str, frame: Frame) -> np.ndarray:
     """Feature vector ``(d,)`` of one frame (the live path: a few tens of microseconds)."""
     check_feature_set(name)
+    orient = _NO_ORIENT if frame.orient is None else frame.orient
     if name == "body":
-        return _body_frame(frame.pos, frame.orient, frame.conf)
-    return _compute(name, frame.pos[None], frame.orient[None], frame.conf[None])[0]
+        return _body_frame(frame.pos, orient, frame.conf)
+    return _compute(name, frame.pos[None], orient[None], frame.conf[None])[0]
 
 
 def _compute(name: str, pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:

@@ -95,14 +95,17 @@ def used_feature_names(model: Any) -> list[str]:
         return ["orient (unknown feature set)"]
 
 
-#: Features computed from joint orientations although their names do not say "orient"
-#: (``body``: the head's yaw comes from its quaternion).
-_ORIENTATION_DERIVED = ("head_yaw", "head_yaw_rel_torso")
-
-
 def _uses_orientation(model: Any) -> bool:
-    return any("orient" in name or name in _ORIENTATION_DERIVED
-               for name in used_feature_names(model))
+    from poseapp.learning.features import needs_orientations
+
+    return needs_orientations(used_feature_names(model))
+
+
+def _refuse_positions_only(model: Any, why: str) -> None:
+    raise IncompatibleStream(
+        f"the model (feature set {getattr(model, 'feature_set', '?')!r}) needs joint "
+        f"orientations, but {why}; use a model trained with --features body"
+    )
 
 
 def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> bool:
@@ -121,12 +124,17 @@ def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> b
                 f"the stream's joints ({len(joints)}: {', '.join(map(str, joints[:4]))}...) are not "
                 f"the model's {N_JOINTS} joints in OpenNI order"
             )
+        sensor = first.get("sensor")
+        if (isinstance(sensor, Mapping) and sensor.get("gives_orientations") is False
+                and _uses_orientation(model)):
+            _refuse_positions_only(model, "its header says the sensor gives none")
         return False
     if isinstance(first, FrameBatch):
         keep = first.tracked
         pos, orient, conf = first.pos[keep], first.orient[keep], first.conf[keep]
     else:
-        pos, orient, conf = (np.asarray(a) for a in (first.pos, first.orient, first.conf))
+        orient = first.orient if first.orient is not None else np.full((N_JOINTS, 4), np.nan)
+        pos, orient, conf = (np.asarray(a) for a in (first.pos, orient, first.conf))
         if pos.shape != (N_JOINTS, 3) or orient.shape != (N_JOINTS, 4) or conf.shape != (N_JOINTS,):
             raise IncompatibleStream(
                 f"frame shapes pos {pos.shape}, orient {orient.shape}, conf {conf.shape} do not "
@@ -138,16 +146,16 @@ def check_stream(model: Any, first: Frame | FrameBatch | Mapping[str, Any]) -> b
     if len(pos) == 0:
         return False
     seen = conf > 0
-    if not np.isfinite(pos[seen]).all() or not np.isfinite(orient[seen]).all():
+    oriented = ~np.isnan(orient[..., 3]).all(axis=1)  # position-only frames: all NaN
+    if not np.isfinite(pos[seen]).all() or not np.isfinite(orient[oriented][seen[oriented]]).all():
         raise IncompatibleStream("the stream has non-finite joint positions or orientations")
     if _uses_orientation(model):
+        if not oriented.any():
+            _refuse_positions_only(model, "this stream gives positions only")
         identity = np.isclose(np.abs(orient[..., 3]), 1.0) & np.isclose(orient[..., :3], 0).all(-1)
         if identity.all():
-            raise IncompatibleStream(
-                f"the model (feature set {getattr(model, 'feature_set', '?')!r}) needs joint "
-                "orientations, but every orientation in this stream is the identity (the "
-                "source records none); use a model trained on a source with orientations"
-            )
+            _refuse_positions_only(
+                model, "every orientation in this stream is the identity (the source records none)")
     return True
 
 

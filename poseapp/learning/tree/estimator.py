@@ -24,6 +24,7 @@ from poseapp.learning.features import (
     compute_features,
     compute_frame_features,
     feature_names,
+    needs_orientations,
 )
 from poseapp.learning.model_selection import (
     choose_alpha,
@@ -176,6 +177,15 @@ class PoseModel:
     def feature_names(self) -> list[str]:
         return feature_names(self.feature_set)
 
+    @property
+    def needs_orientations(self) -> bool:
+        """Whether the tree splits on a feature computed from joint orientations (then a
+        position-only stream cannot be read; saved in the model file for other readers)."""
+        tree = self._check_fitted()
+        splits = np.asarray(tree.feature)[~np.asarray(tree.is_leaf, dtype=bool)]
+        names = self.feature_names
+        return needs_orientations([names[i] for i in set(splits.tolist())])
+
     def features(self, batch: FrameBatch) -> np.ndarray:
         return compute_features(self.feature_set, batch)
 
@@ -201,6 +211,7 @@ class PoseModel:
         return {
             "feature_set": self.feature_set,
             "feature_names": self.feature_names,
+            "needs_orientations": self.needs_orientations,
             "classes": [str(c) for c in self.classes_],
             "language": self.language,
             "tree": tree.to_json(),
