@@ -402,6 +402,10 @@ class Summary(Record):
     spoken: tuple[str, ...] | None = None
     wavs: tuple[str, ...] | None = None
     notice: str | None = None
+    #: The frame source's counters (received, malformed, oversized, dropped).
+    source: dict[str, int] | None = None
+    #: True when Ctrl+C ended a live source.
+    interrupted: bool = False
 
 
 @_frozen

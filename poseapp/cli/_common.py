@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import Any
 
 from poseapp.cli import CliError
@@ -29,16 +28,20 @@ def load_grammar(name: str) -> Any:
         raise CliError(f"cannot load grammar {name!r}: {exc}") from None
 
 
-def open_frames(path: str) -> Any:
-    """A streaming frame reader, or a one-line error."""
-    from poseapp.formats.jsonl import FrameFileError, FrameReader
+#: ``--frames SOURCE`` help, shared by teach, recognize and frames info.
+FRAMES_HELP = (
+    "skeleton frames: a file (.jsonl, .jsonl.gz, .parquet, .npz), - (JSON lines on stdin, "
+    "header first), udp://HOST:PORT, osc://HOST:PORT (listen), camera:N, video:PATH or sim"
+)
 
-    if not Path(path).exists():
-        raise CliError(f"no such frame file: {path}")
-    try:
-        return FrameReader(path)
-    except FrameFileError as exc:
-        raise CliError(str(exc)) from None
+
+def open_frames(spec: str) -> Any:
+    """The frame source a ``--frames`` value names (a file, ``-``, ``udp://``, ``osc://``,
+    ``camera:N``, ``video:PATH``, ``sim``: see ``poseapp.sources``); a bad one raises a
+    one-line ``PoseappError``."""
+    from poseapp.sources import open_source
+
+    return open_source(spec)
 
 
 def load_model(path: str) -> Any:

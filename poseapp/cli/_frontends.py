@@ -27,6 +27,10 @@ def frames_from_args(args: argparse.Namespace) -> tuple[Iterable[Frame], Any, An
 
     if getattr(args, "frames", None):
         reader = open_frames(args.frames)
+        if getattr(reader, "kind", None) == "sim" and not args.headless:
+            return reader.simulator, None, None  # the TUI steps it and steers it with keys
+        if getattr(reader, "kind", None) in ("udp", "osc"):
+            notice(f"listening on {reader.description} (Ctrl+C to stop)")
         return reader, reader, None
     if getattr(args, "script", None):
         try:
@@ -155,21 +159,31 @@ def recognize_headless(args: argparse.Namespace) -> int:
     def warn(message: str) -> None:
         emit(records.Warning(message=message).to_json())
 
+    interrupted = False
     try:
         run_recognize(session, watch_skipped(frames, reader, warn), args.realtime)
     except IncompatibleStream as exc:
         if teller is not None:
             teller.close()
         raise CliError(f"these frames cannot be used with this model: {exc}") from None
+    except KeyboardInterrupt:  # Ctrl+C ends a live source: stop cleanly, with the summary
+        interrupted = True
+        session.finish(0.0)
+    finally:
+        if reader is not None:
+            reader.close()
     poses = [r for r in map(records.from_json, session.events) if isinstance(r, records.Pose)]
     spoken = wavs = notice_text = None
     if teller is not None:
         spoken = tuple(s.text for s in teller.spoken)
         wavs = tuple(str(s.path) for s in teller.spoken if s.path is not None) or None
         notice_text = teller.notice or None
+    from poseapp.sources import source_stats
+
     emit(records.Summary(frames=session.frames_seen, pose_events=len(poses), spoken=spoken,
-                         wavs=wavs, notice=notice_text).to_json())
-    return 0
+                         wavs=wavs, notice=notice_text, interrupted=interrupted,
+                         source=source_stats(reader) if reader is not None else None).to_json())
+    return 130 if interrupted else 0
 
 
 class DemoPrinter:

@@ -1,4 +1,4 @@
-"""`poseapp frames info|export-csv` and `poseapp convert cad60`: frame files on disk."""
+"""`poseapp frames info|export-csv|convert` and `poseapp convert cad60`: frame files and sources."""
 
 from __future__ import annotations
 
@@ -17,18 +17,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add `frames` and `convert` (cheap: no heavy imports here)."""
     frames = sub.add_parser(
         "frames",
-        help="inspect and export skeleton frame files",
-        description="Inspect skeleton frame files (.jsonl, .jsonl.gz, .csv) and export them.",
+        help="inspect, export and convert skeleton frame files",
+        description="Inspect skeleton frame files (.jsonl, .jsonl.gz, .parquet, .npz, .csv) or a "
+        "live source, export them as CSV, convert them to a columnar archive.",
     )
     frames_sub = frames.add_subparsers(dest="frames_command", metavar="COMMAND", required=True)
 
     info = frames_sub.add_parser(
         "info",
-        help="frames, users, duration, rate, labels and skipped lines of a file",
-        description="Summarise a frame file: frames, users, duration, frame rate, label counts "
-        "and the lines that were skipped as malformed (with line numbers and reasons).",
+        help="frames, users, duration, rate, labels and skipped lines of a file or source",
+        description="Summarise a frame file or source: frames, users, duration, frame rate, label "
+        "counts and the lines that were skipped as malformed (with line numbers and reasons). "
+        "A live source (-, udp://, osc://, camera:N) is summarised when it ends or on Ctrl+C.",
     )
-    info.add_argument("file", type=Path, help="a .jsonl, .jsonl.gz or .csv frame file")
+    info.add_argument(
+        "file", metavar="SOURCE",
+        help="a .jsonl, .jsonl.gz, .parquet, .npz or .csv file, or a live source (see --frames)",
+    )
     info.add_argument("--json", action="store_true", help="print the summary as JSON")
     info.add_argument(
         "--show-skipped", type=int, default=SHOW_SKIPPED, metavar="N",
@@ -41,10 +46,25 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="write a frame file as CSV (Weka-style column names)",
         description="Write frames as CSV: t, user, <joint>_pos_x ... <joint>_conf per joint, label.",
     )
-    export.add_argument("file", type=Path, help="a .jsonl or .jsonl.gz frame file")
+    export.add_argument("file", help="a .jsonl, .jsonl.gz, .parquet or .npz frame file")
     export.add_argument("-o", "--output", type=Path, required=True, help="the CSV file to write")
     export.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
     export.set_defaults(func=_export_csv)
+
+    conv = frames_sub.add_parser(
+        "convert",
+        help="rewrite frames as Parquet, .npz or JSON Lines (by the output's name)",
+        description="Convert a frame file to a columnar archive for fast reading (.parquet: "
+        "needs pyarrow, pip install 'poseapp[parquet]'; .npz: always available) or back to "
+        "JSON Lines (.jsonl, .jsonl.gz). Every command that reads frames reads all of them.",
+    )
+    conv.add_argument("file", metavar="IN", help="a .jsonl, .jsonl.gz, .parquet or .npz file")
+    conv.add_argument(
+        "-o", "--output", type=Path, required=True,
+        help="the file to write: .parquet, .npz, .jsonl or .jsonl.gz",
+    )
+    conv.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
+    conv.set_defaults(func=_convert)
 
     convert = sub.add_parser(
         "convert",
@@ -97,11 +117,11 @@ def _check_output(path: Path, force: bool) -> None:
         raise _cli_error(f"directory {path.parent} does not exist")
 
 
-def summarise(path: Path) -> dict[str, Any]:
-    """Streamed statistics of a frame file (never holds all frames in memory)."""
+def summarise(path: Path | str) -> dict[str, Any]:
+    """Streamed statistics of a frame file or source (never holds all frames in memory)."""
     import numpy as np
 
-    from poseapp.formats.jsonl import FrameFileError, FrameReader
+    from poseapp.formats.jsonl import FrameFileError
 
     skipped: list[tuple[int, str]] = []
     users: dict[int, list[np.ndarray]] = {}
@@ -122,22 +142,45 @@ def summarise(path: Path) -> dict[str, Any]:
             else:
                 labels[label] = labels.get(label, 0) + 1
 
-    try:
-        if _is_csv(path):
-            from poseapp.formats.csv import read_csv
+    from poseapp.skeleton import FrameBatch
+    from poseapp.sources import open_source, source_stats
 
+    stats: dict[str, int] | None = None
+    if _is_csv(Path(path)):
+        from poseapp.formats.csv import read_csv
+
+        try:
             add(read_csv(path))
-            kind = "csv"
-        else:
-            reader = FrameReader(path)
-            header = reader.header
-            for batch in reader.batches():
-                add(batch)
-            skipped = reader.skipped
-            with open(path, "rb") as raw:
-                kind = "jsonl.gz" if raw.read(2) == b"\x1f\x8b" else "jsonl"
-    except FrameFileError as exc:
-        raise _cli_error(str(exc)) from None
+        except FrameFileError as exc:
+            raise _cli_error(str(exc)) from None
+        kind = "csv"
+    else:
+        source = open_source(str(path))
+        header = source.header
+        kind = getattr(source, "format", None) or source.kind
+        try:
+            if hasattr(source, "batches"):
+                for batch in source.batches():
+                    add(batch)
+            else:  # a live source: summarised in chunks until it ends (or Ctrl+C)
+                if source.kind in ("udp", "osc"):
+                    print(f"poseapp: listening on {source.description} (Ctrl+C to stop)",
+                          file=sys.stderr, flush=True)
+                pending: list[Any] = []
+                try:
+                    for frame in source:
+                        pending.append(frame)
+                        if len(pending) >= 256:
+                            add(FrameBatch.from_frames(pending))
+                            pending = []
+                except KeyboardInterrupt:
+                    pass
+                add(FrameBatch.from_frames(pending))
+        finally:
+            source.close()
+        skipped = source.skipped
+        if source.live:
+            stats = source_stats(source)
 
     per_user: dict[str, dict[str, Any]] = {}
     starts, ends, rates = [], [], []
@@ -158,7 +201,7 @@ def summarise(path: Path) -> dict[str, Any]:
         ends.append(float(t[-1]))
         if rate is not None:
             rates.append(rate)
-    return {
+    summary = {
         "path": str(path),
         "kind": kind,
         "header": header,
@@ -175,6 +218,9 @@ def summarise(path: Path) -> dict[str, Any]:
         "skipped": len(skipped),
         "skipped_lines": [[line, reason] for line, reason in skipped],
     }
+    if stats is not None:
+        summary["source"] = stats
+    return summary
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -207,19 +253,22 @@ def _info(args: argparse.Namespace) -> int:
         out.append(f"  line {line}: {reason}")
     if summary["skipped"] > len(shown):
         out.append(f"  ... and {summary['skipped'] - len(shown)} more (--show-skipped N, --json)")
+    if "source" in summary:
+        counts = summary["source"]
+        out.append(
+            f"source:    {counts['received']} received, {counts['malformed']} malformed, "
+            f"{counts['oversized']} oversized, {counts['dropped']} dropped"
+        )
     print("\n".join(out))
     return 0
 
 
 def _export_csv(args: argparse.Namespace) -> int:
     from poseapp.formats.csv import write_csv
-    from poseapp.formats.jsonl import FrameFileError, FrameReader
+    from poseapp.sources.files import FileSource
 
     _check_output(args.output, args.force)
-    try:
-        reader = FrameReader(args.file)
-    except FrameFileError as exc:
-        raise _cli_error(str(exc)) from None
+    reader = FileSource(args.file)
     tmp = args.output.with_name(args.output.name + ".part")
     try:
         rows = write_csv(tmp, reader.batches())
@@ -235,6 +284,52 @@ def _export_csv(args: argparse.Namespace) -> int:
         line, reason = reader.skipped[0]
         print(
             f"poseapp: skipped {len(reader.skipped)} malformed lines of {args.file} "
+            f"(first: line {line}: {reason})",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _convert(args: argparse.Namespace) -> int:
+    """Rewrite a frame file as Parquet / .npz / JSON Lines, through a temporary file."""
+    from poseapp.formats.columnar import write_archive
+    from poseapp.formats.jsonl import FrameWriter
+    from poseapp.sources.files import FileSource
+
+    name = args.output.name.lower()
+    columnar = name.endswith((".parquet", ".npz"))
+    if not columnar and not name.endswith((".jsonl", ".jsonl.gz")):
+        raise _cli_error(f"output must end in .parquet, .npz, .jsonl or .jsonl.gz: {args.output}")
+    _check_output(args.output, args.force)
+    if name.endswith(".parquet"):
+        from poseapp.formats.columnar import _pyarrow
+
+        _pyarrow()  # a one-line error before reading anything when pyarrow is missing
+    source = FileSource(args.file)
+    meta = {k: v for k, v in source.header.items() if k not in ("format", "version")}
+    suffix = "".join(args.output.suffixes[-2:]) if name.endswith(".gz") else args.output.suffix
+    tmp = args.output.with_name(args.output.name + ".part" + suffix)
+    try:
+        if columnar:
+            rows = write_archive(tmp, source.batches(), meta=meta)
+        else:
+            with FrameWriter(tmp, meta=meta) as writer:
+                for batch in source.batches():
+                    writer.write_batch(batch)
+                rows = writer.count
+        os.replace(tmp, args.output)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise _cli_error(f"cannot write {args.output}: {exc.strerror or exc}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    size = args.output.stat().st_size
+    print(f"wrote {rows} frames to {args.output} ({size / 1e6:.1f} MB)")
+    if source.skipped:
+        line, reason = source.skipped[0]
+        print(
+            f"poseapp: skipped {len(source.skipped)} malformed lines of {args.file} "
             f"(first: line {line}: {reason})",
             file=sys.stderr,
         )

@@ -387,6 +387,25 @@ def read_batch(path: str | Path) -> tuple[FrameBatch, list[tuple[int, str]]]:
     return batch, reader.skipped
 
 
+def parse_lines(
+    lines: Iterable[bytes], first_number: int = 1
+) -> tuple[FrameBatch, list[tuple[int, str]]]:
+    """Frame lines of a stream (stdin, datagrams), validated exactly as the file reader does:
+    the valid frames and the skipped ``(line number, reason)`` list. No check of time order
+    (live sources stamp frames on arrival)."""
+    chunk = _parse_chunk(list(enumerate(lines, first_number)), {})
+    batch = FrameBatch(
+        t=chunk.t, user=chunk.user, pos=chunk.pos, orient=chunk.orient, conf=chunk.conf,
+        labels=chunk.labels,
+    )
+    return batch, chunk.skipped
+
+
+def check_header(line: bytes, where: str) -> dict[str, Any]:
+    """The header of a frame stream's first line, or ``FrameFileError`` saying why not."""
+    return _check_header(line, where)  # type: ignore[arg-type]
+
+
 def _clean(values: np.ndarray, decimals: int) -> Any:
     """Rounded values as (nested) lists; ``+ 0.0`` turns -0.0 into 0.0."""
     return (np.round(values, decimals) + 0.0).tolist()

@@ -67,6 +67,8 @@ def frame_source(frames: Any) -> SimulatorSource | ReplaySource:
     """A frame source from a BodySimulator, a list of them, or an iterable of frames."""
     if isinstance(frames, (SimulatorSource, ReplaySource)):
         return frames
+    if getattr(frames, "live", False) and hasattr(frames, "due"):
+        return frames  # a live poseapp.sources source: due() hands over what has arrived
     if hasattr(frames, "step") and hasattr(frames, "set_pose"):
         return SimulatorSource(frames)
     if isinstance(frames, Sequence) and frames and all(hasattr(f, "set_pose") for f in frames):

@@ -1,0 +1,343 @@
+"""Columnar frame archives: Parquet (through pyarrow, the optional extra ``poseapp[parquet]``)
+and compressed NumPy ``.npz`` (always available).
+
+JSON Lines stays the live and session format (append-safe, one flushed line per frame); these
+archives are for reading a long recording fast (an hour of 6 people, 650k frames, in about a
+second instead of ~30 s of JSON parsing; see BENCHMARKS.md).
+
+Parquet: one row per frame with the CSV export's Weka-style column names (``t``, ``user``,
+``<joint>_pos_x`` ... ``<joint>_conf``, ``label``), zstd-compressed, so pandas, polars or
+DuckDB read it as a plain table; the poseapp header is kept as JSON in the schema metadata
+(key ``poseapp``). Joint values are float32 (the JSON Lines writer keeps 0.1 mm and 1e-5 of a
+quaternion, well inside float32's precision); ``t`` is float64; a position-only frame has
+NaN orientations. ``.npz``: the arrays ``t``, ``user``, ``pos`` (n, 15, 3), ``orient``
+(n, 15, 4), ``conf`` (n, 15), label codes ``label`` (-1 = none) with their names ``labels``,
+and the header as JSON in ``header``; loaded without pickle.
+
+Readers stream fixed-size batches and skip (and report) rows the JSON Lines reader would
+refuse: non-finite positions or confidences, confidences outside [0, 1], negative users.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from poseapp.errors import InputError
+from poseapp.formats.jsonl import FORMAT_NAME, FrameFileError, header_dict
+from poseapp.skeleton import JOINTS, N_JOINTS, FrameBatch
+
+#: Rows handed over per batch when streaming an archive.
+BATCH_ROWS = 65_536
+PARQUET_MAGIC = b"PAR1"
+NPZ_MAGIC = b"PK\x03\x04"
+_META_KEY = b"poseapp"
+_PER_JOINT = ("pos_x", "pos_y", "pos_z", "orient_x", "orient_y", "orient_z", "orient_w", "conf")
+
+
+class ParquetUnavailable(InputError):
+    """pyarrow is not installed: Parquet archives need the ``poseapp[parquet]`` extra."""
+
+
+def archive_kind(path: str | Path) -> str | None:
+    """``"parquet"`` or ``"npz"`` from the file's magic bytes (then its name), else None."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as probe:
+            magic = probe.read(4)
+    except OSError:
+        magic = b""
+    if magic == PARQUET_MAGIC:
+        return "parquet"
+    if magic == NPZ_MAGIC:
+        return "npz"
+    name = path.name.lower()
+    if name.endswith(".parquet"):
+        return "parquet"
+    if name.endswith(".npz"):
+        return "npz"
+    return None
+
+
+def _pyarrow() -> tuple[Any, Any]:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise ParquetUnavailable(
+            "Parquet needs pyarrow: pip install 'poseapp[parquet]' (or use .npz)"
+        ) from None
+    return pa, pq
+
+
+def _columns() -> list[str]:
+    return [f"{j}_{s}" for j in JOINTS for s in _PER_JOINT]
+
+
+def _joint_block(batch: FrameBatch) -> np.ndarray:
+    """(n, 15, 8) float32: pos, orient, conf per joint, in column order."""
+    return np.concatenate(
+        [batch.pos, batch.orient, batch.conf[:, :, None]], axis=2, dtype=np.float32
+    )
+
+
+def _split_block(block: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    block = block.astype(np.float64, copy=False)
+    return block[:, :, 0:3], block[:, :, 3:7], block[:, :, 7]
+
+
+def _batches_of(frames: FrameBatch | Iterable[FrameBatch]) -> Iterator[FrameBatch]:
+    if isinstance(frames, FrameBatch):
+        yield frames
+    else:
+        yield from frames
+
+
+# -- validation shared by both readers -----------------------------------------------------
+
+
+def _valid_rows(batch: FrameBatch, first_row: int, skipped: list[tuple[int, str]]) -> FrameBatch:
+    """The batch without rows the JSON Lines reader would refuse; reasons go to ``skipped``
+    as ``(row number from 1, reason)``."""
+    checks = (
+        (np.isfinite(batch.t), "'t' is not a finite number"),
+        (batch.user >= 0, "'user' is not a non-negative integer"),
+        (np.isfinite(batch.pos).all(axis=(1, 2)), "'pos' has NaN or infinite values"),
+        (np.isfinite(batch.conf).all(axis=1), "'conf' has NaN or infinite values"),
+        (((batch.conf >= 0) & (batch.conf <= 1)).all(axis=1), "'conf' has values outside [0, 1]"),
+    )
+    ok = np.ones(len(batch), dtype=bool)
+    for good, reason in checks:
+        for i in np.flatnonzero(ok & ~good):
+            skipped.append((first_row + int(i), reason))
+        ok &= good
+    if ok.all():
+        return batch
+    skipped.sort()
+    return batch.select(ok)
+
+
+# -- Parquet ---------------------------------------------------------------------------------
+
+
+def write_parquet(
+    path: str | Path,
+    frames: FrameBatch | Iterable[FrameBatch],
+    meta: dict[str, Any] | None = None,
+    compression: str = "zstd",
+) -> int:
+    """Write frames (a batch or an iterable of batches) as one Parquet file; returns the rows."""
+    pa, pq = _pyarrow()
+    names = _columns()
+    header = json.dumps(header_dict(meta), separators=(",", ":")).encode("utf-8")
+    fields = [pa.field("t", pa.float64()), pa.field("user", pa.int32())]
+    fields += [pa.field(name, pa.float32()) for name in names]
+    fields.append(pa.field("label", pa.dictionary(pa.int32(), pa.string())))
+    schema = pa.schema(fields, metadata={_META_KEY: header})
+    rows = 0
+    with pq.ParquetWriter(str(path), schema, compression=compression) as writer:
+        for batch in _batches_of(frames):
+            if not len(batch):
+                continue
+            block = _joint_block(batch).reshape(len(batch), -1)
+            arrays = [pa.array(batch.t, pa.float64()), pa.array(batch.user, pa.int32())]
+            arrays += [pa.array(block[:, k]) for k in range(block.shape[1])]
+            labels = pa.array(batch.labels.tolist(), pa.string()).dictionary_encode()
+            arrays.append(labels.cast(pa.dictionary(pa.int32(), pa.string())))
+            writer.write_table(pa.Table.from_arrays(arrays, schema=schema))
+            rows += len(batch)
+    return rows
+
+
+class ParquetReader:
+    """Stream a Parquet frame archive as FrameBatch chunks (``skipped``: bad rows)."""
+
+    def __init__(self, path: str | Path, batch_rows: int = BATCH_ROWS) -> None:
+        _, pq = _pyarrow()
+        self.path = Path(path)
+        self.batch_rows = batch_rows
+        self.skipped: list[tuple[int, str]] = []
+        try:
+            self._file = pq.ParquetFile(str(self.path))
+        except FileNotFoundError:
+            raise FrameFileError(f"{self.path}: no such file") from None
+        except Exception as exc:  # pyarrow raises ArrowInvalid / OSError for non-Parquet bytes
+            raise FrameFileError(f"{self.path}: not a readable Parquet file ({exc})") from None
+        meta = self._file.schema_arrow.metadata or {}
+        self.header = _archive_header(meta.get(_META_KEY), self.path)
+        columns = set(self._file.schema_arrow.names)
+        missing = [c for c in ("t", "user", *_columns()) if c not in columns]
+        if missing:
+            raise FrameFileError(
+                f"{self.path}: Parquet file lacks the frame column(s) {', '.join(missing[:4])}"
+            )
+        self._has_label = "label" in columns
+        self.rows = self._file.metadata.num_rows
+
+    def batches(self) -> Iterator[FrameBatch]:
+        self.skipped = []
+        names = _columns()
+        first = 1
+        for record in self._file.iter_batches(batch_size=self.batch_rows):
+            n = record.num_rows
+            block = np.empty((n, len(names)), dtype=np.float32)
+            for k, name in enumerate(names):
+                block[:, k] = record.column(name).to_numpy(zero_copy_only=False)
+            pos, orient, conf = _split_block(block.reshape(n, N_JOINTS, len(_PER_JOINT)))
+            labels = np.full(n, None, dtype=object)
+            if self._has_label:
+                labels[:] = record.column("label").to_pylist()
+            batch = FrameBatch(
+                t=record.column("t").to_numpy(zero_copy_only=False).astype(np.float64),
+                user=record.column("user").to_numpy(zero_copy_only=False).astype(np.int64),
+                pos=pos, orient=orient, conf=conf, labels=labels,
+            )
+            batch = _valid_rows(batch, first, self.skipped)
+            first += n
+            if len(batch):
+                yield batch
+
+    def __iter__(self):
+        for batch in self.batches():
+            yield from batch
+
+
+# -- npz -------------------------------------------------------------------------------------
+
+
+def write_npz(
+    path: str | Path, frames: FrameBatch | Iterable[FrameBatch], meta: dict[str, Any] | None = None
+) -> int:
+    """Write frames as one compressed ``.npz`` (loaded without pickle); returns the rows."""
+    batch = frames if isinstance(frames, FrameBatch) else FrameBatch.concat(list(frames))
+    names = sorted({label for label in batch.labels if label is not None})
+    index = {name: i for i, name in enumerate(names)}
+    codes = np.array([-1 if lab is None else index[lab] for lab in batch.labels], dtype=np.int32)
+    with open(path, "wb") as out:
+        np.savez_compressed(
+            out,
+            t=batch.t.astype(np.float64),
+            user=batch.user.astype(np.int32),
+            pos=batch.pos.astype(np.float32),
+            orient=batch.orient.astype(np.float32),
+            conf=batch.conf.astype(np.float32),
+            label=codes,
+            labels=np.array(names, dtype=str),
+            header=np.array(json.dumps(header_dict(meta))),
+        )
+    return len(batch)
+
+
+class NpzReader:
+    """Read a ``.npz`` frame archive (streamed in batches; ``skipped``: bad rows)."""
+
+    _KEYS = ("t", "user", "pos", "orient", "conf", "label", "labels", "header")
+
+    def __init__(self, path: str | Path, batch_rows: int = BATCH_ROWS) -> None:
+        self.path = Path(path)
+        self.batch_rows = batch_rows
+        self.skipped: list[tuple[int, str]] = []
+        self._arrays = self._load()
+        self.header = _archive_header(str(self._arrays["header"]).encode("utf-8"), self.path)
+        self.rows = len(self._arrays["t"])
+
+    def _load(self) -> dict[str, np.ndarray]:
+        try:
+            with np.load(self.path, allow_pickle=False) as data:
+                missing = [k for k in self._KEYS if k not in data.files]
+                if missing:
+                    raise FrameFileError(
+                        f"{self.path}: .npz lacks the frame array(s) {', '.join(missing)}"
+                    )
+                arrays = {k: data[k] for k in self._KEYS}
+        except FileNotFoundError:
+            raise FrameFileError(f"{self.path}: no such file") from None
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+            raise FrameFileError(f"{self.path}: not a readable .npz frame archive ({exc})") from None
+        n = len(arrays["t"])
+        shapes = {"user": (n,), "pos": (n, N_JOINTS, 3), "orient": (n, N_JOINTS, 4),
+                  "conf": (n, N_JOINTS), "label": (n,)}
+        for key, shape in shapes.items():
+            if arrays[key].shape != shape:
+                raise FrameFileError(
+                    f"{self.path}: .npz array {key!r} has shape {arrays[key].shape}, expected {shape}"
+                )
+        return arrays
+
+    def batches(self) -> Iterator[FrameBatch]:
+        self.skipped = []
+        a = self._arrays
+        names = np.array([*a["labels"].tolist(), None], dtype=object)  # code -1 -> None
+        codes = a["label"].astype(np.int64)
+        if len(codes) and (codes.max(initial=-1) >= len(names) - 1 or codes.min(initial=0) < -1):
+            raise FrameFileError(f"{self.path}: .npz label codes out of range")
+        for start in range(0, self.rows, self.batch_rows):
+            s = slice(start, start + self.batch_rows)
+            batch = FrameBatch(
+                t=a["t"][s].astype(np.float64),
+                user=a["user"][s].astype(np.int64),
+                pos=a["pos"][s].astype(np.float64),
+                orient=a["orient"][s].astype(np.float64),
+                conf=a["conf"][s].astype(np.float64),
+                labels=names[codes[s]],
+            )
+            batch = _valid_rows(batch, start + 1, self.skipped)
+            if len(batch):
+                yield batch
+
+    def __iter__(self):
+        for batch in self.batches():
+            yield from batch
+
+
+def _archive_header(raw: bytes | None, path: Path) -> dict[str, Any]:
+    if raw is None:
+        return header_dict({"note": "archive without a poseapp header"})
+    try:
+        header = json.loads(raw)
+    except ValueError:
+        raise FrameFileError(f"{path}: the archive's poseapp header is not JSON") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
+        raise FrameFileError(f"{path}: the archive's header is not a poseapp-frames header")
+    if header.get("joints") not in (None, list(JOINTS)):
+        raise FrameFileError(f"{path}: the archive's joints do not match poseapp's 15 joints")
+    return header
+
+
+def open_archive(path: str | Path) -> ParquetReader | NpzReader:
+    """A streaming reader for a Parquet or .npz archive (``FrameFileError`` if neither)."""
+    kind = archive_kind(path)
+    if kind == "parquet":
+        return ParquetReader(path)
+    if kind == "npz":
+        return NpzReader(path)
+    raise FrameFileError(f"{path}: not a Parquet or .npz frame archive")
+
+
+def write_archive(
+    path: str | Path, frames: FrameBatch | Iterable[FrameBatch], meta: dict[str, Any] | None = None
+) -> int:
+    """Write ``path`` as Parquet or .npz by its suffix; returns the rows written."""
+    name = Path(path).name.lower()
+    if name.endswith(".parquet"):
+        return write_parquet(path, frames, meta)
+    if name.endswith(".npz"):
+        return write_npz(path, frames, meta)
+    raise ValueError(f"not a columnar archive name (.parquet or .npz): {path}")
+
+
+__all__ = [
+    "NpzReader",
+    "ParquetReader",
+    "ParquetUnavailable",
+    "archive_kind",
+    "open_archive",
+    "write_archive",
+    "write_npz",
+    "write_parquet",
+]

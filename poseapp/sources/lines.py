@@ -1,0 +1,132 @@
+"""JSON frame lines from a pipe (``-``: stdin) or UDP datagrams (``udp://HOST:PORT``).
+
+Both carry the frame file's own lines (``poseapp.formats.jsonl``), validated by the same
+code as a file. stdin starts with the header line (checked before the first frame, a bad one
+is refused with one line); a UDP sender may send the header as a datagram (kept in
+``header``, not counted as a frame) but need not. Each valid frame is stamped with the
+session clock when its line or datagram arrived; the sender's own ``t`` is not used.
+"""
+
+from __future__ import annotations
+
+import socket
+import sys
+from typing import IO
+
+from poseapp.clock import SessionClock
+from poseapp.errors import DeviceUnavailable
+from poseapp.formats.jsonl import FORMAT_NAME, FrameFileError, check_header, parse_lines
+from poseapp.sources.base import MAX_DATAGRAM, LiveSource
+
+#: Longest stdin line read at once; a longer one is counted as oversized and skipped.
+MAX_LINE = MAX_DATAGRAM
+
+
+class _LineFrames(LiveSource):
+    """Shared by stdin and UDP: one raw frame line in, a stamped frame (or a count) out."""
+
+    def _take(self, raw: bytes, number: int, arrived: float) -> None:
+        self.stats.received += 1
+        batch, skipped = parse_lines([raw], number)
+        for line, reason in skipped:
+            self.skip(line, reason)
+        for i in range(len(batch)):
+            frame = batch.frame(i)
+            frame.t = arrived
+            self._deliver(frame)
+
+
+class StdinSource(_LineFrames):
+    """Frames as JSON lines on a binary stream (stdin by default), header first."""
+
+    kind = "stdin"
+
+    def __init__(self, stream: IO[bytes] | None = None, clock: SessionClock | None = None) -> None:
+        super().__init__("stdin", clock)
+        self._stream = stream if stream is not None else sys.stdin.buffer
+        self._number = 1
+        first = self._stream.readline(MAX_LINE)
+        try:
+            self.header = check_header(first, "stdin")
+        except FrameFileError as exc:
+            raise FrameFileError(f"{exc} (the tracker must write the header line first)") from None
+
+    def _receive(self) -> bool:
+        raw = self._stream.readline(MAX_LINE)
+        if not raw:
+            return False
+        arrived = self.clock.now()
+        self._number += 1
+        if len(raw) >= MAX_LINE and not raw.endswith(b"\n"):
+            self.stats.received += 1
+            self.skip(self._number, f"line longer than {MAX_LINE} bytes", oversized=True)
+            while raw and not raw.endswith(b"\n"):  # discard the rest of that line
+                raw = self._stream.readline(MAX_LINE)
+            return bool(raw)
+        if raw.strip():
+            self._take(raw, self._number, arrived)
+        return True
+
+
+def bind_udp(host: str, port: int, what: str) -> socket.socket:
+    """A UDP socket bound to (host, port) or a one-line DeviceUnavailable."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_DGRAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise DeviceUnavailable(f"cannot listen on {what}: {exc.strerror or exc}") from None
+    return sock
+
+
+class UdpSource(_LineFrames):
+    """One frame line per datagram on ``udp://HOST:PORT`` (loopback unless a host is given)."""
+
+    kind = "udp"
+
+    def __init__(
+        self, host: str, port: int, clock: SessionClock | None = None,
+        max_datagram: int = MAX_DATAGRAM,
+    ) -> None:
+        super().__init__(f"udp://{host}:{port}", clock)
+        self.max_datagram = max_datagram
+        self._sock = bind_udp(host, port, self.description)
+        self.address = self._sock.getsockname()[:2]
+        self._number = 0
+
+    def _receive(self) -> bool:
+        data = self._sock.recv(self.max_datagram + 1)
+        arrived = self.clock.now()
+        if self._stop.is_set():
+            return False
+        self._number += 1
+        if len(data) > self.max_datagram:
+            self.stats.received += 1
+            self.skip(self._number, f"datagram over {self.max_datagram} bytes", oversized=True)
+            return True
+        if data.lstrip().startswith(b'{"format"') and FORMAT_NAME.encode() in data:
+            try:
+                self.header = check_header(data, f"{self.description} packet {self._number}")
+                return True
+            except FrameFileError:
+                pass  # not a header after all: counted as a malformed frame below
+        for line in data.splitlines() or [b""]:
+            self._take(line + b"\n", self._number, arrived)
+        return True
+
+    def _wake(self) -> None:
+        # A zero-length datagram to ourselves unblocks recv(); then the socket is closed.
+        try:
+            with socket.socket(self._sock.family, socket.SOCK_DGRAM) as poke:
+                poke.sendto(b"", self.address)
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        super().close()
+        self._sock.close()
+
+
+__all__ = ["StdinSource", "UdpSource", "bind_udp"]
