@@ -30,12 +30,16 @@ Conversion into poseapp frames:
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Literal
+from typing import IO, Literal
 
 import numpy as np
 
+from poseapp.errors import InputError
+from poseapp.formats.checks import MAX_ABS_POSITION, MAX_ABS_TIME, label_or_reason
 from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, FrameBatch
+from poseapp.text import LabelError, safe
 
 CAD60_JOINTS: tuple[str, ...] = (
     "head",
@@ -76,13 +80,63 @@ def _swap_name(name: str) -> str:
 SWAP_SIDES = np.array([JOINT_INDEX[_swap_name(name)] for name in JOINTS])
 
 
+#: Longest line read (a frame is about 1.7 KB): longer ones are skipped unread.
+MAX_LINE_CHARS = 1 << 16
+#: Largest frame number (a year of frames at 30 fps).
+MAX_FRAME_NUMBER = 10**9
+#: Largest |coordinate| in millimetres (1 km, as ``formats.checks``).
+MAX_ABS_MM = MAX_ABS_POSITION * 1000.0
+#: Largest |entry| of an orientation matrix (a rotation's are within [-1, 1]; noise allowed).
+MAX_ABS_MATRIX = 2.0
+
+_ORIENTED = np.arange(N_ORIENTED)[:, None] * 14 + 1
+_MATRIX_COLS = (_ORIENTED + np.arange(9)).ravel()
+_CONF_COLS = np.concatenate([
+    (_ORIENTED + 9).ravel(), (_ORIENTED + 13).ravel(),
+    1 + N_ORIENTED * 14 + np.arange(N_JOINTS - N_ORIENTED) * 4 + 3,
+])
+_MM_COLS = np.concatenate([
+    (_ORIENTED + np.arange(10, 13)).ravel(),
+    (1 + N_ORIENTED * 14 + np.arange(N_JOINTS - N_ORIENTED)[:, None] * 4 + np.arange(3)).ravel(),
+])
+
+
+def _value_problem(values: np.ndarray) -> str | None:
+    """Why a 171-value line is not a plausible frame, or None."""
+    if (np.abs(values[_MM_COLS]) > MAX_ABS_MM).any():
+        return f"has a position beyond +-{MAX_ABS_MM:g} mm"
+    if (np.abs(values[_MATRIX_COLS]) > MAX_ABS_MATRIX).any():
+        return f"has an orientation matrix entry beyond +-{MAX_ABS_MATRIX:g}"
+    conf = values[_CONF_COLS]
+    if ((conf < 0) | (conf > 1)).any():
+        return "has a confidence outside [0, 1]"
+    return None
+
+
+def _lines(stream: IO[str]) -> Iterator[str]:
+    """The lines, each at most ``MAX_LINE_CHARS`` (the rest of a longer line is dropped)."""
+    while True:
+        line = stream.readline(MAX_LINE_CHARS + 1)
+        if not line:
+            return
+        if len(line) > MAX_LINE_CHARS and not line.endswith("\n"):
+            while True:
+                rest = stream.readline(MAX_LINE_CHARS)
+                if not rest or rest.endswith("\n"):
+                    break
+        yield line
+
+
 def _parse_lines(path: Path, skipped: list[tuple[int, str]]) -> tuple[np.ndarray, np.ndarray]:
     """(frame numbers, (n, 171) values) of the well-formed lines; the rest go to ``skipped``."""
     rows: list[np.ndarray] = []
     numbers: list[int] = []
     last = 0
     with open(path, encoding="utf-8", errors="replace") as stream:
-        for line_number, line in enumerate(stream, start=1):
+        for line_number, line in enumerate(_lines(stream), start=1):
+            if len(line) > MAX_LINE_CHARS:
+                skipped.append((line_number, f"is longer than {MAX_LINE_CHARS} characters"))
+                continue
             text = line.strip()
             if not text:
                 skipped.append((line_number, "empty line"))
@@ -102,8 +156,13 @@ def _parse_lines(path: Path, skipped: list[tuple[int, str]]) -> tuple[np.ndarray
                 skipped.append((line_number, "has NaN or infinite values"))
                 continue
             frame_number = values[0]
-            if frame_number != int(frame_number) or frame_number < 1:
-                skipped.append((line_number, f"frame number {fields[0]} is not an integer >= 1"))
+            if not 1 <= frame_number <= MAX_FRAME_NUMBER or frame_number != int(frame_number):
+                skipped.append((line_number, f"frame number {safe(fields[0])[:40]} is not an "
+                                f"integer in 1..{MAX_FRAME_NUMBER}"))
+                continue
+            problem = _value_problem(values)
+            if problem is not None:
+                skipped.append((line_number, problem))
                 continue
             if frame_number <= last:
                 skipped.append(
@@ -146,12 +205,18 @@ def read_cad60(
 
     Lines that are not frames are skipped; pass a list as ``skipped`` to receive
     ``(line number, reason)`` for each. Raises ``FileNotFoundError``/``OSError`` for an
-    unreadable file and ``ValueError`` for a bad ``sides`` or ``rate``.
+    unreadable file and ``InputError`` (a ``ValueError``) for a bad ``sides``, ``rate``,
+    ``t0`` or ``label``.
     """
     if sides not in SIDES:
-        raise ValueError(f"sides must be one of {SIDES}, not {sides!r}")
-    if not rate > 0:
-        raise ValueError(f"rate must be positive, not {rate}")
+        raise InputError(f"sides must be one of {SIDES}, not {safe(sides)!r}")
+    if not 0 < rate <= 10_000:
+        raise InputError(f"rate must be positive (at most 10000 frames/s), not {rate}")
+    if not abs(t0) <= MAX_ABS_TIME:
+        raise InputError(f"t0 must be a finite time within +-{MAX_ABS_TIME:g} s, not {t0}")
+    label, problem = label_or_reason(label)
+    if problem is not None:
+        raise LabelError(problem)
     path = Path(path)
     notes: list[tuple[int, str]] = [] if skipped is None else skipped
     frame_numbers, values = _parse_lines(path, notes)

@@ -33,7 +33,17 @@ from typing import IO, Any
 import numpy as np
 
 from poseapp.errors import InputError
+from poseapp.formats.checks import (
+    MAX_ABS_TIME,
+    MAX_USER,
+    MIN_QUAT_NORM,  # noqa: F401 - re-exported, as before
+    QUAT_NORM_TOLERANCE,  # noqa: F401 - re-exported, as before
+    frame_problems,
+    label_or_reason,
+    normalize_quats,
+)
 from poseapp.skeleton import JOINTS, N_JOINTS, Frame, FrameBatch
+from poseapp.text import safe
 
 try:  # orjson parses about 1.5x faster; it is optional and json gives the same results
     from orjson import loads as _fast_loads
@@ -50,10 +60,11 @@ QUAT_DECIMALS = 5
 CONF_DECIMALS = 3
 T_DECIMALS = 4
 
-#: A quaternion with a norm below this is no rotation at all: the line is skipped.
-MIN_QUAT_NORM = 1e-6
-#: Quaternions whose norm is off by more than this are normalised on reading.
-QUAT_NORM_TOLERANCE = 1e-3
+#: Longest line read (a frame line is about 1.5 KB): a longer one is skipped unread, so a
+#: small compressed file holding one huge line never takes more memory than this.
+MAX_LINE_BYTES = 1 << 16
+#: Longest header line.
+MAX_HEADER_BYTES = 1 << 16
 
 #: Frame lines parsed and validated together (vectorised); bounds the memory of a stream.
 CHUNK_LINES = 256
@@ -98,13 +109,27 @@ def _open_binary(path: Path) -> IO[bytes]:
     return open(path, "rb")  # noqa: SIM115 - returned to the caller, closed there
 
 
+def _read_line(stream: IO[bytes]) -> bytes:
+    """The next line, or (for a line over ``MAX_LINE_BYTES``) its first bytes: the rest of
+    it is read and dropped in bounded pieces, so memory stays bounded whatever the line."""
+    raw = stream.readline(MAX_LINE_BYTES + 1)
+    if len(raw) > MAX_LINE_BYTES and not raw.endswith(b"\n"):
+        while True:
+            rest = stream.readline(1 << 16)
+            if not rest or rest.endswith(b"\n"):
+                break
+    return raw
+
+
 def _check_header(line: bytes, path: Path) -> dict[str, Any]:
     where = f"{path}: line 1"
     if not line.strip():
         raise FrameFileError(f"{path}: empty file or empty first line, expected a poseapp header")
+    if len(line) > MAX_HEADER_BYTES:
+        raise FrameFileError(f"{where}: header longer than {MAX_HEADER_BYTES} bytes: not a poseapp header")
     try:
         header = json.loads(line)
-    except ValueError:
+    except (ValueError, RecursionError):
         raise FrameFileError(
             f"{where} is not a poseapp-frames header (not JSON): is this a frame file?"
         ) from None
@@ -113,6 +138,8 @@ def _check_header(line: bytes, path: Path) -> dict[str, Any]:
     version = header.get("version")
     if not isinstance(version, int) or isinstance(version, bool):
         raise FrameFileError(f"{where}: header has no integer version")
+    if abs(version) > 1_000_000:
+        raise FrameFileError(f"{where}: header version is not a small integer")
     if version > FORMAT_VERSION:
         raise FrameFileError(
             f"{where}: file format version {version} is newer than this poseapp reads "
@@ -122,11 +149,13 @@ def _check_header(line: bytes, path: Path) -> dict[str, Any]:
         raise FrameFileError(f"{where}: unsupported file format version {version}")
     if header.get("joints") != list(JOINTS):
         raise FrameFileError(
-            f"{where}: header joints {header.get('joints')!r} do not match poseapp's 15 joints "
-            f"{list(JOINTS)!r}"
+            f"{where}: header joints {safe(header.get('joints'))[:200]} do not match poseapp's "
+            f"15 joints {list(JOINTS)!r}"
         )
     if header.get("units") != UNITS:
-        raise FrameFileError(f"{where}: units {header.get('units')!r} are not supported (only 'm')")
+        raise FrameFileError(
+            f"{where}: units {safe(repr(header.get('units')))[:80]} are not supported (only 'm')"
+        )
     return header
 
 
@@ -147,7 +176,7 @@ def _as_array(value: Any, name: str) -> np.ndarray | str:
         return f"'{name}' is not a list"
     try:
         arr = np.array(value)
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, OverflowError):
         return f"'{name}' is not a {'x'.join(map(str, shape))} array (ragged)"
     if arr.shape != shape:
         if arr.ndim >= 1 and arr.shape[0] != N_JOINTS:
@@ -182,22 +211,28 @@ def _parse_chunk(
     has_o: list[bool] = []
     conf_l: list[Any] = []
     for number, raw in lines:
+        if len(raw) > MAX_LINE_BYTES:
+            reasons[number] = f"line longer than {MAX_LINE_BYTES} bytes (skipped unread)"
+            continue
         if not raw.strip():
             reasons[number] = "empty line"
             continue
         try:
             obj = _fast_loads(raw)
-        except ValueError:
+        except (ValueError, RecursionError):
             obj = _NOT_PARSED
         if obj is _NOT_PARSED:
             # The stdlib parser decides (it also accepts NaN/Infinity, refused later).
             try:
                 obj = json.loads(raw)
+            except RecursionError:
+                reasons[number] = "invalid JSON (nested too deeply)"
+                continue
             except ValueError as exc:
                 if not raw.endswith(b"\n"):
                     reasons[number] = "incomplete last line (file cut off while writing?)"
                 else:
-                    reasons[number] = f"invalid JSON ({exc})"
+                    reasons[number] = f"invalid JSON ({safe(exc)[:120]})"
                 continue
         if not isinstance(obj, dict):
             reasons[number] = "not a JSON object"
@@ -206,15 +241,22 @@ def _parse_chunk(
         if missing:
             reasons[number] = "missing field " + ", ".join(repr(m) for m in missing)
             continue
-        t, user, label = obj["t"], obj["user"], obj.get("label")
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+        t, user = obj["t"], obj["user"]
+        if isinstance(t, bool) or not isinstance(t, (int, float)):
             reasons[number] = "'t' is not a finite number"
             continue
-        if isinstance(user, bool) or not isinstance(user, int) or user < 0:
-            reasons[number] = "'user' is not a non-negative integer"
+        if isinstance(t, int) and abs(t) > MAX_ABS_TIME:  # also 10**309, beyond any float
+            reasons[number] = f"'t' is beyond +-{MAX_ABS_TIME:g} s"
             continue
-        if label is not None and not isinstance(label, str):
-            reasons[number] = "'label' is not a string or null"
+        if not math.isfinite(t):
+            reasons[number] = "'t' is not a finite number"
+            continue
+        if isinstance(user, bool) or not isinstance(user, int) or not 0 <= user <= MAX_USER:
+            reasons[number] = f"'user' is not a non-negative integer (at most {MAX_USER})"
+            continue
+        label, problem = label_or_reason(obj.get("label"))
+        if problem is not None:
+            reasons[number] = problem
             continue
         numbers.append(number)
         ts.append(float(t))
@@ -239,7 +281,7 @@ def _parse_chunk(
                     fast = False
                     break
                 arrays[name] = arr.astype(np.float64, copy=False)
-        except (ValueError, TypeError):
+        except (ValueError, TypeError, OverflowError):
             fast = False
         if fast:
             raw_by_number = dict(lines)
@@ -261,30 +303,18 @@ def _parse_chunk(
     if n:
         pos, orient, conf = arrays["pos"], arrays["orient"], arrays["conf"]
         oriented = np.array(has_o, dtype=bool)
-        checks = (
-            (np.isfinite(pos).all(axis=(1, 2)), "'pos' has NaN or infinite values"),
-            (~oriented | np.isfinite(orient).all(axis=(1, 2)),
-             "'orient' has NaN or infinite values"),
-            (np.isfinite(conf).all(axis=1), "'conf' has NaN or infinite values"),
+        problems = frame_problems(
+            np.array(ts, dtype=np.float64), np.array(users, dtype=np.int64), pos, orient, conf,
+            oriented,
         )
-        for good, reason in checks:
-            for i in np.flatnonzero(ok & ~good):
-                reasons[numbers[i]] = reason
+        for i, problem in enumerate(problems):
+            if ok[i] and problem is not None:
+                reasons[numbers[i]] = problem
                 ok[i] = False
-        with np.errstate(invalid="ignore"):
-            norms = np.linalg.norm(orient, axis=2)
-            bad_quat = oriented & ~(norms >= MIN_QUAT_NORM).all(axis=1)
-            bad_conf = ~((conf >= 0.0) & (conf <= 1.0)).all(axis=1)
-        for i in np.flatnonzero(ok & bad_quat):
-            joint = JOINTS[int(np.argmin(norms[i]))]
-            reasons[numbers[i]] = f"'orient' of {joint} is a quaternion of zero norm"
-            ok[i] = False
-        for i in np.flatnonzero(ok & bad_conf):
-            reasons[numbers[i]] = "'conf' has values outside [0, 1]"
-            ok[i] = False
-        off = (ok & oriented)[:, None] & (np.abs(norms - 1.0) > QUAT_NORM_TOLERANCE)
-        if off.any():
-            orient[off] /= norms[off][:, None]
+        if (ok & oriented).any():
+            sub = orient[ok & oriented]
+            normalize_quats(sub)
+            orient[ok & oriented] = sub
         for i in np.flatnonzero(ok):
             user, t = users[i], ts[i]
             previous = last_t.get(user)
@@ -334,7 +364,7 @@ class FrameReader:
 
     def _read_header(self, stream: IO[bytes]) -> dict[str, Any]:
         try:
-            first = stream.readline(1 << 20)
+            first = stream.readline(MAX_HEADER_BYTES + 1)
         except (EOFError, OSError, zlib.error) as exc:
             raise FrameFileError(f"{self.path}: unreadable compressed data ({exc})") from None
         return _check_header(first, self.path)
@@ -350,7 +380,7 @@ class FrameReader:
             notice: tuple[int, str] | None = None
             while True:
                 try:
-                    raw = stream.readline()
+                    raw = _read_line(stream)
                 except EOFError:
                     notice = (number + 1, "compressed stream is truncated (writer killed?): "
                               "the frames before this line were read")
@@ -438,22 +468,25 @@ def _no_orient(orient: Any) -> bool:
     return orient is None or bool(np.isnan(np.asarray(orient, dtype=np.float64)).all())
 
 
-def _check_arrays(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, t: np.ndarray) -> None:
-    """Raise ValueError for values the reader would refuse (leading axis: frames). A frame
+def _check_arrays(
+    pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, t: np.ndarray, user: np.ndarray,
+    labels: Iterable[Any],
+) -> None:
+    """Raise ``InputError`` for values the reader would refuse (leading axis: frames). A frame
     whose orientation block is all NaN is a position-only frame, written without "orient"."""
     for name, arr in (("pos", pos), ("orient", orient), ("conf", conf)):
         if arr.shape[1:] != _SHAPES[name]:
-            raise ValueError(f"frame {name} has shape {arr.shape[1:]}, expected {_SHAPES[name]}")
-    orient = orient[~np.isnan(orient).all(axis=(1, 2))]
-    for name, arr in (("pos", pos), ("orient", orient), ("conf", conf)):
-        if not np.isfinite(arr).all():
-            raise ValueError(f"frame {name} has NaN or infinite values")
-    if not np.isfinite(t).all():
-        raise ValueError("frame time is not finite")
-    if (np.linalg.norm(orient, axis=2) < MIN_QUAT_NORM).any():
-        raise ValueError("frame has a quaternion of zero norm")
-    if (conf < 0).any() or (conf > 1).any():
-        raise ValueError("frame confidence outside [0, 1]")
+            raise InputError(f"frame {name} has shape {arr.shape[1:]}, expected {_SHAPES[name]}")
+    oriented = ~np.isnan(orient).all(axis=(1, 2))
+    for i, problem in enumerate(frame_problems(t, user, pos, orient, conf, oriented)):
+        if problem is not None:
+            raise InputError(f"frame {i} cannot be written: {problem}")
+    for label in labels:
+        problem = label_or_reason(label)[1]
+        if problem is not None:
+            raise InputError(f"frame cannot be written: {problem}")
+        if label is not None and label_or_reason(label)[0] != label:
+            raise InputError(f"frame label {safe(label)!r} is not normalised (upper case, no spaces)")
 
 
 class FrameWriter:
@@ -497,7 +530,10 @@ class FrameWriter:
         pos, conf = (np.asarray(a, dtype=np.float64) for a in (frame.pos, frame.conf))
         orient = (np.full((N_JOINTS, 4), np.nan) if frame.orient is None
                   else np.asarray(frame.orient, dtype=np.float64))
-        _check_arrays(pos[None], orient[None], conf[None], np.array([frame.t], dtype=np.float64))
+        _check_arrays(
+            pos[None], orient[None], conf[None], np.array([frame.t], dtype=np.float64),
+            np.array([int(frame.user)]), [frame.label],
+        )
         line = frame_line(frame)
         self._check_time(int(frame.user), round(float(frame.t), T_DECIMALS) + 0.0)
         self._stream.write(line)
@@ -511,7 +547,10 @@ class FrameWriter:
             batch = FrameBatch.from_frames(batch)
         if not len(batch):
             return
-        _check_arrays(batch.pos, batch.orient, batch.conf, batch.t)
+        _check_arrays(
+            batch.pos, batch.orient, batch.conf, np.asarray(batch.t, dtype=np.float64),
+            np.asarray(batch.user), set(batch.labels.tolist()),
+        )
         ts = _clean(batch.t, T_DECIMALS)
         users = batch.user.tolist()
         for user, t in zip(users, ts, strict=True):

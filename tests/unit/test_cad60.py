@@ -219,3 +219,43 @@ def test_real_recordings_stand_above_sit_and_sides_are_the_persons(cad60_dir: Pa
     norms = np.linalg.norm(still.orient, axis=2)
     np.testing.assert_allclose(norms, 1.0, atol=1e-9)
     assert still.orient.shape == (len(still), N_JOINTS, 4)
+
+
+@pytest.mark.parametrize(
+    ("change", "reason"),
+    [
+        ({0: "1e19"}, "frame number"),
+        ({0: "10000000000000000000"}, "frame number"),
+        ({11: "1e308"}, "position beyond"),
+        ({1: "1e300"}, "orientation matrix entry beyond"),
+        ({14: "5"}, "confidence outside"),
+        ({10: "-3"}, "confidence outside"),
+        ({11: "1e999"}, "NaN or infinite"),
+    ],
+)
+def test_implausible_values_skip_the_line(tmp_path: Path, change: dict, reason: str) -> None:
+    good = cad60_line(1)
+    fields = cad60_line(2).rstrip(",").split(",")
+    for index, value in change.items():
+        fields[index] = value
+    path = tmp_path / "bad.txt"
+    path.write_text(good + "\n" + ",".join(fields) + ",\n" + cad60_line(3) + "\n")
+    skipped: list = []
+    batch = read_cad60(path, skipped=skipped)
+    assert len(batch) == 2
+    assert [n for n, _ in skipped] == [2] and reason in skipped[0][1], skipped
+
+
+def test_huge_line_and_bad_options_are_refused(tmp_path: Path) -> None:
+    from poseapp.errors import InputError
+
+    path = tmp_path / "long.txt"
+    path.write_text(cad60_line(1) + "\n" + "1," * 500_000 + "\n" + cad60_line(2) + "\n")
+    skipped: list = []
+    assert len(read_cad60(path, skipped=skipped)) == 2
+    assert skipped[0][0] == 2 and "longer than" in skipped[0][1]
+    for kwargs in ({"label": "a\x1b[2J"}, {"rate": float("inf")}, {"t0": 1e300},
+                   {"sides": "up"}):
+        with pytest.raises(InputError):
+            read_cad60(path, **kwargs)
+    assert read_cad60(path, label="stand").labels[0] == "STAND"

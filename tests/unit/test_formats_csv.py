@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
 
 import numpy as np
@@ -71,7 +72,7 @@ def test_column_names_are_weka_style() -> None:
 @pytest.mark.parametrize("suffix", [".csv", ".csv.gz"])
 def test_csv_round_trip_is_exact_at_written_precision(tmp_path: Path, suffix: str) -> None:
     batch = make_batch(250, users=3)
-    batch.labels[5] = 'odd, "quoted" label'
+    batch.labels[5] = "ODD_LABEL_2"
     jsonl = tmp_path / "f.jsonl.gz"
     write_frames(jsonl, batch)
     from_jsonl, _ = read_batch(jsonl)
@@ -136,15 +137,75 @@ def test_bad_csv_files_are_refused_with_the_line(tmp_path: Path) -> None:
     bad = valid_row(2.0)
     bad[1] = "1.5"
     write_text(path, [column_names(), bad])
-    with pytest.raises(FrameFileError, match="line 2 has a user"):
+    with pytest.raises(FrameFileError, match="line 2: 'user' is not a non-negative integer"):
         read_csv(path)
     bad = valid_row(2.0)
     bad[3] = "nan"
     write_text(path, [column_names(), valid_row(), bad])
-    with pytest.raises(FrameFileError, match="line 3 has NaN"):
+    with pytest.raises(FrameFileError, match="line 3: 'pos' has NaN"):
         read_csv(path)
     with pytest.raises(FrameFileError, match="cannot read"):
         read_csv(tmp_path / "missing.csv")
+
+
+@pytest.mark.parametrize(
+    ("column", "value", "reason"),
+    [
+        ("head_conf", "5", "'conf' has values outside"),
+        ("torso_conf", "-3", "'conf' has values outside"),
+        ("user", "1e30", "'user' is not a non-negative integer"),
+        ("t", "1e300", "'t' is beyond"),
+        ("head_pos_x", "1e308", "'pos' has a coordinate beyond"),
+        ("label", "=HYPERLINK(\"http://x\")", "outside A-Z"),
+        ("label", "A\x1b[2JB", "outside A-Z"),
+    ],
+)
+def test_invalid_values_refuse_the_file(tmp_path: Path, column: str, value: str, reason: str):
+    bad = valid_row(1.0)
+    bad[column_names().index(column)] = value
+    path = tmp_path / "bad.csv"
+    write_text(path, [column_names(), valid_row(), bad])
+    with pytest.raises(FrameFileError, match="line 3: .*" + re.escape(reason)):
+        read_csv(path)
+
+
+def test_zero_quaternions_backwards_time_and_huge_fields_refuse_the_file(tmp_path: Path):
+    path = tmp_path / "bad.csv"
+    names = column_names()
+    zero = valid_row(1.0)
+    for axis in "xyzw":
+        zero[names.index(f"neck_orient_{axis}")] = "0"
+    write_text(path, [names, valid_row(), zero])
+    with pytest.raises(FrameFileError, match="line 3: 'orient' of neck is a quaternion of zero"):
+        read_csv(path)
+    write_text(path, [names, valid_row(2.0), valid_row(1.0)])
+    with pytest.raises(FrameFileError, match="line 3: time goes backwards for user 1"):
+        read_csv(path)
+    huge = valid_row(1.0)
+    huge[-1] = "A" * 200_000
+    write_text(path, [names, valid_row(), huge])
+    with pytest.raises(FrameFileError, match="line 3 is longer than"):
+        read_csv(path)
+    quoted = valid_row(1.0)
+    quoted[-1] = '"' + "A" * 140_000  # an unterminated quote: one field over csv's limit
+    path.write_text(",".join(names) + "\r\n" + ",".join(quoted) + "\r\n" + "B\r\n" * 5000)
+    with pytest.raises(FrameFileError, match="line"):
+        read_csv(path)
+
+
+def test_formula_labels_are_quoted_and_read_back(tmp_path: Path) -> None:
+    from poseapp.text import csv_cell, csv_uncell
+
+    for text in ("=1+1", "+A", "-A", "@A", "'A", "A", "\tA"):
+        assert csv_uncell(csv_cell(text)) == text
+        assert not csv_cell(text).startswith(("=", "+", "-", "@", "\t"))
+    batch = make_batch(2)
+    batch.labels[:] = ["STAND", None]
+    path = tmp_path / "f.csv"
+    write_csv(path, batch)
+    batch.labels[0] = "=HYPERLINK(1)"
+    with pytest.raises(ValueError, match="outside A-Z"):
+        write_csv(path, batch)
 
 
 def test_header_only_csv_is_an_empty_batch(tmp_path: Path) -> None:
@@ -157,7 +218,8 @@ def test_header_only_csv_is_an_empty_batch(tmp_path: Path) -> None:
 @given(
     n=st.integers(1, 6),
     seed=st.integers(0, 10_000),
-    labels=st.lists(st.one_of(st.none(), st.text(min_size=1, max_size=10)), min_size=6, max_size=6),
+    labels=st.lists(st.one_of(st.none(), st.from_regex(r"[A-Z0-9_]{1,10}", fullmatch=True)),
+                    min_size=6, max_size=6),
 )
 def test_csv_round_trip_property(tmp_path: Path, n: int, seed: int, labels: list) -> None:
     batch = make_batch(n, seed=seed)

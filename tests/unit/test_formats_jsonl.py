@@ -397,7 +397,7 @@ frame_strategy = st.builds(
     st.lists(st.floats(-20, 20, allow_nan=False), min_size=45, max_size=45),
     st.lists(st.floats(-1, 1, allow_nan=False), min_size=60, max_size=60),
     st.lists(st.floats(0, 1), min_size=15, max_size=15),
-    st.one_of(st.none(), st.text(max_size=12)),
+    st.one_of(st.none(), st.from_regex(r"[A-Z0-9_]{1,12}", fullmatch=True)),
 )
 
 
@@ -430,3 +430,91 @@ def test_round_trip_property(tmp_path: Path, frames, steps, gz: bool) -> None:
     again = tmp_path / ("q.jsonl.gz" if gz else "q.jsonl")
     write_frames(again, read)
     assert again.read_bytes() == path.read_bytes()
+
+
+def _with(**changes) -> bytes:
+    obj = frame_obj(1.0)
+    obj.update(changes)
+    return json.dumps(obj).encode()
+
+
+@pytest.mark.parametrize(
+    ("line", "reason"),
+    [
+        (b'{"t": 1' + b"0" * 309 + b', "user": 1, "pos": [], "orient": [], "conf": []}',
+         "'t' is beyond"),
+        (_with(user=2**63), "'user' is not a non-negative integer"),
+        (_with(user=1e30), "'user' is not a non-negative integer"),
+        (b"[" * 1000 + b"]" * 1000, "not a JSON object"),
+        (b"[" * 100_000 + b"]" * 100_000, "longer than"),
+        (b"[" * 30_000, "invalid JSON"),
+        (b'{"t": ' + b"[" * 1000 + b"]" * 1000 + b"}", "missing field"),
+        (b'{"t": 1, "user": 1, "pos": ' + b"[" * 1000 + b"]" * 1000 + b', "orient": [], "conf": []}',
+         "'pos'"),
+        (_with(t=float("nan")), "'t' is not a finite number"),
+        (_with(t=1e300), "'t' is beyond"),
+        (_with(pos=[[1e308, 0, 0]] * N_JOINTS), "'pos' has a coordinate beyond"),
+        (_with(pos=[[10**400, 0, 0]] * N_JOINTS), "non-numeric"),
+        (_with(conf=[5.0] * N_JOINTS), "'conf' has values outside [0, 1]"),
+        (_with(conf=[-3] * N_JOINTS), "'conf' has values outside [0, 1]"),
+        (_with(orient=[[0, 0, 0, 0]] * N_JOINTS), "quaternion of zero norm"),
+        (_with(orient=[[1e308, 0, 0, 0]] * N_JOINTS), "norm above"),
+        (_with(orient=[[1e300, 1e300, 0, 0]] * N_JOINTS), "norm above"),
+        (_with(label="A\x1b]0;pwned\x07"), "outside A-Z"),
+        (_with(label="A\nB"), "outside A-Z"),
+        (_with(label=""), "label is empty"),
+        (_with(label="X" * 65), "longer than 64"),
+    ],
+)
+def test_bad_values_skip_the_line_with_a_reason(tmp_path: Path, line: bytes, reason: str) -> None:
+    path = tmp_path / "f.jsonl"
+    good = json.dumps(frame_obj(0.0, label="stand ")).encode()
+    path.write_bytes(header_line().encode() + b"\n" + good + b"\n" + line + b"\n" + good + b"\n")
+    reader = FrameReader(path)
+    frames = list(reader)
+    assert len(frames) == 2 and frames[0].label == "STAND"  # labels are normalised
+    assert [n for n, _ in reader.skipped] == [3]
+    assert reason in reader.skipped[0][1]
+    assert "\x1b" not in reader.skipped[0][1] and "\n" not in reader.skipped[0][1]
+
+
+def test_deeply_nested_or_huge_header_is_refused_in_one_line(tmp_path: Path) -> None:
+    path = tmp_path / "f.jsonl"
+    for first in (b"[" * 1000 + b"]" * 1000, b'{"format": ' + b"[" * 100_000, b" " * 100_000 + b"{}"):
+        path.write_bytes(first + b"\n")
+        with pytest.raises(FrameFileError) as info:
+            FrameReader(path)
+        assert "\n" not in str(info.value)
+
+
+def test_a_huge_compressed_line_is_skipped_in_bounded_memory(tmp_path: Path) -> None:
+    path = tmp_path / "bomb.jsonl.gz"
+    good = json.dumps(frame_obj(0.0)).encode() + b"\n"
+    with gzip.open(path, "wb") as stream:
+        stream.write(header_line().encode() + b"\n" + good)
+        chunk = b" " * (1 << 20)
+        for _ in range(96):  # one 96 MB line (the file itself is ~100 KB)
+            stream.write(chunk)
+        stream.write(b"\n" + good)
+    assert path.stat().st_size < 1 << 20
+    tracemalloc.start()
+    try:
+        reader = FrameReader(path)
+        frames = list(reader)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(frames) == 2
+    assert [n for n, _ in reader.skipped] == [3] and "longer than" in reader.skipped[0][1]
+    assert peak < 8 << 20, peak
+
+
+def test_writer_refuses_what_the_reader_would_skip(tmp_path: Path) -> None:
+    batch = make_batch(3)
+    batch.labels[1] = "bad label"
+    with pytest.raises(ValueError, match="outside A-Z"):
+        write_frames(tmp_path / "x.jsonl", batch)
+    batch = make_batch(3)
+    batch.pos[1, 0, 0] = 1e9
+    with pytest.raises(ValueError, match="beyond"):
+        write_frames(tmp_path / "x.jsonl", batch)
