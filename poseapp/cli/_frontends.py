@@ -144,6 +144,11 @@ def recognize_headless(args: argparse.Namespace) -> int:
     from poseapp.session.runner import json_printer, run_recognize
 
     model = load_model(args.model)
+    sink = None
+    if getattr(args, "events_out", None):
+        from poseapp.live.events_out import open_events_out
+
+        sink = open_events_out(args.events_out)  # a bad value fails before anything starts
     frames, reader, _ = frames_from_args(args)
     teller = None
     if not args.no_voice:  # --no-voice: the JSON lines carry the sentences
@@ -153,7 +158,14 @@ def recognize_headless(args: argparse.Namespace) -> int:
             backend, language=model.language, keep_all=not args.realtime,
             fallback_stream=open(os.devnull, "w"),  # noqa: SIM115 - the JSON lines show the text
         )
-    emit = json_printer()
+    emit = printer = json_printer()
+    if sink is not None:
+        events_out = sink
+
+        def emit(record: dict[str, Any]) -> None:
+            events_out.send(record)  # queued first: never waits on stdout
+            printer(record)
+
     session = RecognizeSession(model, teller=teller, emit=emit)
 
     def warn(message: str) -> None:
@@ -172,6 +184,11 @@ def recognize_headless(args: argparse.Namespace) -> int:
     finally:
         if reader is not None:
             reader.close()
+        if sink is not None:
+            sink.close()
+            if sink.stats.dropped or sink.stats.errors:
+                notice(f"events out {sink.description}: {sink.stats.dropped} dropped, "
+                       f"{sink.stats.errors} send errors")
     poses = [r for r in map(records.from_json, session.events) if isinstance(r, records.Pose)]
     spoken = wavs = notice_text = None
     if teller is not None:

@@ -22,6 +22,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     voice.add_argument("--voice-out", metavar="DIR", help="write each announcement as a WAV")
     voice.add_argument("--no-voice", action="store_true", help="print only, do not speak")
     p.add_argument("--realtime", action="store_true", help="replay at the recording's pace")
+    p.add_argument(
+        "--events-out", metavar="udp://HOST:PORT|osc://HOST:PORT",
+        help="also send each pose event: a JSON record per UDP datagram, or OSC /poseapp/pose "
+        "(user, label, confidence, t) and /poseapp/lost (user); headless only",
+    )
     p.set_defaults(func=run)
 
 
