@@ -25,6 +25,13 @@ def _datasets():
     ties = rng.integers(0, 4, size=(600, 5)).astype(np.float32)  # many equal values
     ties[rng.random(ties.shape) < 0.1] = np.nan
     yield "ties", ties, rng.integers(0, 3, 600), None, 0.2
+    yield "ties64", ties.astype(np.float64) * 0.1, rng.integers(0, 5, 600), None, 0.0
+    from poseapp.sim.simulator import random_people, simulate_batch
+
+    people = simulate_batch(random_people(3, seed=2), ALL_LABELS, 1.0, wander=True, seed=2)
+    people = people.select(people.tracked & np.array([v is not None for v in people.labels]))
+    classes, y = np.unique(people.labels.astype(str), return_inverse=True)
+    yield "people/body", compute_features("body", people), y, same_pose_groups(classes), 0.2
     for name, batch in (("missing", missing), ("noisy", noisy),
                         ("all18", synthetic_batch(ALL_LABELS, 60, seed=3))):
         classes, y = np.unique(batch.labels.astype(str), return_inverse=True)

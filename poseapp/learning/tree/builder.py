@@ -22,7 +22,11 @@ MIN_SAMPLES_LEAF = 2
 SPLIT_GAIN_TOLERANCE = 0.2
 #: The margin ignores this fraction of outlying frames on each side of the threshold.
 MARGIN_QUANTILE = 0.02
-_COLUMN_BLOCK = 16  # features evaluated at once (bounds the memory of a node's sort)
+_BLOCK_CELLS = 1 << 19  # frames x features evaluated at once (bounds a node's memory)
+_MIN_BLOCK = 16
+#: Fast gains (running sums) differ from C4.5's exact sums by far less than this (bits);
+#: every split within it of a decision boundary is recomputed exactly.
+_SLACK = 1e-7
 
 
 def split_tolerance(feature_set: str) -> float:
@@ -54,12 +58,29 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
 
     Node indices are in creation order (children after their parent). The risk of a node
     is its entropy times its share of the frames (sklearn's cost-complexity measure).
+
+    Speed: every feature is sorted once (stable, NaN last); a split partitions each sorted
+    order stably, so a child's order is exactly the stable sort of its own frames (no
+    re-sorting per node). The gains of all thresholds come from running sums of per-class
+    entropy steps in a few vectorised passes (not one pass per class); the few splits whose
+    choice could depend on the last bits are recomputed with C4.5's exact per-class sums, so
+    the trees are bit for bit those of the straightforward grower (``tests/unit/
+    reference_tree.py``; a test compares them).
     """
+    x = np.asarray(x)
     n_all, d = x.shape
+    y = np.asarray(y, dtype=np.intp)
     group = np.arange(k) if group is None else np.asarray(group)
-    count = np.arange(n_all + 1, dtype=np.float64)
+    small = np.int8 if k < 128 else (np.int16 if k < 32768 else np.intp)  # radix-sortable
+    y_small = y.astype(small)
+    y_group = group[y].astype(small)
+    count = np.arange(n_all + 2, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         clog = np.where(count > 0, count * np.log2(count), 0.0)  # c * log2(c), by count
+    step = np.diff(clog)  # step[c] = clog[c + 1] - clog[c]
+    xt = np.ascontiguousarray(x.T)  # (d, n): one feature per row
+    index_type = np.int32 if n_all < 2**31 else np.intp
+    is_left = np.zeros(n_all, dtype=bool)
     left_of: list[int] = []
     right_of: list[int] = []
     feature: list[int] = []
@@ -80,82 +101,151 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
         entropy.append(max(float((clog[n] - clog[counts].sum()) / n), 0.0) if n else 0.0)
         return len(left_of) - 1
 
-    stack = [(new_node(np.arange(n_all)), np.arange(n_all))]
+    root_rows = np.arange(n_all, dtype=index_type)
+    root_order = np.argsort(xt, axis=1, kind="stable").astype(index_type)  # NaN last
+    root_sorted = np.take_along_axis(xt, root_order, axis=1)
+    stack = [(new_node(root_rows), root_rows, root_order, root_sorted)]
     while stack:
-        node, rows = stack.pop()
+        node, rows, order, sorted_x = stack.pop()
         n = len(rows)
         if entropy[node] <= 1e-12 or n < 2 * MIN_SAMPLES_LEAF:
             continue
         present = np.flatnonzero(values[node])
-        labels = y[rows]
+        labels = y_small
         if len(np.unique(group[present])) > 1:
-            labels, present = group[labels], np.unique(group[present])
-        split = _best_split(x[rows], labels, present, clog, tolerance)
+            labels, present = y_group, np.unique(group[present])
+        split = _best_split(xt, rows, order, sorted_x, labels, present, k, clog, step,
+                            tolerance)
         if split is None:
             continue
         j, thr, left_larger = split
-        column = x[rows, j]
+        column = xt[j, rows]
         go_left = (column <= thr) | (np.isnan(column) & left_larger)
         feature[node], threshold[node], nan_left[node] = j, thr, left_larger
-        left, right = new_node(rows[go_left]), new_node(rows[~go_left])
-        left_of[node], right_of[node] = left, right
-        stack.append((right, rows[~go_left]))
-        stack.append((left, rows[go_left]))
+        rows_left, rows_right = rows[go_left], rows[~go_left]
+        is_left[rows_left] = True
+        mask = is_left[order]
+        is_left[rows_left] = False
+        children = []
+        for side, side_rows in ((mask, rows_left), (~mask, rows_right)):
+            shape = (d, len(side_rows))
+            children.append((new_node(side_rows), side_rows, order[side].reshape(shape),
+                             sorted_x[side].reshape(shape)))
+        del order, sorted_x, mask
+        left_of[node], right_of[node] = children[0][0], children[1][0]
+        stack += children[::-1]
     tree = TreeArrays(np.array(left_of), np.array(right_of), np.array(feature),
                       np.array(threshold), np.array(nan_left, dtype=bool), np.array(values))
     frames = tree.value.sum(axis=1)
     return tree, np.array(entropy) * frames / frames[0]
 
 
-def _best_split(xs: np.ndarray, labels: np.ndarray, present: np.ndarray, clog: np.ndarray,
-                tolerance: float) -> tuple[int, float, bool] | None:
-    """(feature, threshold, NaN goes left) of a node's chosen split, None if none helps."""
-    n, d = xs.shape
-    gains, cuts, sorted_cols, known = [], [], [], []
-    for start in range(0, d, _COLUMN_BLOCK):
-        block = xs[:, start : start + _COLUMN_BLOCK]
-        cols = np.arange(block.shape[1])
-        order = np.argsort(block, axis=0, kind="stable")  # NaN last
-        vs = np.take_along_axis(block, order, 0)
-        m = (~np.isnan(block)).sum(axis=0)
-        ys = labels[order]
-        last = np.maximum(m - 1, 0)
-        s_left = np.zeros((n - 1, len(cols)))
-        s_right = np.zeros((n - 1, len(cols)))
-        s_known = np.zeros(len(cols))
-        for cls in present:
-            cum = np.cumsum(ys == cls, axis=0)
-            total = cum[last, cols] * (m > 0)
-            s_left += clog[cum[:-1]]
-            s_right += clog[np.maximum(total - cum[:-1], 0)]
-            s_known += clog[total]
-        n_left = np.arange(1, n)[:, None]
-        n_right = m[None, :] - n_left
-        children = (clog[n_left] - s_left) + (clog[np.maximum(n_right, 0)] - s_right)
-        gain = ((clog[m] - s_known) - children) / n  # C4.5: scaled by the known fraction
+def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: np.ndarray,
+                labels: np.ndarray, present: np.ndarray, k: int, clog: np.ndarray,
+                step: np.ndarray, tolerance: float) -> tuple[int, float, bool] | None:
+    """(feature, threshold, NaN goes left) of a node's chosen split, None if none helps.
+
+    ``order[j]`` holds the node's rows sorted by feature j and ``sorted_x[j]`` their values;
+    ``labels`` (small ints) are indexed by row.
+    """
+    d, n = order.shape
+    fast = np.full(d, -np.inf)  # best fast gain per feature
+    near: list[np.ndarray] = []  # per feature: cut positions within _SLACK of its best
+    known = np.zeros(d, dtype=np.intp)
+    block = int(np.clip(_BLOCK_CELLS // max(n, 1), _MIN_BLOCK, d))
+    n_left = np.arange(1, n)
+    for start in range(0, d, block):
+        stop = min(start + block, d)
+        o = order[start:stop]
+        b = stop - start
+        vs = sorted_x[start:stop]  # (b, n) sorted values
+        ys = labels[o]  # (b, n) class of each sorted frame
+        m = n - np.isnan(vs).sum(axis=1)
+        known[start:stop] = m
+        # counts per class, of all frames and of the known ones (NaN sorted last)
+        counts = np.bincount((ys + k * np.arange(b, dtype=np.intp)[:, None]).ravel(),
+                             minlength=b * k).reshape(b, k)
+        total = counts.copy()
+        partial = np.flatnonzero(m < n)
+        for jj in partial:
+            total[jj] -= np.bincount(ys[jj, m[jj]:], minlength=k)
+        # Moving frame i (class c, rank r among the earlier frames of c) from right to left
+        # changes sum_c clog(left_c) + sum_c clog(right_c) by step[r] - step[total_c - r - 1];
+        # the ranks come from one stable (radix) sort of the classes of each column.
+        by_class = np.argsort(ys, axis=1, kind="stable")
+        flat = counts.ravel()
+        rank = np.arange(n)[None, :] - np.repeat((np.cumsum(counts, axis=1) - counts).ravel(),
+                                                  flat).reshape(b, n)
+        after = np.repeat(total.ravel(), flat).reshape(b, n) - rank - 1
+        moved = step[rank] - step[np.maximum(after, 0)]
+        delta = np.empty((b, n))
+        np.put_along_axis(delta, by_class, moved, axis=1)
+        # n * gain = clog(m) - clog(n_left) - clog(n_right) + the running sum of the steps
+        score = np.cumsum(delta[:, :-1], axis=1)
+        if len(partial):
+            score += clog[m][:, None] - clog[n_left][None, :]
+            score -= clog[np.maximum(m[:, None] - n_left[None, :], 0)]
+        else:
+            score += (clog[n] - clog[n_left] - clog[n - n_left])[None, :]
         with np.errstate(invalid="ignore"):
-            ok = ((n_left >= MIN_SAMPLES_LEAF) & (n_right >= MIN_SAMPLES_LEAF)
-                  & (vs[1:] > vs[:-1]))
-        gain = np.where(ok, gain, -np.inf)
-        pos = np.argmax(gain, axis=0)
-        gains.append(gain[pos, cols])
-        cuts.append(pos)
-        sorted_cols += [vs[:, c] for c in cols]
-        known += m.tolist()
-    gain = np.concatenate(gains)
-    cut = np.concatenate(cuts)
-    if not np.isfinite(gain).any() or gain.max() <= 1e-9:
+            score[~(vs[:, 1:] > vs[:, :-1])] = -np.inf
+        score[:, : MIN_SAMPLES_LEAF - 1] = -np.inf
+        for jj in range(b):
+            score[jj, max(int(m[jj]) - MIN_SAMPLES_LEAF, 0):] = -np.inf
+        best = score.max(axis=1) if n > 1 else np.full(b, -np.inf)
+        fast[start:stop] = best / n
+        floor = np.where(np.isfinite(best), best - _SLACK * n, np.inf)
+        col, pos = np.nonzero(score >= floor[:, None])
+        bounds = np.searchsorted(col, np.arange(b + 1))
+        near += [pos[bounds[jj]:bounds[jj + 1]] for jj in range(b)]
+    if not np.isfinite(fast).any() or fast.max() <= 1e-9 - _SLACK:
         return None
-    best, best_margin = -1, -np.inf
-    for j in np.flatnonzero(gain >= (1.0 - tolerance) * gain.max() - 1e-12):
-        margin = _margin(sorted_cols[j][: known[j]], int(cut[j]) + 1, xs[:, j], labels)
+    top = fast.max()
+    # exact (C4.5's per-class sums, as the reference grower) wherever the choice could turn
+    exact = np.full(d, -np.inf)
+    cut = np.zeros(d, dtype=np.intp)
+    for j in np.flatnonzero(fast >= (1.0 - tolerance) * top - 1e-12 - 2 * _SLACK):
+        exact[j], cut[j] = _exact_gain(labels[order[j]], near[j], int(known[j]), n, present,
+                                       k, clog)
+    g = exact.max()
+    if not np.isfinite(g) or g <= 1e-9:
+        return None
+    best_j, best_margin = -1, -np.inf
+    for j in np.flatnonzero(exact >= (1.0 - tolerance) * g - 1e-12):
+        margin = _margin(sorted_x[j, : known[j]], int(cut[j]) + 1, xt[j, rows], labels[rows])
         if margin > best_margin:
-            best, best_margin = int(j), margin
-    vs, i, m = sorted_cols[best], int(cut[best]), known[best]
+            best_j, best_margin = int(j), margin
+    vs, i, m = sorted_x[best_j], int(cut[best_j]), int(known[best_j])
     thr = 0.5 * (float(vs[i]) + float(vs[i + 1]))
     if thr >= vs[i + 1]:  # float rounding between neighbours
         thr = float(vs[i])
-    return best, thr, bool(i + 1 >= m - i - 1)
+    return best_j, thr, bool(i + 1 >= m - i - 1)
+
+
+def _exact_gain(ys: np.ndarray, positions: np.ndarray, m: int, n: int, present: np.ndarray,
+                k: int, clog: np.ndarray) -> tuple[float, int]:
+    """C4.5's gain, summed class by class as the reference grower does, at the given cut
+    positions of one sorted feature (labels ``ys``); (best gain, first cut reaching it)."""
+    total = np.bincount(ys[:m], minlength=k) if m > 0 else np.zeros(k, dtype=np.intp)
+    if len(positions) > 8:
+        left_counts = [np.cumsum(ys == c)[positions] for c in present]
+    else:
+        per = np.array([np.bincount(ys[: p + 1], minlength=k) for p in positions]).reshape(
+            len(positions), k)
+        left_counts = [per[:, c] for c in present]
+    s_left = np.zeros(len(positions))
+    s_right = np.zeros(len(positions))
+    s_known = 0.0
+    for c, cum in zip(present, left_counts, strict=True):
+        s_left += clog[cum]
+        s_right += clog[np.maximum(total[c] - cum, 0)]
+        s_known += clog[total[c]]
+    n_left = positions + 1
+    n_right = m - n_left
+    children = (clog[n_left] - s_left) + (clog[np.maximum(n_right, 0)] - s_right)
+    gain = ((clog[m] - s_known) - children) / n
+    i = int(np.argmax(gain))
+    return float(gain[i]), int(positions[i])
 
 
 def _margin(values: np.ndarray, n_left: int, column: np.ndarray, labels: np.ndarray) -> float:
