@@ -19,6 +19,7 @@ into the slot phrase table and the phrase list handed to Vosk.
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -27,8 +28,19 @@ from itertools import product
 from poseapp.errors import InputError
 
 #: An expansion that grows past this many phrases or sequences is refused (it would not be a
-#: usable recognizer grammar anyway).
-MAX_EXPANSIONS = 50_000
+#: usable recognizer grammar anyway). The shipped grammars stay below 600.
+MAX_EXPANSIONS = 20_000
+#: Budget of the recognizer phrase cover: (word pairs to cover) x (phrase kinds to choose
+#: from), summed over the command shapes. The shipped grammars need below 20,000.
+MAX_COVER_WORK = 1_000_000
+#: Deepest syntax tree along any path from a rule through its references (groups, options,
+#: sequences, tags and references each add a level). The shipped grammars are at most 12
+#: deep; the limit keeps the (recursive) expansion far from Python's recursion limit.
+MAX_DEPTH = 100
+#: Deepest bracket nesting within one rule.
+MAX_BRACKETS = 32
+#: Largest grammar file or text.
+MAX_GRAMMAR_BYTES = 1 << 20
 
 
 class GrammarError(InputError):
@@ -301,6 +313,7 @@ class _Parser:
         self.scan = _Scanner(text, source)
         self.source = source
         self._rule = ""
+        self._depth = 0
 
     def expect_sym(self, sym: str, context: str) -> _Token:
         token = self.scan.next()
@@ -426,8 +439,13 @@ class _Parser:
 
     def item(self) -> Node:
         node = self.primary()
+        tags = 0
         while self.scan.peek().kind == "TAG":
             tag = self.scan.next()
+            tags += 1
+            if tags > 4:
+                raise GrammarError(f"more than 4 slot tags on one item in rule ${self._rule}",
+                                   tag.line, tag.col, self.source)
             match = _SLOT_TAG.fullmatch(tag.text)
             if match is None:
                 raise self.scan.error("a slot tag such as {<@POSITION $value>}", tag)
@@ -457,42 +475,119 @@ class _Parser:
             if token.text == "VOID":
                 raise GrammarError("$VOID is not supported", token.line, token.col, self.source)
             return RuleRef(token.text, token.line, token.col)
-        if token.kind == "SYM" and token.text == "(":
-            inner = self.expansion(closers=(")",))
-            self.expect_sym(")", f"to close the '(' on line {token.line}, col {token.col}")
-            return inner
-        if token.kind == "SYM" and token.text == "[":
-            inner = self.expansion(closers=("]",))
-            self.expect_sym("]", f"to close the '[' on line {token.line}, col {token.col}")
-            return OptionalGroup(inner)
+        if token.kind == "SYM" and token.text in "([":
+            self._depth += 1
+            if self._depth > MAX_BRACKETS:
+                raise GrammarError(
+                    f"brackets nested more than {MAX_BRACKETS} deep in rule ${self._rule}",
+                    token.line, token.col, self.source,
+                )
+            close = ")" if token.text == "(" else "]"
+            inner = self.expansion(closers=(close,))
+            self.expect_sym(close, f"to close the '{token.text}' on line {token.line}, col {token.col}")
+            self._depth -= 1
+            return inner if token.text == "(" else OptionalGroup(inner)
         raise self.scan.error(_ITEM_START, token)
 
 
 _SPECIAL_RULES = ("GARBAGE", "NULL", "VOID")
 
 
-def _walk(node: Node) -> Iterable[Node]:
-    yield node
+def _children(node: Node) -> tuple[Node, ...]:
     if isinstance(node, Concatenation):
-        for item in node.items:
-            yield from _walk(item)
-    elif isinstance(node, Alternatives):
-        for option in node.options:
-            yield from _walk(option)
-    elif isinstance(node, (OptionalGroup, Tagged)):
-        yield from _walk(node.item)
+        return node.items
+    if isinstance(node, Alternatives):
+        return node.options
+    if isinstance(node, (OptionalGroup, Tagged)):
+        return (node.item,)
+    return ()
+
+
+def _walk(node: Node) -> Iterable[Node]:
+    """Every node of a subtree, parents first (iterative: no recursion on deep input)."""
+    stack = [node]
+    while stack:
+        current = stack.pop()
+        yield current
+        stack.extend(reversed(_children(current)))
+
+
+def _refs_with_depth(node: Node) -> tuple[int, list[tuple[int, RuleRef]]]:
+    """(nesting depth of the subtree, [(depth at the reference, reference)])."""
+    deepest = 0
+    refs: list[tuple[int, RuleRef]] = []
+    stack: list[tuple[Node, int]] = [(node, 1)]
+    while stack:
+        current, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if isinstance(current, RuleRef):
+            refs.append((depth, current))
+        stack.extend((child, depth + 1) for child in _children(current))
+    return deepest, refs
 
 
 def _check_references(grammar: AbnfGrammar) -> None:
-    for rule in grammar.rules.values():
-        for node in _walk(rule.expansion):
-            if isinstance(node, RuleRef) and node.name not in grammar.rules:
-                raise GrammarError(f"rule ${node.name} is not defined", node.line, node.col, grammar.source)
+    """Every reference is defined, no rule refers to itself (directly or not), and the
+    nesting along any path from any rule stays within ``MAX_DEPTH``. Iterative."""
+    local = {name: _refs_with_depth(rule.expansion) for name, rule in grammar.rules.items()}
+    for _, refs in local.values():
+        for _, ref in refs:
+            if ref.name not in grammar.rules:
+                raise GrammarError(f"rule ${ref.name} is not defined", ref.line, ref.col, grammar.source)
+    total: dict[str, int] = {}
+    for start in grammar.rules:
+        if start in total:
+            continue
+        path: list[str] = [start]
+        on_path = {start}
+        pending: list[list[tuple[int, RuleRef]]] = [list(local[start][1])]
+        while path:
+            if pending[-1]:
+                _, ref = pending[-1].pop()
+                if ref.name in on_path:
+                    cycle = " -> ".join(f"${n}" for n in [*path[path.index(ref.name):], ref.name])
+                    raise GrammarError(f"recursive rules cannot be expanded: {cycle}",
+                                       ref.line, ref.col, grammar.source)
+                if ref.name not in total:
+                    path.append(ref.name)
+                    on_path.add(ref.name)
+                    pending.append(list(local[ref.name][1]))
+                continue
+            name = path.pop()
+            on_path.discard(name)
+            pending.pop()
+            own, refs = local[name]
+            depth = max([own, *(d + total[r.name] for d, r in refs)])
+            total[name] = depth
+            if depth > MAX_DEPTH:
+                chain = [name]
+                while True:
+                    deepest = [(d + total[r.name], r.name) for d, r in local[chain[-1]][1]]
+                    if not deepest or len(chain) > 4:
+                        break
+                    chain.append(max(deepest)[1])
+                shown = " -> ".join(f"${n}" for n in chain) + (" -> ..." if len(chain) > 4 else "")
+                rule = grammar.rules[name]
+                raise GrammarError(
+                    f"rule ${name} nests brackets and rule references more than {MAX_DEPTH} "
+                    f"deep ({shown})", rule.line, rule.col, grammar.source,
+                )
 
 
 def parse(text: str, source: str = "<grammar>") -> AbnfGrammar:
     """Parse grammar text; raise :class:`GrammarSyntaxError` / :class:`GrammarError` on problems."""
+    if len(text) > MAX_GRAMMAR_BYTES:
+        raise GrammarError(f"grammar text longer than {MAX_GRAMMAR_BYTES} characters", source=source)
     return _Parser(text, source).grammar()
+
+
+def read_grammar_bytes(path: str | os.PathLike[str]) -> bytes:
+    """A grammar file's bytes, refusing (unread) one over ``MAX_GRAMMAR_BYTES``."""
+    with open(path, "rb") as stream:
+        data = stream.read(MAX_GRAMMAR_BYTES + 1)
+    if len(data) > MAX_GRAMMAR_BYTES:
+        raise GrammarError(f"grammar file larger than {MAX_GRAMMAR_BYTES} bytes", source=os.fspath(path))
+    return data
 
 
 def decode(data: bytes, source: str = "<grammar>") -> str:
@@ -564,10 +659,25 @@ class _Expander:
         self.grammar = grammar
         self.slot_phrases: dict[tuple[str, tuple[str, ...]], SlotPhrase] = {}
         self._tagged_cache: dict[str, bool] = {}
+        self._enumerated: dict[str, _Enumerated] = {}
         self._stack: list[str] = []
 
     def error(self, message: str, line: int | None = None, col: int | None = None) -> GrammarError:
         return GrammarError(message, line, col, self.grammar.source)
+
+    def budget_error(self, what: str) -> GrammarError:
+        """The phrase budget is spent: name the rule being expanded (and where it is)."""
+        name = self._stack[-1] if self._stack else self.grammar.root
+        rule = self.grammar.rules[name]
+        return self.error(
+            f"rule ${name} expands to more than {MAX_EXPANSIONS} {what}: too many combinations "
+            "for a recognizer grammar (use fewer alternatives, or put them in a slot)",
+            rule.line, rule.col,
+        )
+
+    def check_budget(self, count: int, what: str = "phrases") -> None:
+        if count > MAX_EXPANSIONS:
+            raise self.budget_error(what)
 
     def _enter(self, ref: RuleRef) -> Rule:
         if ref.name in self._stack:
@@ -601,21 +711,29 @@ class _Expander:
         if isinstance(node, Garbage):
             return [((), ())]
         if isinstance(node, RuleRef):
+            cached = self._enumerated.get(node.name)
+            if cached is not None:
+                return cached
             rule = self._enter(node)
             try:
-                return self.enumerate(rule.expansion)
+                cached = self.enumerate(rule.expansion)
             finally:
                 self._stack.pop()
+            self._enumerated[node.name] = cached
+            return cached
         if isinstance(node, OptionalGroup):
             return _dedupe([((), ()), *self.enumerate(node.item)])
         if isinstance(node, Alternatives):
-            return _dedupe([entry for option in node.options for entry in self.enumerate(option)])
+            entries: _Enumerated = []
+            for option in node.options:
+                entries.extend(self.enumerate(option))
+                self.check_budget(len(entries))
+            return _dedupe(entries)
         if isinstance(node, Concatenation):
             result: _Enumerated = [((), ())]
             for item in node.items:
                 parts = self.enumerate(item)
-                if len(result) * len(parts) > MAX_EXPANSIONS:
-                    raise self.error(f"a phrase group expands to more than {MAX_EXPANSIONS} phrases")
+                self.check_budget(len(result) * len(parts))
                 result = [(w1 + w2, v1 + v2) for (w1, v1), (w2, v2) in product(result, parts)]
             return _dedupe(result)
         assert isinstance(node, Tagged)
@@ -693,17 +811,33 @@ class _Expander:
             finally:
                 self._stack.pop()
         if isinstance(node, OptionalGroup):
-            return _dedupe_skeletons([(), *self.skeletons(node.item)])
+            return self.dedupe_skeletons([(), *self.skeletons(node.item)])
         if isinstance(node, Alternatives):
-            return _dedupe_skeletons([s for option in node.options for s in self.skeletons(option)])
+            shapes: list[Skeleton] = []
+            for option in node.options:
+                shapes.extend(self.skeletons(option))
+                self.check_budget(len(shapes), "command shapes")
+            return self.dedupe_skeletons(shapes)
         assert isinstance(node, Concatenation)
         result = [()]
         for item in node.items:
             parts = self.skeletons(item)
-            if len(result) * len(parts) > MAX_EXPANSIONS:
-                raise self.error(f"the grammar expands to more than {MAX_EXPANSIONS} command shapes")
+            self.check_budget(len(result) * len(parts), "command shapes")
             result = [a + b for a, b in product(result, parts)]
-        return _dedupe_skeletons(result)
+            result = self.dedupe_skeletons(result)
+        return result
+
+    def dedupe_skeletons(self, skeletons: list[Skeleton]) -> list[Skeleton]:
+        """``_dedupe_skeletons`` within the phrase budget (joined untagged parts multiply)."""
+        for skeleton in skeletons:
+            size = 1
+            for segment in skeleton:
+                if segment.slot is None:
+                    size *= len(segment.phrases)
+                    self.check_budget(size)
+                else:
+                    size = 1
+        return _dedupe_skeletons(skeletons)
 
 
 def _dedupe(entries: _Enumerated) -> _Enumerated:
@@ -739,11 +873,20 @@ def junction_cover(skeleton: Skeleton) -> list[tuple[str, ...]]:
     """
     k = len(skeleton)
     needed: set[tuple[int, str, str]] = set()
+    # remaining[i][a]: pairs (a, b) still needed at join i (a = last word of part i).
+    remaining: list[dict[str, int]] = [{} for _ in range(k)]
     for i in range(k - 1):
         lasts = {p[-1] for p in skeleton[i].phrases}
         firsts = {p[0] for p in skeleton[i + 1].phrases}
         needed.update((i, a, b) for a in lasts for b in firsts)
-    firsts_of = [sorted({p[0] for p in seg.phrases}) for seg in skeleton]
+        for a in lasts:
+            remaining[i][a] = len(firsts)
+    # One phrase per (first word, last word): the others score the same (first one wins).
+    choices = [list({(p[0], p[-1]): p for p in reversed(seg.phrases)}.values())[::-1]
+               for seg in skeleton]
+    for i, segment in enumerate(skeleton):
+        order = {p: n for n, p in enumerate(segment.phrases)}
+        choices[i].sort(key=order.__getitem__)
     cover: list[tuple[str, ...]] = []
 
     def gain(i: int, previous: tuple[str, ...] | None, phrase: tuple[str, ...]) -> int:
@@ -751,25 +894,47 @@ def junction_cover(skeleton: Skeleton) -> list[tuple[str, ...]]:
         if previous is not None and (i - 1, previous[-1], phrase[0]) in needed:
             score += 1_000_000  # joins the previous part with a pair not covered yet
         if i < k - 1:
-            score += sum((i, phrase[-1], b) in needed for b in firsts_of[i + 1])
+            score += remaining[i].get(phrase[-1], 0)
         return score
 
     while needed:
         chosen: list[tuple[str, ...]] = []
-        for i, segment in enumerate(skeleton):
+        for i in range(k):
             previous = chosen[-1] if chosen else None
-            chosen.append(max(segment.phrases, key=lambda p, i=i, prev=previous: gain(i, prev, p)))
+            chosen.append(max(choices[i], key=lambda p, i=i, prev=previous: gain(i, prev, p)))
         for i in range(k - 1):
-            needed.discard((i, chosen[i][-1], chosen[i + 1][0]))
+            pair = (i, chosen[i][-1], chosen[i + 1][0])
+            if pair in needed:
+                needed.discard(pair)
+                remaining[i][pair[1]] -= 1
         cover.append(tuple(word for phrase in chosen for word in phrase))
     return cover
 
 
-def recognizer_phrases(skeletons: Iterable[Skeleton]) -> list[str]:
+def cover_work(skeleton: Skeleton) -> int:
+    """Roughly the steps ``junction_cover`` takes: pairs to cover x phrases to choose from."""
+    pairs = sum(
+        len({p[-1] for p in left.phrases}) * len({p[0] for p in right.phrases})
+        for left, right in zip(skeleton, skeleton[1:], strict=False)
+    )
+    return pairs * sum(len(segment.phrases) for segment in skeleton)
+
+
+def recognizer_phrases(skeletons: Iterable[Skeleton], source: str | None = None) -> list[str]:
     """The phrase list for Vosk: every slot phrase alone (fragments, since people pause), every
     single-part command, and a junction cover of every multi-part command shape."""
     phrases: dict[str, None] = {}
     skeletons = list(skeletons)
+    work = sum(cover_work(s) for s in skeletons if len(s) > 1)
+    if work > MAX_COVER_WORK:
+        widest = max(skeletons, key=cover_work)
+        slots = " ".join(f"<@{s.slot}>({len(s.phrases)})" if s.slot else f"({len(s.phrases)} words)"
+                         for s in widest)
+        raise GrammarError(
+            f"the command shapes join too many phrases to cover ({work} steps, limit "
+            f"{MAX_COVER_WORK}; widest: {slots}): use fewer synonyms per slot",
+            source=source,
+        )
     for skeleton in skeletons:
         for segment in skeleton:
             if segment.slot is not None or len(skeleton) == 1:
@@ -791,5 +956,5 @@ def compile_grammar(grammar: AbnfGrammar) -> CompiledGrammar:
         abnf=grammar,
         slot_phrases=tuple(expander.slot_phrases.values()),
         skeletons=tuple(skeletons),
-        phrases=tuple(recognizer_phrases(skeletons)),
+        phrases=tuple(recognizer_phrases(skeletons, grammar.source)),
     )

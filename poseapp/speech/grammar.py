@@ -32,6 +32,7 @@ from poseapp.speech.abnf import (
     compile_grammar,
     decode,
     parse,
+    read_grammar_bytes,
 )
 
 __all__ = [
@@ -229,7 +230,7 @@ class Grammar:
             if not path.is_file():
                 known = ", ".join(BUILTIN_GRAMMARS)
                 raise GrammarError(f"no grammar file {text_name!r} (built-in grammars: {known})", source=None)
-            data = path.read_bytes()
+            data = read_grammar_bytes(path)
             source = str(path)
             name = path.stem
         return cls.from_text(decode(data, source), source, name)

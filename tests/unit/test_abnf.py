@@ -212,3 +212,62 @@ def test_load_by_path_and_language(tmp_path) -> None:
     for name, language in (("es", "es"), ("en", "en"), ("ko", "ko")):
         loaded = Grammar.load(name)
         assert loaded.language == language and len(loaded.labels) == 18
+
+
+_H = "#ABNF 1.0 UTF-8;\n"
+_HOSTILE = {
+    # one tagged item and nine references to a ten-alternative rule: 10^9 phrases
+    "nine references": (_H + "$r = " + "|".join(f'"w{i}"' for i in range(10))
+                        + ';\npublic $root = "go"{<@A X>} ' + " ".join(["$r"] * 9) + ";\n",
+                        "rule $root expands to more than"),
+    "three slots of 200": (_H + "public $root = " + " ".join(
+        "(" + "|".join(f'"s{k}w{i}":V' for i in range(200)) + f"){{<@S{k} $value>}}"
+        for k in range(3)) + ";\n", "use fewer synonyms"),
+    "400 brackets": (_H + "public $root = " + "(" * 400 + '"a"' + ")" * 400 + ";\n",
+                     "brackets nested more than"),
+    "400 optional brackets": (_H + "public $root = " + "[" * 400 + '"a"' + "]" * 400 + ";\n",
+                              "brackets nested more than"),
+    "chain of 3000 rules": (_H + "".join(f"$r{i} = $r{i + 1};\n" for i in range(3000))
+                            + '$r3000 = "a";\npublic $root = $r0 {<@A X>};\n', "more than 100 deep"),
+    "3000 tags": (_H + 'public $root = "a"' + "{<@A X>}" * 3000 + ";\n", "slot tags on one item"),
+    "alternatives of products": (_H + "$r = " + "|".join(f'"w{i}"' for i in range(150))
+                                 + ";\n$s = $r $r;\npublic $root = ($s|$s) {<@A X>};\n",
+                                 "rule $s expands to more than"),
+    "long cycle": (_H + "".join(f"$r{i} = $r{i + 1};\n" for i in range(2000))
+                   + "$r2000 = $r0;\npublic $root = $r0;\n", "recursive rules"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(_HOSTILE))
+def test_hostile_grammars_are_refused_fast_naming_the_rule(name: str) -> None:
+    import time
+    import tracemalloc
+
+    text, reason = _HOSTILE[name]
+    assert len(text.encode()) < 64 * 1024
+    tracemalloc.start()
+    started = time.perf_counter()
+    try:
+        with pytest.raises(GrammarError) as info:
+            compile_grammar(parse(text))
+        elapsed = time.perf_counter() - started
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert reason in str(info.value)
+    assert "\n" not in str(info.value)
+    assert elapsed < 5.0, elapsed  # 1 s on an idle machine; generous for a shared one
+    assert peak < 200 << 20, peak
+
+
+def test_grammars_within_the_budget_still_compile() -> None:
+    text = _H + "public $root = " + " ".join(
+        "(" + "|".join(f'"s{k}w{i}":V' for i in range(30)) + f"){{<@S{k} $value>}}"
+        for k in range(3)) + ";\n"
+    compiled = compile_grammar(parse(text))
+    assert len(compiled.phrases) > 900
+    deep = _H + "".join(f"$r{i} = $r{i + 1};\n" for i in range(40)) + '$r40 = "a";\n' \
+        + "public $root = $r0 {<@A X>};\n"
+    assert compile_grammar(parse(deep)).slot_phrases[0].words == ("a",)
+    nested = _H + "public $root = " + "(" * 30 + '"a"' + ")" * 30 + "{<@A X>};\n"
+    assert compile_grammar(parse(nested)).slot_phrases[0].value == "X"
