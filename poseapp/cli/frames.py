@@ -9,6 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from poseapp.cli import convert_media
+
 #: How many skipped lines `frames info` lists by default.
 SHOW_SKIPPED = 5
 
@@ -97,6 +99,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     cad60.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
     cad60.set_defaults(func=_convert_cad60)
+    convert_media.register(convert_sub)
 
 
 def _cli_error(message: str) -> Exception:

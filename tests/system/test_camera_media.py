@@ -1,0 +1,207 @@
+"""Real MediaPipe pose on real photographs and a real video (tests/data/media, see its README).
+
+Standing people give a standing skeleton (head above hips above knees above feet, straight
+knees and hips, bone lengths of a person); sitting people give bent hips and knees; the
+video gives a skeleton on nearly every picture; a mirrored picture read with ``mirror=True``
+gives the same person as the original; a camera slower than its pictures drops, not queues.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import require
+
+from poseapp.cli import main
+from poseapp.formats.jsonl import FrameReader, read_batch
+from poseapp.skeleton import JOINT_INDEX as J
+
+MEDIA = Path(__file__).resolve().parents[1] / "data" / "media"
+STANDING = ["COCO_val2014_000000000338.jpg", "COCO_val2014_000000000569.jpg"]
+SITTING = [
+    "COCO_val2014_000000000241.jpg", "COCO_val2014_000000000328.jpg",
+    "COCO_val2014_000000000536.jpg",
+]
+VIDEO = MEDIA / "street-60.mp4"
+VIDEO_FRAMES = 60
+
+
+def _mediapipe_present() -> bool:
+    try:
+        from poseapp.sources.camera import require_mediapipe
+
+        require_mediapipe()
+    except Exception:
+        return False
+    return True
+
+
+@pytest.fixture(scope="module")
+def camera():
+    require(_mediapipe_present(), "MediaPipe is not installed (pip install -e '.[camera]')")
+    from poseapp.sources import camera
+
+    return camera
+
+
+def angle(pos: np.ndarray, a: str, b: str, c: str) -> float:
+    """Angle at joint b, degrees (180 = straight)."""
+    u, v = pos[J[a]] - pos[J[b]], pos[J[c]] - pos[J[b]]
+    return float(np.degrees(np.arccos(u @ v / np.linalg.norm(u) / np.linalg.norm(v))))
+
+
+def bend(pos: np.ndarray) -> tuple[float, float]:
+    """(mean knee angle, mean hip angle between the trunk and the thigh), degrees."""
+    knee = (angle(pos, "left_hip", "left_knee", "left_foot")
+            + angle(pos, "right_hip", "right_knee", "right_foot")) / 2
+    hip = (angle(pos, "left_shoulder", "left_hip", "left_knee")
+           + angle(pos, "right_shoulder", "right_hip", "right_knee")) / 2
+    return knee, hip
+
+
+def length(pos: np.ndarray, a: str, b: str) -> float:
+    return float(np.linalg.norm(pos[J[a]] - pos[J[b]]))
+
+
+@pytest.mark.parametrize("name", STANDING)
+def test_standing_people_give_a_standing_skeleton(camera, name):
+    result = camera.estimate_image(MEDIA / name)
+    assert result is not None, f"nobody found in {name}"
+    pos, conf = result
+    assert pos.shape == (15, 3) and conf.shape == (15,)
+    assert ((conf >= 0) & (conf <= 1)).all() and conf[J["torso"]] > 0.5
+    y = pos[:, 1]
+    hips = (y[J["left_hip"]] + y[J["right_hip"]]) / 2
+    knees = (y[J["left_knee"]] + y[J["right_knee"]]) / 2
+    feet = (y[J["left_foot"]] + y[J["right_foot"]]) / 2
+    assert y[J["head"]] > y[J["neck"]] > y[J["torso"]] > hips > knees > feet
+    assert 1.2 < y[J["head"]] - feet < 2.1  # a person's height less the top of the head
+    knee, hip = bend(pos)
+    assert knee > 140 and hip > 140, (knee, hip)
+    for a, b, low, high in (
+        ("left_shoulder", "right_shoulder", 0.2, 0.55), ("left_hip", "right_hip", 0.12, 0.45),
+        ("left_shoulder", "left_elbow", 0.18, 0.45), ("right_shoulder", "right_elbow", 0.18, 0.45),
+        ("left_hip", "left_knee", 0.28, 0.6), ("right_hip", "right_knee", 0.28, 0.6),
+        ("left_knee", "left_foot", 0.28, 0.6), ("right_knee", "right_foot", 0.28, 0.6),
+    ):
+        assert low < length(pos, a, b) < high, (a, b, length(pos, a, b))
+    assert 0.5 < pos[J["torso"], 2] < 15  # somewhere in front of the camera
+
+
+@pytest.mark.parametrize("name", SITTING)
+def test_sitting_people_give_bent_hips_and_knees(camera, name):
+    result = camera.estimate_image(MEDIA / name)
+    assert result is not None, f"nobody found in {name}"
+    pos, _ = result
+    knee, hip = bend(pos)
+    assert knee < 140 and hip < 130, (knee, hip)
+    assert pos[J["head"], 1] > pos[J["torso"], 1]
+
+
+def test_sitting_and_standing_are_told_apart(camera):
+    standing = [bend(camera.estimate_image(MEDIA / n)[0]) for n in STANDING]
+    sitting = [bend(camera.estimate_image(MEDIA / n)[0]) for n in SITTING]
+    assert min(k + h for k, h in standing) > max(k + h for k, h in sitting) + 60
+
+
+def test_mirrored_picture_with_mirror_gives_the_same_person(camera):
+    import cv2
+
+    from poseapp.formats.cad60 import SWAP_SIDES
+
+    picture = cv2.imread(str(MEDIA / SITTING[0]))  # a large person facing the camera
+    flipped = cv2.flip(picture, 1)  # what a selfie view shows
+    pos, _ = camera.estimate_image(picture)
+    same, _ = camera.estimate_image(flipped, mirror=True)
+    raw, _ = camera.estimate_image(flipped)
+    body = pos - pos[J["torso"]]
+    # Un-mirrored: every joint where it was (up to the model's noise), on the same side.
+    assert np.abs((same - same[J["torso"]]) - body).max() < 0.12
+    assert abs(same[J["torso"], 0] - pos[J["torso"], 0]) < 0.1
+    # Without --mirror it is the mirror-image person: x negated, left and right exchanged.
+    assert abs(raw[J["torso"], 0] + pos[J["torso"], 0]) < 0.1
+    reflected = (raw - raw[J["torso"]]) * (-1, 1, 1)
+    swapped_error = np.linalg.norm(reflected[SWAP_SIDES] - body, axis=1).mean()
+    unswapped_error = np.linalg.norm(reflected - body, axis=1).mean()
+    assert swapped_error < 0.08 and unswapped_error > 2 * swapped_error
+
+
+def test_video_gives_skeletons_on_nearly_every_picture(camera):
+    source = camera.open_video(VIDEO)
+    frames = list(source)
+    assert len(frames) == VIDEO_FRAMES
+    assert source.stats.found >= 0.95 * VIDEO_FRAMES
+    assert source.stats.dropped == 0  # a file is read in full: nothing dropped
+    t = np.array([f.t for f in frames])
+    assert np.allclose(np.diff(t), 1 / 50)  # the file's own clock (50 pictures/s)
+    tracked = [f for f in frames if f.tracked]
+    heights = np.array([f.pos[J["head"], 1] - f.pos[J["left_foot"], 1] for f in tracked])
+    assert (heights > 1.0).all() and heights.std() < 0.1  # one standing person throughout
+    # The person stands with their back to the camera: their left on the camera's left.
+    assert np.mean([f.pos[J["left_shoulder"], 0] < f.pos[J["right_shoulder"], 0]
+                    for f in tracked]) > 0.9
+
+
+def test_convert_video_writes_the_skeletons(camera, tmp_path, capsys):
+    out = tmp_path / "street.jsonl"
+    assert main(["convert", "video", str(VIDEO), "-o", str(out), "--label", "STAND"]) == 0
+    captured = capsys.readouterr()
+    assert "one person" in captured.err
+    assert f"wrote {VIDEO_FRAMES} frames" in captured.out
+    batch, skipped = read_batch(out)
+    assert skipped == [] and len(batch) == VIDEO_FRAMES
+    assert batch.tracked.sum() >= 0.95 * VIDEO_FRAMES
+    assert set(batch.labels) == {"STAND"}
+    header = FrameReader(out).header
+    assert header["sensor"] == {"kind": "mediapipe-pose", "orientations": False, "people": 1}
+    assert main(["frames", "info", str(out)]) == 0
+    assert f"frames:    {VIDEO_FRAMES}" in capsys.readouterr().out
+
+
+def test_convert_video_refuses_bad_input_in_one_line(camera, tmp_path, capsys):
+    junk = tmp_path / "junk.mp4"
+    junk.write_bytes(b"not a video at all" * 100)
+    for argv, words in (
+        (["convert", "video", str(junk), "-o", str(tmp_path / "a.jsonl")], "cannot read"),
+        (["convert", "video", str(tmp_path / "none.mp4"), "-o", str(tmp_path / "b.jsonl")],
+         "no such video"),
+        (["convert", "video", str(VIDEO), "-o", str(tmp_path / "c.txt")], "must end in .jsonl"),
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("poseapp: ") and err.count("\n") == 1 and words in err, err
+
+
+def test_slow_estimation_drops_old_pictures_instead_of_queueing(camera):
+    # The video played as a live camera at 4x its rate (200 pictures/s): estimation (tens of
+    # ms a picture here) cannot keep up, so the newest picture wins and the rest are dropped.
+    source = camera.CameraSource(str(VIDEO), pace=200.0)
+    frames = list(source)
+    stats = source.stats
+    assert stats.captured == VIDEO_FRAMES
+    assert stats.dropped > 0 and stats.processed == len(frames)
+    assert stats.processed + stats.dropped == stats.captured
+    t = [f.t for f in frames]
+    assert t == sorted(t)
+    assert "dropped" in stats.line()
+
+
+def test_unopenable_camera_is_a_one_line_device_error(camera):
+    from poseapp.errors import DeviceUnavailable
+
+    with pytest.raises(DeviceUnavailable, match="cannot open camera 97"):
+        camera.open_camera(97)
+
+
+def test_without_the_extra_one_line_says_how_to_install(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "mediapipe", None)  # as if it were not installed
+    for name in list(sys.modules):
+        if name.startswith("mediapipe."):
+            monkeypatch.delitem(sys.modules, name)
+    assert main(["convert", "video", str(VIDEO), "-o", str(tmp_path / "v.jsonl")]) == 2
+    err = capsys.readouterr().err
+    assert err == "poseapp: camera and video input need the camera extra: " \
+        "pip install 'poseapp[camera]'\n"
