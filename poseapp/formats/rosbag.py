@@ -274,7 +274,7 @@ def read_rosbag(
         frame.t = round(frame.t - stamp0, 6)
     meta = {
         "source": f"ROS bag {path.name}, topic {connections[0].topic} ({connections[0].msgtype})",
-        "sensor": {"kind": "openni-nite", "orientations": True},
+        "sensor": {"kind": "openni-nite", "gives_orientations": True},
         "sides": "mirror-x",
         "stamp0": stamp0,
     }

@@ -26,7 +26,8 @@ A mirrored ("selfie") picture shows a mirror-image person whose left is the real
 Live cameras: a reader thread keeps only the newest picture; when pose estimation is
 slower than the camera, older pictures are dropped (never queued) and counted in
 ``stats.dropped``. Each frame is stamped with the session clock at the picture's arrival.
-A video file keeps its own time: frame number / the file's frame rate.
+A video file keeps its own time: frame number / the file's frame rate. Frames carry positions
+only (``orient=None``): MediaPipe gives no joint orientations.
 """
 
 from __future__ import annotations
@@ -267,20 +268,18 @@ def estimate_image(
     return None if marks is None else to_joints(marks, mirror, fov_degrees)
 
 
-_NO_ORIENT = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (N_JOINTS, 1))
 _LOST_POS = np.zeros((N_JOINTS, 3))
 _LOST_CONF = np.zeros(N_JOINTS)
 
+#: The header's sensor description of frames from this module (positions only, one person).
+SENSOR = {"kind": "mediapipe-pose", "gives_orientations": False, "people": 1}
+
 
 def make_frame(t: float, pos: np.ndarray | None, conf: np.ndarray | None, user: int = 1) -> Frame:
-    """A camera frame; ``pos=None`` is a picture with nobody found (tracking lost: conf 0).
-
-    Cameras give no joint orientations: identity quaternions stand in for them.
-    """
+    """A position-only camera frame; ``pos=None``: nobody found (tracking lost, conf 0)."""
     if pos is None or conf is None:
-        return Frame(t=t, user=user, pos=_LOST_POS.copy(), orient=_NO_ORIENT.copy(),
-                     conf=_LOST_CONF.copy())
-    return Frame(t=t, user=user, pos=pos, orient=_NO_ORIENT.copy(), conf=conf)
+        return Frame(t=t, user=user, pos=_LOST_POS.copy(), orient=None, conf=_LOST_CONF.copy())
+    return Frame(t=t, user=user, pos=pos, orient=None, conf=conf)
 
 
 @dataclass(slots=True)
@@ -332,7 +331,7 @@ class VideoSource:
         """Header keys describing this source (for a frame file)."""
         return {
             "source": f"video {self.path.name} (MediaPipe pose)",
-            "sensor": {"kind": "mediapipe-pose", "orientations": False, "people": 1},
+            "sensor": dict(SENSOR),
             "mirror": self.mirror,
             "fov_degrees": self.fov_degrees,
             "rate": self.rate,
@@ -420,7 +419,7 @@ class CameraSource:
     def meta(self) -> dict[str, Any]:
         return {
             "source": f"camera {self.target} (MediaPipe pose)",
-            "sensor": {"kind": "mediapipe-pose", "orientations": False, "people": 1},
+            "sensor": dict(SENSOR),
             "mirror": self.mirror,
             "fov_degrees": self.fov_degrees,
         }

@@ -156,7 +156,8 @@ def test_convert_video_writes_the_skeletons(camera, tmp_path, capsys):
     assert batch.tracked.sum() >= 0.95 * VIDEO_FRAMES
     assert set(batch.labels) == {"STAND"}
     header = FrameReader(out).header
-    assert header["sensor"] == {"kind": "mediapipe-pose", "orientations": False, "people": 1}
+    assert header["sensor"] == {"kind": "mediapipe-pose", "gives_orientations": False, "people": 1}
+    assert not batch.has_orient.any()  # positions only: written without "orient"
     assert main(["frames", "info", str(out)]) == 0
     assert f"frames:    {VIDEO_FRAMES}" in capsys.readouterr().out
 
