@@ -35,13 +35,36 @@ FRAMES_HELP = (
 )
 
 
-def open_frames(spec: str) -> Any:
+def open_frames(spec: str, mirror: bool = False) -> Any:
     """The frame source a ``--frames`` value names (a file, ``-``, ``udp://``, ``osc://``,
     ``camera:N``, ``video:PATH``, ``sim``: see ``poseapp.sources``); a bad one raises a
-    one-line ``PoseappError``."""
+    one-line ``PoseappError``. ``mirror``: un-mirror a selfie camera or video."""
     from poseapp.sources import open_source
 
-    return open_source(spec)
+    return open_source(spec, mirror=mirror)
+
+
+def add_camera_options(group: argparse._MutuallyExclusiveGroup,
+                       parser: argparse.ArgumentParser) -> None:
+    """``--camera [N]`` and ``--video PATH`` (shorthands of ``--frames camera:N|video:PATH``,
+    in the frame-source group) and ``--mirror``."""
+    group.add_argument(
+        "--camera", nargs="?", type=int, const=0, metavar="N",
+        help="camera N (default 0) through MediaPipe pose, one person (poseapp[camera])",
+    )
+    group.add_argument("--video", metavar="PATH", help="a video file through MediaPipe pose")
+    parser.add_argument(
+        "--mirror", action="store_true", help="the camera or video is mirrored (a selfie view)"
+    )
+
+
+def frames_spec(args: argparse.Namespace) -> str | None:
+    """The ``--frames`` value, with ``--camera N`` / ``--video PATH`` spelt out."""
+    if getattr(args, "camera", None) is not None:
+        return f"camera:{args.camera}"
+    if getattr(args, "video", None):
+        return f"video:{args.video}"
+    return getattr(args, "frames", None)
 
 
 def load_model(path: str) -> Any:

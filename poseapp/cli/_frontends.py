@@ -15,7 +15,7 @@ from typing import Any
 
 from poseapp import records
 from poseapp.cli import CliError
-from poseapp.cli._common import load_grammar, load_model, notice, open_frames
+from poseapp.cli._common import frames_spec, load_grammar, load_model, notice, open_frames
 from poseapp.skeleton import Frame
 
 # -- inputs ------------------------------------------------------------------------------
@@ -25,12 +25,15 @@ def frames_from_args(args: argparse.Namespace) -> tuple[Iterable[Frame], Any, An
     """(frames, reader or None, script or None) from --frames / --script."""
     from poseapp.session.script import ScriptError, iter_script_frames, load_script
 
-    if getattr(args, "frames", None):
-        reader = open_frames(args.frames)
+    spec = frames_spec(args)
+    if spec:
+        reader = open_frames(spec, mirror=getattr(args, "mirror", False))
         if getattr(reader, "kind", None) == "sim" and not args.headless:
             return reader.simulator, None, None  # the TUI steps it and steers it with keys
         if getattr(reader, "kind", None) in ("udp", "osc"):
             notice(f"listening on {reader.description} (Ctrl+C to stop)")
+        if getattr(reader, "kind", None) in ("camera", "video"):
+            notice(f"{reader.description}: {reader.notice}")
         return reader, reader, None
     if getattr(args, "script", None):
         try:
@@ -125,7 +128,7 @@ def teach_headless(args: argparse.Namespace) -> int:
             grammar,
             settings,
             emit=json_printer(),
-            source={"frames": args.frames or args.script, "speech": how},
+            source={"frames": frames_spec(args) or args.script, "speech": how},
         )
     except SessionFolderError as exc:
         raise CliError(str(exc)) from None
@@ -306,9 +309,9 @@ def teach_tui(args: argparse.Namespace) -> int:
     from poseapp.tui.drivers import mic_speech
 
     grammar = load_grammar(args.grammar)
-    if args.frames or args.script:
+    if frames_spec(args) or args.script:
         frames, _, script = frames_from_args(args)
-        frames_how = args.frames or args.script
+        frames_how = frames_spec(args) or args.script
     else:
         frames, script, frames_how = _live_simulator(), None, "simulator (steered with keys)"
     if args.audio or args.transcript or script is not None and not args.mic:
@@ -340,7 +343,7 @@ def recognize_tui(args: argparse.Namespace) -> int:
     from poseapp.tui.app import run_recognize_tui
 
     model = load_model(args.model)
-    if args.frames or args.script:
+    if frames_spec(args) or args.script:
         frames, _, _ = frames_from_args(args)
     else:
         frames = _live_simulator()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from poseapp.cli._common import FRAMES_HELP, run_front_end
+from poseapp.cli._common import FRAMES_HELP, add_camera_options, run_front_end
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,6 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", required=True, metavar="MODEL", help="a model from poseapp train")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--frames", metavar="SOURCE", help=FRAMES_HELP)
+    add_camera_options(src, p)
     src.add_argument("--script", metavar="SCRIPT", help="frames rendered from a session script")
     voice = p.add_mutually_exclusive_group()
     voice.add_argument("--voice-out", metavar="DIR", help="write each announcement as a WAV")

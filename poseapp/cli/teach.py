@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from poseapp.cli._common import FRAMES_HELP, add_grammar_option, run_front_end
+from poseapp.cli._common import FRAMES_HELP, add_camera_options, add_grammar_option, run_front_end
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,6 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--headless", action="store_true", help="no TUI: print JSON events")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--frames", metavar="SOURCE", help=FRAMES_HELP)
+    add_camera_options(src, p)
     src.add_argument(
         "--script", metavar="SCRIPT", help="a session script: frames and words rendered from it"
     )

@@ -43,8 +43,10 @@ from typing import Any
 
 import numpy as np
 
+from poseapp.clock import SessionClock
 from poseapp.errors import DeviceUnavailable, InputError
 from poseapp.skeleton import JOINTS, N_JOINTS, Frame
+from poseapp.sources.base import POLL_SECONDS, FrameSource, LiveSource, SourceStats
 
 INSTALL_HINT = "camera and video input need the camera extra: pip install 'poseapp[camera]'"
 ONE_PERSON_NOTICE = "MediaPipe pose tracks one person: the most prominent one in view"
@@ -204,8 +206,13 @@ class PoseEstimator:
     from one picture to the next (video, camera), which is faster and steadier.
     """
 
-    def __init__(self, still: bool = False) -> None:
+    def __init__(self, still: bool = False, first: np.ndarray | None = None) -> None:
+        """``first``: the source's first picture, estimated at once (see ``first_result``)."""
         pose = require_mediapipe()
+        # MediaPipe's graph logs its start-up to file descriptor 2 from its own threads, up to
+        # the first picture with a person in it (then once more). Estimating a blank picture
+        # and the source's first picture inside the quiet window keeps those lines off the
+        # terminal (where a TUI may draw later) without hiding anything poseapp says.
         with _quiet_stderr():
             self._pose = pose.Pose(
                 static_image_mode=still,
@@ -213,18 +220,13 @@ class PoseEstimator:
                 min_detection_confidence=0.5,
                 min_tracking_confidence=0.5,
             )
-        self._warm = False
+            self._pose.process(np.zeros((64, 64, 3), dtype=np.uint8))
+            self.first_result = None if first is None else self.estimate(first)
 
     def estimate(self, bgr: np.ndarray) -> Landmarks | None:
         import cv2
 
-        rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-        if self._warm:
-            result = self._pose.process(rgb)
-        else:
-            with _quiet_stderr():  # the first call logs the model's start-up
-                result = self._pose.process(rgb)
-            self._warm = True
+        result = self._pose.process(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
         if result.pose_world_landmarks is None or result.pose_landmarks is None:
             return None
         world = np.array([(m.x, m.y, m.z) for m in result.pose_world_landmarks.landmark])
@@ -283,11 +285,10 @@ def make_frame(t: float, pos: np.ndarray | None, conf: np.ndarray | None, user: 
 
 
 @dataclass(slots=True)
-class CameraStats:
-    """Counters shown to the user: pictures read, dropped unprocessed, with and without a person."""
+class CameraStats(SourceStats):
+    """The source counters (``received`` pictures, ``dropped`` unprocessed) plus how many
+    pictures were estimated and how many of those showed a person."""
 
-    captured: int = 0
-    dropped: int = 0
     processed: int = 0
     found: int = 0
 
@@ -297,71 +298,31 @@ class CameraStats:
 
     def line(self) -> str:
         return (
-            f"{self.processed} pictures processed, person found on {self.found}, "
-            f"{self.dropped} dropped (estimation slower than the camera)"
+            f"{self.received} pictures, {self.processed} estimated, a person on {self.found}, "
+            f"{self.dropped} dropped (estimation slower than the camera: the newest wins)"
         )
 
 
-class VideoSource:
-    """Every picture of a video file, in order, as frames on the file's own clock."""
+def _open_capture(target: int | str, what: str, error: type[Exception]) -> Any:
+    import cv2
 
-    kind = "video"
-    notice = ONE_PERSON_NOTICE
-
-    def __init__(
-        self, path: str | Path, mirror: bool = False, fov_degrees: float = DEFAULT_FOV_DEGREES
-    ) -> None:
-        require_mediapipe()
-        import cv2
-
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise InputError(f"no such video file: {path}")
-        self._cap = cv2.VideoCapture(str(self.path))
-        if not self._cap.isOpened():
-            raise InputError(f"cannot read {path} as a video (OpenCV could not open it)")
-        fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
-        self.rate = fps if 1.0 <= fps <= 1000.0 else 30.0
-        self.mirror = mirror
-        self.fov_degrees = fov_degrees
-        self.stats = CameraStats()
-        self._estimator = PoseEstimator(still=False)
-
-    def meta(self) -> dict[str, Any]:
-        """Header keys describing this source (for a frame file)."""
-        return {
-            "source": f"video {self.path.name} (MediaPipe pose)",
-            "sensor": dict(SENSOR),
-            "mirror": self.mirror,
-            "fov_degrees": self.fov_degrees,
-            "rate": self.rate,
-        }
-
-    def __iter__(self) -> Iterator[Frame]:
-        index = 0
-        try:
-            while True:
-                ok, image = self._cap.read()
-                if not ok:
-                    return
-                self.stats.captured += 1
-                frame = _estimate_frame(self._estimator, image, index / self.rate, self.mirror,
-                                        self.fov_degrees, self.stats)
-                index += 1
-                yield frame
-        finally:
-            self.close()
-
-    def close(self) -> None:
-        self._cap.release()
-        self._estimator.close()
+    cap = cv2.VideoCapture(target)
+    if not cap.isOpened():
+        cap.release()
+        raise error(what)
+    return cap
 
 
 def _estimate_frame(
     estimator: PoseEstimator, image: np.ndarray, t: float, mirror: bool, fov: float,
     stats: CameraStats,
 ) -> Frame:
-    marks = estimator.estimate(image)
+    return _frame_of(estimator.estimate(image), t, mirror, fov, stats)
+
+
+def _frame_of(
+    marks: Landmarks | None, t: float, mirror: bool, fov: float, stats: CameraStats
+) -> Frame:
     stats.processed += 1
     if marks is None:
         return make_frame(t, None, None)
@@ -370,13 +331,87 @@ def _estimate_frame(
     return make_frame(t, pos, conf)
 
 
-class CameraSource:
+def _header(source: str, mirror: bool, fov: float, rate: float | None) -> dict[str, Any]:
+    header: dict[str, Any] = {
+        "source": source, "sensor": dict(SENSOR), "mirror": mirror, "fov_degrees": fov,
+    }
+    if rate is not None:
+        header["rate"] = rate
+    return header
+
+
+class VideoSource(FrameSource):
+    """Every picture of a video file, in order, as frames on the file's own clock."""
+
+    kind = "video"
+    live = False
+    notice = ONE_PERSON_NOTICE
+
+    def __init__(
+        self, path: str | Path, mirror: bool = False, fov_degrees: float = DEFAULT_FOV_DEGREES
+    ) -> None:
+        require_mediapipe()
+        import cv2
+
+        super().__init__(f"video {path} (MediaPipe pose, one person)")
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise InputError(f"no such video file: {path}")
+        self._cap = _open_capture(
+            str(self.path), f"cannot read {path} as a video (OpenCV could not open it)",
+            InputError,
+        )
+        fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.rate = fps if 1.0 <= fps <= 1000.0 else 30.0
+        self.mirror = mirror
+        self.fov_degrees = fov_degrees
+        self.stats: CameraStats = CameraStats()
+        self.header = _header(f"video {self.path.name} (MediaPipe pose)", mirror, fov_degrees,
+                              self.rate)
+        ok, self._first = self._cap.read()
+        self._estimator = PoseEstimator(still=False, first=self._first if ok else None)
+        self._closed = False
+
+    def meta(self) -> dict[str, Any]:
+        """Header keys describing this source (for a frame file)."""
+        return dict(self.header)
+
+    def __iter__(self) -> Iterator[Frame]:
+        index = 0
+        try:
+            if self._first is not None and not self._closed:
+                self._first = None
+                self.stats.received += 1
+                index += 1
+                yield _frame_of(self._estimator.first_result, 0.0, self.mirror,
+                                self.fov_degrees, self.stats)
+            while not self._closed:
+                ok, image = self._cap.read()
+                if not ok:
+                    return
+                self.stats.received += 1
+                frame = _estimate_frame(self._estimator, image, index / self.rate, self.mirror,
+                                        self.fov_degrees, self.stats)
+                index += 1
+                yield frame
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._cap.release()
+        self._estimator.close()
+
+
+class CameraSource(LiveSource):
     """A live camera (or any OpenCV capture target) where the newest picture wins.
 
     A reader thread grabs pictures as fast as the device delivers them and keeps only the
-    latest; iterating estimates the pose of the latest one not yet seen. Pictures replaced
-    before they were processed are counted in ``stats.dropped``. Frames are stamped with
-    ``clock()`` (seconds) at the picture's arrival.
+    latest, stamped with the session clock on arrival; the source's receiver thread
+    estimates the pose of the latest one not yet seen and hands the frame over. Pictures
+    replaced before they were estimated are counted in ``stats.dropped``.
     """
 
     kind = "camera"
@@ -387,42 +422,39 @@ class CameraSource:
         target: int | str,
         mirror: bool = False,
         fov_degrees: float = DEFAULT_FOV_DEGREES,
-        clock: Any = None,
+        clock: SessionClock | None = None,
         pace: float | None = None,
     ) -> None:
         """``target``: a camera index or a capture URL/path; ``pace``: pictures per second to
         read a file target at (a stand-in for a live camera), None for as fast as it comes."""
         require_mediapipe()
-        import time
-
-        import cv2
-
+        what = f"camera {target}" if isinstance(target, int) else str(target)
+        super().__init__(f"{what} (MediaPipe pose, one person)", clock=clock)
         self.target = target
-        self._cap = cv2.VideoCapture(target)
-        if not self._cap.isOpened():
-            self._cap.release()
-            what = f"camera {target}" if isinstance(target, int) else str(target)
-            raise DeviceUnavailable(f"cannot open {what} (no such camera, or it is busy)")
+        self._cap = _open_capture(
+            target, f"cannot open {what} (no such camera, or it is busy)", DeviceUnavailable
+        )
         self.mirror = mirror
         self.fov_degrees = fov_degrees
-        self.stats = CameraStats()
-        self._now = clock.now if clock is not None else time.monotonic
+        self.stats: CameraStats = CameraStats()
+        self.header = _header(f"{what} (MediaPipe pose)", mirror, fov_degrees, None)
         self._pace = pace
-        self._estimator = PoseEstimator(still=False)
+        ok, first = self._cap.read()  # warms the estimator up; the stream starts after it
+        self._estimator = PoseEstimator(still=False, first=first if ok else None)
         self._cond = threading.Condition()
         self._latest: tuple[float, np.ndarray] | None = None
         self._ended = False
-        self._stop = threading.Event()
-        self._reader = threading.Thread(target=self._read_loop, name="camera-reader", daemon=True)
-        self._reader.start()
+        self._reader = threading.Thread(target=self._read_loop, name="poseapp-camera-reader",
+                                        daemon=True)
 
     def meta(self) -> dict[str, Any]:
-        return {
-            "source": f"camera {self.target} (MediaPipe pose)",
-            "sensor": dict(SENSOR),
-            "mirror": self.mirror,
-            "fov_degrees": self.fov_degrees,
-        }
+        return dict(self.header)
+
+    def start(self) -> CameraSource:
+        if not self._reader.is_alive() and not self._ended:
+            self._reader.start()
+        super().start()
+        return self
 
     def _read_loop(self) -> None:
         import time
@@ -438,9 +470,9 @@ class CameraSource:
                 ok, image = self._cap.read()
                 if not ok:
                     break
-                arrived = self._now()
+                arrived = self.clock.now()
                 with self._cond:
-                    self.stats.captured += 1
+                    self.stats.received += 1
                     if self._latest is not None:
                         self.stats.dropped += 1
                     self._latest = (arrived, image)
@@ -450,35 +482,39 @@ class CameraSource:
                 self._ended = True
                 self._cond.notify_all()
 
-    def __iter__(self) -> Iterator[Frame]:
-        try:
-            while True:
-                with self._cond:
-                    while self._latest is None and not self._ended:
-                        self._cond.wait(0.5)
-                    if self._latest is None:
-                        return
-                    arrived, image = self._latest
-                    self._latest = None
-                yield _estimate_frame(self._estimator, image, arrived, self.mirror,
-                                      self.fov_degrees, self.stats)
-        finally:
-            self.close()
+    def _receive(self) -> bool:
+        with self._cond:
+            while self._latest is None and not self._ended and not self._stop.is_set():
+                self._cond.wait(POLL_SECONDS)
+            if self._latest is None:
+                return False
+            arrived, image = self._latest
+            self._latest = None
+        self._deliver(_estimate_frame(self._estimator, image, arrived, self.mirror,
+                                      self.fov_degrees, self.stats))
+        return True
+
+    def _wake(self) -> None:
+        with self._cond:
+            self._cond.notify_all()
 
     def close(self) -> None:
-        self._stop.set()
+        super().close()
         if self._reader.is_alive() and threading.current_thread() is not self._reader:
             self._reader.join(timeout=2.0)
         self._cap.release()
-        self._estimator.close()
+        thread = self._thread
+        if thread is None or not thread.is_alive():
+            self._estimator.close()
 
 
 def open_camera(
     index: int = 0, mirror: bool = False, fov_degrees: float = DEFAULT_FOV_DEGREES,
-    clock: Any = None,
+    clock: SessionClock | None = None,
 ) -> CameraSource:
-    """Frames from camera ``index`` (``camera:N``); DeviceUnavailable if it cannot be opened."""
-    return CameraSource(index, mirror=mirror, fov_degrees=fov_degrees, clock=clock)
+    """Frames from camera ``index`` (``camera:N``), receiving; DeviceUnavailable if it cannot
+    be opened."""
+    return CameraSource(index, mirror=mirror, fov_degrees=fov_degrees, clock=clock).start()
 
 
 def open_video(

@@ -182,9 +182,9 @@ def test_slow_estimation_drops_old_pictures_instead_of_queueing(camera):
     source = camera.CameraSource(str(VIDEO), pace=200.0)
     frames = list(source)
     stats = source.stats
-    assert stats.captured == VIDEO_FRAMES
+    assert stats.received == VIDEO_FRAMES - 1  # the first picture warmed the estimator up
     assert stats.dropped > 0 and stats.processed == len(frames)
-    assert stats.processed + stats.dropped == stats.captured
+    assert stats.processed + stats.dropped == stats.received
     t = [f.t for f in frames]
     assert t == sorted(t)
     assert "dropped" in stats.line()
@@ -206,3 +206,44 @@ def test_without_the_extra_one_line_says_how_to_install(tmp_path, monkeypatch, c
     err = capsys.readouterr().err
     assert err == "poseapp: camera and video input need the camera extra: " \
         "pip install 'poseapp[camera]'\n"
+
+
+def test_frames_info_reads_a_video_source(camera, capsys):
+    assert main(["frames", "info", f"video:{VIDEO}"]) == 0
+    out = capsys.readouterr().out
+    assert f"frames:    {VIDEO_FRAMES} (tracked" in out and "rate:      50.00" in out
+
+
+def test_recognize_a_video_with_a_model_taught_on_the_simulator(camera, tmp_path, capsys):
+    import json
+
+    from poseapp.formats.jsonl import FrameWriter
+    from poseapp.session.script import iter_script_frames, load_script
+    from poseapp.speech.transcript import write_transcript
+
+    script = load_script(MEDIA.parent / "es-quick.script")
+    frames = tmp_path / "frames.jsonl"
+    with FrameWriter(frames) as writer:
+        for frame in iter_script_frames(script):
+            writer.write(frame, flush=False)
+    write_transcript(tmp_path / "speech.tsv", script.transcript())
+    assert main(["teach", "--headless", "--frames", str(frames), "--transcript",
+                 str(tmp_path / "speech.tsv"), "-o", str(tmp_path / "s")]) == 0
+    capsys.readouterr()
+    assert main(["recognize", "--headless", "--model", str(tmp_path / "s" / "model.json"),
+                 "--video", str(VIDEO), "--no-voice"]) == 0
+    out, err = capsys.readouterr()
+    assert "one person" in err
+    records = [json.loads(line) for line in out.splitlines()]
+    poses = [r for r in records if r["event"] == "pose"]
+    # The person in the street stands throughout: every announcement is a standing pose.
+    assert poses and all(r["label"].startswith("STAND_") for r in poses)
+    summary = records[-1]
+    assert summary["event"] == "summary" and summary["frames"] == VIDEO_FRAMES
+
+
+def test_teach_with_a_missing_camera_says_so_in_one_line(camera, tmp_path, capsys):
+    code = main(["teach", "--headless", "--camera", "97", "--transcript", str(tmp_path / "t"),
+                 "-o", str(tmp_path / "s")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "cannot open camera 97" in err, err
