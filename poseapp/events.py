@@ -46,7 +46,7 @@ class Utterance:
     words: tuple[tuple[str, float, float], ...] = ()  # (word, start, end)
 
 
-CommandKind = Literal["LABEL", "CHANGE", "STOP", "REJECT"]
+CommandKind = Literal["LABEL", "CHANGE", "STOP", "UNDO", "RESUME", "REJECT"]
 
 
 @dataclass(frozen=True, slots=True)

@@ -243,6 +243,7 @@ class Rejected(Record):
     KIND = "rejected"
     text: str = ""
     reason: str = ""
+    start: float | None = None  # when the rejected speech began (``t`` is its end)
 
 
 @_frozen

@@ -6,7 +6,6 @@ Imported only when one of those commands runs, so it may import the heavy module
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -111,24 +110,39 @@ def watch_skipped(frames: Iterable[Frame], reader: Any, warn: Any) -> Iterator[F
 # -- headless ----------------------------------------------------------------------------
 
 
+def voice_choice(args: argparse.Namespace) -> str:
+    """speak | wav | none from --no-voice / --voice-out."""
+    return "none" if args.no_voice else ("wav" if args.voice_out else "speak")
+
+
+def session_folder(args: argparse.Namespace) -> str | None:
+    """The teaching session's folder: -o (a new one) or --resume (one on disk)."""
+    resume = getattr(args, "resume", None)
+    if resume and args.out and Path(args.out) != Path(resume):
+        raise CliError("give either -o SESSION_DIR (a new session) or --resume SESSION_DIR")
+    return resume or args.out
+
+
 def teach_headless(args: argparse.Namespace) -> int:
     from poseapp.session.runner import json_printer, run_teach
     from poseapp.session.store import SessionFolderError
     from poseapp.session.teach import TeachSession, TeachSettings
 
-    if args.out is None:
-        raise CliError("headless teaching needs -o SESSION_DIR")
+    out = session_folder(args)
+    if out is None:
+        raise CliError("headless teaching needs -o SESSION_DIR (or --resume SESSION_DIR)")
+    settings = TeachSettings(settle=args.settle, features=args.features)
     grammar = load_grammar(args.grammar)
     frames, reader, script = frames_from_args(args)
     feed, how = speech_from_args(args, grammar, script)
-    settings = TeachSettings(settle=args.settle, features=args.features)
     try:
         session = TeachSession(
-            args.out,
+            out,
             grammar,
             settings,
             emit=json_printer(),
             source={"frames": frames_spec(args) or args.script, "speech": how},
+            resume=bool(getattr(args, "resume", None)),
         )
     except SessionFolderError as exc:
         raise CliError(str(exc)) from None
@@ -141,9 +155,8 @@ def teach_headless(args: argparse.Namespace) -> int:
 
 
 def recognize_headless(args: argparse.Namespace) -> int:
-    from poseapp.live.teller import Teller, make_backend
     from poseapp.live.tracker import IncompatibleStream
-    from poseapp.session.recognize import RecognizeSession
+    from poseapp.session.recognize import RecognizeSession, build_teller
     from poseapp.session.runner import json_printer, run_recognize
 
     model = load_model(args.model)
@@ -153,14 +166,9 @@ def recognize_headless(args: argparse.Namespace) -> int:
 
         sink = open_events_out(args.events_out)  # a bad value fails before anything starts
     frames, reader, _ = frames_from_args(args)
-    teller = None
-    if not args.no_voice:  # --no-voice: the JSON lines carry the sentences
-        backend = make_backend(voice_out=args.voice_out, language=model.language)
-        # faster than real time, a busy speaker would drop announcements: keep them all
-        teller = Teller(
-            backend, language=model.language, keep_all=not args.realtime,
-            fallback_stream=open(os.devnull, "w"),  # noqa: SIM115 - the JSON lines show the text
-        )
+    # --no-voice: the JSON lines carry the sentences; faster than real time, a busy
+    # speaker would drop announcements: keep them all
+    teller = build_teller(model, voice_choice(args), args.voice_out, keep_all=not args.realtime)
     emit = printer = json_printer()
     if sink is not None:
         events_out = sink
@@ -259,7 +267,7 @@ def demo_headless(args: argparse.Namespace) -> int:
     from poseapp.session.runner import json_printer
 
     emit = json_printer() if args.json else DemoPrinter()
-    voice = "none" if args.no_voice else ("wav" if args.voice_out else "speak")
+    voice = voice_choice(args)
     try:
         result = run_demo(
             args.out, voice=voice, voice_out=args.voice_out, emit=emit,
@@ -308,6 +316,7 @@ def teach_tui(args: argparse.Namespace) -> int:
     from poseapp.tui.app import run_teach_tui
     from poseapp.tui.drivers import mic_speech
 
+    settings = TeachSettings(settle=args.settle, features=args.features)  # checked first
     grammar = load_grammar(args.grammar)
     if frames_spec(args) or args.script:
         frames, _, script = frames_from_args(args)
@@ -320,12 +329,12 @@ def teach_tui(args: argparse.Namespace) -> int:
             return speech_from_args(args, grammar, script)[0]
     else:
         speech = mic_speech(grammar, args.asr_model)  # no mic/model: a notice, typing works
-    out = Path(args.out or f"sessions/teach-{time.strftime('%Y%m%d-%H%M%S')}")
+    out = Path(session_folder(args) or f"sessions/teach-{time.strftime('%Y%m%d-%H%M%S')}")
     try:
         result = run_teach_tui(
-            out, grammar, frames, speech=speech,
-            settings=TeachSettings(settle=args.settle, features=args.features),
+            out, grammar, frames, speech=speech, settings=settings,
             source_info={"frames": frames_how, "speech": "tui"},
+            resume=bool(getattr(args, "resume", None)),
         )
     except SessionFolderError as exc:
         raise CliError(str(exc)) from None
@@ -337,9 +346,7 @@ def teach_tui(args: argparse.Namespace) -> int:
 
 
 def recognize_tui(args: argparse.Namespace) -> int:
-    import io
-
-    from poseapp.live.teller import Teller, make_backend
+    from poseapp.session.recognize import build_teller
     from poseapp.tui.app import run_recognize_tui
 
     model = load_model(args.model)
@@ -347,10 +354,7 @@ def recognize_tui(args: argparse.Namespace) -> int:
         frames, _, _ = frames_from_args(args)
     else:
         frames = _live_simulator()
-    teller = None
-    if not args.no_voice:
-        backend = make_backend(voice_out=args.voice_out, language=model.language)
-        teller = Teller(backend, language=model.language, notice_stream=io.StringIO())
+    teller = build_teller(model, voice_choice(args), args.voice_out)
     events = run_recognize_tui(model, frames, teller=teller)
     poses = [r for r in map(records.from_json, events) if isinstance(r, records.Pose)]
     print(f"{len(poses)} pose announcements")
@@ -360,7 +364,7 @@ def recognize_tui(args: argparse.Namespace) -> int:
 def demo_tui(args: argparse.Namespace) -> int:
     from poseapp.tui.app import run_demo_tui
 
-    voice = "none" if args.no_voice else ("wav" if args.voice_out else "speak")
+    voice = voice_choice(args)
     try:
         app = run_demo_tui(args.out, voice=voice, voice_out=args.voice_out,
                            prefer_audio=not args.transcript_only)

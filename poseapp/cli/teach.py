@@ -11,8 +11,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "teach",
         help="teach poses by saying their names",
-        description="Stand in a pose and say its name; 'cambio' marks a transition and 'para' "
-        "ends the session and trains the tree. Frames and speech share one clock.",
+        description="Stand in a pose and say its name; 'cambio' marks a transition, 'borra eso' "
+        "takes the last pose back and 'para' ends the session and trains the tree (continue "
+        "it later with --resume). Frames and speech share one clock.",
     )
     p.add_argument("--headless", action="store_true", help="no TUI: print JSON events")
     src = p.add_mutually_exclusive_group()
@@ -28,6 +29,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--asr-model", metavar="PATH", help="Vosk model folder (see poseapp models)")
     add_grammar_option(p)
     p.add_argument("-o", "--out", metavar="SESSION_DIR", help="session folder to create")
+    p.add_argument(
+        "--resume",
+        metavar="SESSION_DIR",
+        help="continue a session folder on disk (after its STOP, too) and retrain it",
+    )
     p.add_argument("--settle", type=float, default=0.5, help="seconds after a label (0.5)")
     p.add_argument(
         "--features",

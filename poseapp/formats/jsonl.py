@@ -498,10 +498,15 @@ class FrameWriter:
     ``ValueError`` instead of being written.
     """
 
-    def __init__(self, path: str | Path, meta: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self, path: str | Path, meta: dict[str, Any] | None = None, append: bool = False
+    ) -> None:
         self.path = Path(path)
         self.count = 0
         self._last_t: dict[int, float] = {}
+        if append:  # continue a plain file that already has its header (a resumed session)
+            self._raw = self._stream = open(self.path, "ab")  # noqa: SIM115
+            return
         self._raw: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         self._stream: IO[bytes]
         if self.path.suffix == ".gz":

@@ -13,7 +13,6 @@ both drive them.
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -131,25 +130,15 @@ def run_recognize_phase(
     model: Any, teller: Any | None, emit: Emit | None = None
 ) -> tuple[list[dict[str, Any]], float | None, float | None]:
     """Recognize the other simulated people; returns events, frame and stable accuracy."""
-    import numpy as np
-
-    from poseapp.session.recognize import RecognizeSession
+    from poseapp.session.recognize import RecognizeSession, frame_accuracy, recognition_scores
     from poseapp.session.runner import run_recognize
-    from poseapp.skeleton import FrameBatch
 
     script = load_script(asset_path(RECOGNIZE_SCRIPT))
     frames = list(iter_script_frames(script))
     session = RecognizeSession(model, teller=teller, emit=emit)
     events = run_recognize(session, frames)
-    batch = FrameBatch.from_frames(frames)
-    truth = np.array([label is not None for label in batch.labels]) & batch.tracked
-    frame_accuracy = None
-    if truth.any():
-        scored = batch.select(truth)
-        frame_accuracy = float(np.mean(model.predict(scored) == scored.labels.astype(str)))
-    stable = session.scored
-    stable_accuracy = stable["agree"] / stable["frames"] if stable["frames"] else None
-    return events, frame_accuracy, stable_accuracy
+    stable = recognition_scores(session)["stable_accuracy"]
+    return events, frame_accuracy(model, frames), stable
 
 
 def run_demo(
@@ -164,8 +153,6 @@ def run_demo(
 
     ``on_trained(model)`` is called between teaching and recognition (to show the tree).
     """
-    from poseapp.live.teller import Teller, make_backend
-
     out = demo_out_dir(out_dir)
     result = DemoResult(out_dir=out)
     teach, plan = run_teach_phase(out, emit, prefer_audio)
@@ -179,17 +166,11 @@ def run_demo(
     result.tree_text = model.describe()
     if on_trained is not None:
         on_trained(model)
-    teller = None
-    if voice != "none":
-        backend = make_backend(
-            voice_out=(voice_out or out / "voice") if voice == "wav" else None,
-            language=model.language,
-        )
-        teller = Teller(
-            backend, language=model.language, keep_all=True, fallback_stream=open(os.devnull, "w")  # noqa: SIM115
-        )
-        if teller.notice:
-            result.notices.append(teller.notice)
+    from poseapp.session.recognize import build_teller
+
+    teller = build_teller(model, voice, voice_out or out / "voice", keep_all=True)
+    if teller is not None and teller.notice:
+        result.notices.append(teller.notice)
     events, result.frame_accuracy, result.stable_accuracy = run_recognize_phase(
         model, teller, emit
     )

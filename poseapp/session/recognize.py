@@ -81,3 +81,55 @@ class RecognizeSession:
         if self._emit is not None:
             self._emit(record)
         return record
+
+
+def build_teller(model: Any, voice: str = "speak", voice_out: Any = None,
+                 keep_all: bool = False, quiet: bool = True) -> Any:
+    """The one place a Teller is built for a recognition session.
+
+    ``voice``: ``speak`` (the sound device), ``wav`` (files in ``voice_out``) or ``none``
+    (no Teller: the records carry the sentences). ``keep_all``: say every announcement
+    (replay faster than real time). ``quiet``: the voice-unavailable notice and the
+    fallback text go nowhere (the caller shows ``teller.notice`` and the records' sentences
+    itself: JSON lines, the screen).
+    """
+    if voice == "none":
+        return None
+    import io
+    import os
+
+    from poseapp.live.teller import Teller, make_backend
+
+    language = getattr(model, "language", "es") or "es"
+    backend = make_backend(voice_out=voice_out if voice == "wav" else None, language=language)
+    if not quiet:
+        return Teller(backend, language=language, keep_all=keep_all)
+    return Teller(
+        backend, language=language, keep_all=keep_all, notice_stream=io.StringIO(),
+        fallback_stream=open(os.devnull, "w"),  # noqa: SIM115 - closed with the process
+    )
+
+
+def frame_accuracy(model: Any, frames: Any) -> float | None:
+    """Share of labelled, tracked frames the model classifies right, frame by frame (no
+    smoothing); None when no frame carries a label. ``frames``: Frames or a FrameBatch."""
+    import numpy as np
+
+    from poseapp.skeleton import FrameBatch
+
+    batch = frames if isinstance(frames, FrameBatch) else FrameBatch.from_frames(list(frames))
+    if not len(batch):
+        return None
+    truth = np.array([label is not None for label in batch.labels], dtype=bool) & batch.tracked
+    if not truth.any():
+        return None
+    scored = batch.select(truth)
+    predicted = np.asarray(model.predict(scored)).astype(str)
+    return float(np.mean(predicted == scored.labels.astype(str)))
+
+
+def recognition_scores(session: RecognizeSession) -> dict[str, Any]:
+    """Agreement of the announced poses with ground-truth frame labels, when there were any."""
+    frames = int(session.scored.get("frames", 0))
+    agree = int(session.scored.get("agree", 0))
+    return {"scored_frames": frames, "stable_accuracy": (agree / frames) if frames else None}

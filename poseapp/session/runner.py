@@ -156,20 +156,50 @@ def paced(frames: Iterable[Frame], realtime: bool) -> Iterator[Frame]:
         yield frame
 
 
+def feed_frames(session: Any, frames: Iterable[Frame], feed: SpeechFeed | None,
+                now: float | None = None) -> bool:
+    """The one speech-before-frame interleave (headless runner and TUI driver alike).
+
+    Before each frame at time ``t`` the session gets everything the speech feed produced up
+    to ``t``, then the frame; with ``now``, the speech up to ``now`` and a clock tick
+    follow. Stops as soon as the session finishes (STOP); returns ``session.finished``.
+    """
+    for frame in frames:
+        if feed is not None:
+            for event in feed.poll(frame.t):
+                session.on_speech(event)
+                if session.finished:
+                    return True
+        session.on_frame(frame)
+        if session.finished:
+            return True
+    if now is not None:
+        if feed is not None:
+            for event in feed.poll(now):
+                session.on_speech(event)
+                if session.finished:
+                    return True
+        session.tick(now)
+    return session.finished
+
+
+def end_speech(session: Any, feed: SpeechFeed | None) -> bool:
+    """The input ended: hand over what the feed still holds; returns ``session.finished``."""
+    if feed is not None and not session.finished:
+        for event in feed.finish():
+            session.on_speech(event)
+            if session.finished:
+                break
+    return session.finished
+
+
 def run_teach(session: Any, frames: Iterable[Frame], feed: SpeechFeed, realtime: bool = False):
     """Feed a whole recording through a TeachSession; returns its TeachResult."""
     for frame in paced(frames, realtime):
-        for event in feed.poll(frame.t):
-            session.on_speech(event)
-            if session.finished:
-                return session.result()
-        session.on_frame(frame)
-        if session.finished:
+        if feed_frames(session, (frame,), feed):
             return session.result()
-    for event in feed.finish():
-        session.on_speech(event)
-        if session.finished:
-            return session.result()
+    if end_speech(session, feed):
+        return session.result()
     return session.finish(reason="end")
 
 

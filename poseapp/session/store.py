@@ -17,14 +17,16 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
 
 from poseapp import records
-from poseapp.errors import PoseappError
-from poseapp.events import ALL_LABELS
+from poseapp.errors import OutputError, PoseappError
+from poseapp.events import ALL_LABELS, Command
 from poseapp.learning.features import compute_frame_features, feature_names
 from poseapp.skeleton import Frame, FrameBatch
 
@@ -48,6 +50,7 @@ class ArffAppender:
     """Writes an ARFF header once, then one flushed data row per labelled frame."""
 
     def __init__(self, path: Path, relation: str, labels: tuple[str, ...] = ALL_LABELS) -> None:
+        self.path = path
         self._file: TextIO = open(path, "w", encoding="utf-8")  # noqa: SIM115 - long-lived
         self._file.write(f"% poseapp teaching session dataset\n@relation {relation}\n\n")
         for name in feature_names("all"):
@@ -55,11 +58,28 @@ class ArffAppender:
         self._file.write("@attribute class {" + ",".join(labels) + "}\n\n@data\n")
         self._file.flush()
         self.rows = 0
+        self._keys: list[tuple[float, str]] = []  # (t, label) of each data row
 
     def write(self, frame: Frame, label: str) -> None:
         values = ",".join(f"{v:.5g}" for v in compute_frame_features("all", frame))
         self._file.write(f"{values},{label}\n")
+        self._keys.append((frame.t, label))
         self.rows += 1
+
+    def retain(self, keep: Callable[[float, str], bool]) -> None:
+        """Rewrite the file with only the rows ``keep(t, label)`` accepts (an UNDO)."""
+        self._file.close()
+        lines = self.path.read_text(encoding="utf-8").splitlines(keepends=True)
+        head = len(lines) - len(self._keys)
+        kept = [i for i, (t, label) in enumerate(self._keys) if keep(t, label)]
+        tmp = self.path.with_suffix(".arff.tmp")
+        with open(tmp, "w", encoding="utf-8") as out:
+            out.writelines(lines[:head])
+            out.writelines(lines[head + i] for i in kept)
+        os.replace(tmp, self.path)
+        self._keys = [self._keys[i] for i in kept]
+        self.rows = len(kept)
+        self._file = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - long-lived
 
     def flush(self) -> None:
         self._file.flush()
@@ -69,10 +89,10 @@ class ArffAppender:
             self._file.close()
 
 
-def rewrite_dataset(path: Path, batch: FrameBatch) -> None:
+def rewrite_dataset(path: Path, batch: FrameBatch, labels: tuple[str, ...] = ALL_LABELS) -> None:
     """Replace the live-appended dataset with the final fusion of the whole session."""
     tmp = path.with_suffix(".arff.tmp")
-    appender = ArffAppender(tmp, relation="poseapp-session")
+    appender = ArffAppender(tmp, relation="poseapp-session", labels=labels)
     for frame in batch:
         appender.write(frame, frame.label)
     appender.close()
@@ -120,35 +140,125 @@ def read_events(path: str | Path) -> records.RecordsRead:
     return records.read_records_file(path)
 
 
-def load_session(path: str | Path, settle: float | None = None) -> tuple[FrameBatch, list]:
-    """A session folder's frames with the labels fused from its logged commands.
+@dataclass
+class SessionOnDisk:
+    """A session folder as read back: everything needed to train it or to continue it."""
 
-    Returns the labelled batch (unused frames dropped) and the reader's skipped lines.
-    Works on the folder of a killed session: everything flushed before the kill counts.
+    path: Path
+    frames: FrameBatch  # every frame recorded (labels fused: None = not used)
+    skipped: list  # (line, why) of frame lines that could not be read
+    log: records.RecordsRead
+    commands: list[Command]
+    drops: list  # explicit drops (learning.segments.Drop): poses deleted or re-recorded
+    settle: float
+
+    @property
+    def last_t(self) -> float | None:
+        return float(self.frames.t.max()) if len(self.frames) else None
+
+    @property
+    def batch(self) -> FrameBatch:
+        """The labelled frames (the ones training uses)."""
+        used = np.array([label is not None for label in self.frames.labels], dtype=bool)
+        return self.frames.select(used)
+
+
+def read_session(path: str | Path, settle: float | None = None) -> SessionOnDisk:
+    """Read a session folder (also of a killed session): frames fused with its commands.
+
+    An empty or header-less frames.jsonl reads as no frames; unreadable event lines are
+    skipped and counted (``log.malformed``).
     """
-    from poseapp.formats.jsonl import read_batch
-    from poseapp.learning.trainer import DEFAULT_SETTLE, fuse
+    from poseapp.formats.jsonl import FrameFileError, read_batch
+    from poseapp.learning.segments import DEFAULT_SETTLE, Drop, fuse
 
     path = Path(path)
     if not is_session_dir(path):
         raise SessionFolderError(f"{path} is not a session folder (no {FRAMES} and {EVENTS})")
-    batch, skipped = read_batch(path / FRAMES)
-    log = read_events(path / EVENTS)
+    try:
+        if (path / FRAMES).stat().st_size == 0:
+            batch, skipped = FrameBatch.empty(), []
+        else:
+            batch, skipped = read_batch(path / FRAMES)
+    except FrameFileError as exc:
+        raise SessionFolderError(f"{path}: {FRAMES} cannot be read ({exc})") from None
+    except OSError as exc:
+        raise SessionFolderError(describe_os_error(path, exc, reading=True)) from None
+    try:
+        log = read_events(path / EVENTS)
+    except OSError as exc:
+        raise SessionFolderError(describe_os_error(path, exc, reading=True)) from None
     commands = [rec.command() for rec in log.of(records.Command)]
+    drops = [Drop(d.label, d.start, d.end, d.why) for d in log.of(records.SegmentDropped)
+             if d.why != "undo"]  # UNDO's drops follow from its command
     if settle is None:
         sessions = log.of(records.Session)
-        settle = sessions[0].settle if sessions else None
-    labels = fuse(batch, commands, settle=DEFAULT_SETTLE if settle is None else float(settle))
-    drop_segments(batch.t, labels, log.of(records.SegmentDropped))
-    batch.labels = labels
-    return batch.select(np.array([label is not None for label in labels], dtype=bool)), skipped
+        settle = sessions[0].settle if sessions else DEFAULT_SETTLE
+    settle = float(settle)
+    batch.labels = fuse(batch, commands, settle=settle, drops=drops)
+    return SessionOnDisk(path, batch, skipped, log, commands, drops, settle)
 
 
-def drop_segments(t: np.ndarray, labels: np.ndarray, dropped: list[records.SegmentDropped]) -> int:
-    """Unlabel (None) the frames of each dropped segment, in place; returns how many."""
-    n = 0
-    for drop in dropped:
-        hit = (t >= drop.start) & (t < drop.end) & (labels == drop.label)
-        n += int(hit.sum())
-        labels[hit] = None
-    return n
+def load_session(path: str | Path, settle: float | None = None) -> tuple[FrameBatch, list]:
+    """A session folder's labelled frames (unused frames dropped) and the skipped lines.
+
+    Works on the folder of a killed session: everything flushed before the kill counts.
+    """
+    session = read_session(path, settle)
+    return session.batch, session.skipped
+
+
+def prepare_folder(path: Path, resume: bool) -> SessionOnDisk | None:
+    """Make (or, with ``resume``, read) a session folder; one-line errors for bad paths."""
+    if resume:
+        if not is_session_dir(path):
+            raise SessionFolderError(
+                f"{path} is not a session folder to continue (no {FRAMES} and {EVENTS})"
+            )
+        old = read_session(path)
+        if not os.access(path, os.W_OK):
+            raise OutputError(f"cannot write the session folder {path}: permission denied")
+        return old
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(describe_os_error(path, exc)) from None
+    if (path / FRAMES).exists():
+        raise SessionFolderError(
+            f"{path} already holds a session: choose another folder "
+            f"(or continue it with --resume {path})"
+        )
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write the session folder {path}: permission denied")
+    return None
+
+
+def describe_os_error(path: Path, exc: OSError, reading: bool = False) -> str:
+    """One line for a failed read or write in a session folder."""
+    import errno
+
+    what = exc.strerror or str(exc)
+    if exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT):
+        what = f"{what} (the disk is full or a file size limit was reached)"
+    verb = "read" if reading else "write"
+    where = Path(exc.filename) if exc.filename else path
+    if not reading and exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT):
+        return (f"cannot {verb} {where}: {what}; what was recorded is kept: "
+                f"poseapp train {path}")
+    return f"cannot {verb} {where}: {what}"
+
+
+def open_frame_writer(path: Path, append: bool = False) -> Any:
+    from poseapp.formats.jsonl import FrameWriter
+
+    return FrameWriter(path, append=append)
+
+
+def dataset_labels(grammar: Any, old: SessionOnDisk | None, batch: FrameBatch | None = None
+                   ) -> tuple[str, ...]:
+    """The class values of dataset.arff: the grammar's labels (and any already taught)."""
+    labels = list(getattr(grammar, "labels", None) or ALL_LABELS)
+    for source in (old.frames if old is not None else None, batch):
+        if source is not None:
+            labels += sorted({str(x) for x in source.labels if x is not None} - set(labels))
+    return tuple(labels)

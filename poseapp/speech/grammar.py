@@ -2,7 +2,7 @@
 
 ``Grammar.load("es")`` reads ``grammars/es.abnf`` (shipped as the package ``poseapp.grammars``);
 ``grammar.phrases`` goes to Vosk; ``grammar.interpret(text)`` turns recognized text into
-LABEL / CHANGE / STOP, or REJECT with a reason.
+LABEL / CHANGE / STOP / UNDO, or REJECT with a reason.
 
 Vosk's grammar mode is a soft bigram model, so the interpreter does not parse the text against
 the rules. It reads semantic slots: it finds the grammar's slot phrases anywhere in the words
@@ -49,14 +49,17 @@ BUILTIN_GRAMMARS = ("es", "en", "ko")
 
 #: Slot names used in the grammars' tags, and the values each may take.
 POSITION, ACTION, DIRECTION = "POSITION", "ACTION", "DIRECTION"
-STOP_SLOT, CHANGE_SLOT = "STOP_COMMAND", "CHANGE_COMMAND"
+STOP_SLOT, CHANGE_SLOT, UNDO_SLOT = "STOP_COMMAND", "CHANGE_COMMAND", "UNDO_COMMAND"
 SLOT_VALUES: dict[str, tuple[str, ...]] = {
     POSITION: POSITIONS,
     ACTION: ACTIONS,
     DIRECTION: DIRECTIONS,
     STOP_SLOT: ("STOP",),
     CHANGE_SLOT: ("CHANGE",),
+    UNDO_SLOT: ("UNDO",),
 }
+CONTROL_SLOTS = (STOP_SLOT, CHANGE_SLOT, UNDO_SLOT)
+_CONTROL_KIND = {STOP_SLOT: "STOP", CHANGE_SLOT: "CHANGE", UNDO_SLOT: "UNDO"}
 POSE_SLOTS = (POSITION, ACTION, DIRECTION)
 _SLOT_NOUN = {POSITION: ("position", "positions"), ACTION: ("action", "actions"),
               DIRECTION: ("direction", "directions")}
@@ -64,7 +67,7 @@ _SLOT_NOUN = {POSITION: ("position", "positions"), ACTION: ("action", "actions")
 UNK = "[unk]"
 _TOKEN = re.compile(r"\[unk\]|[^\W_]+(?:'[^\W_]+)*")
 
-InterpretationKind = Literal["LABEL", "CHANGE", "STOP", "REJECT"]
+InterpretationKind = Literal["LABEL", "CHANGE", "STOP", "UNDO", "REJECT"]
 
 
 def _fold(text: str) -> str:
@@ -183,7 +186,7 @@ class Grammar:
         # Control phrases made only of words that also occur in pose phrases ("para").
         self._weak_controls = {
             k for k, (slot, _, _) in self._table.items()
-            if slot in (STOP_SLOT, CHANGE_SLOT) and all(w in pose_words for w in k)
+            if slot in CONTROL_SLOTS and all(w in pose_words for w in k)
         }
         # Words that follow a weak control word inside pose phrases: "para" -> {"la", "mi", ...}.
         self._continuations: dict[str, set[str]] = {}
@@ -301,13 +304,13 @@ class Grammar:
         return found
 
     def interpret(self, text: str) -> Interpretation:
-        """Read an utterance (recognized or typed) as LABEL, CHANGE, STOP or REJECT."""
+        """Read an utterance (recognized or typed) as LABEL, CHANGE, STOP, UNDO or REJECT."""
         tokens = normalize(text)
         matches = self._matches(tokens)
         pose = [m for m in matches if m.slot in POSE_SLOTS]
         controls = []
         for m in matches:
-            if m.slot not in (STOP_SLOT, CHANGE_SLOT):
+            if m.slot not in CONTROL_SLOTS:
                 continue
             key = tuple(tokens[m.start : m.end])
             if key in self._weak_controls:
@@ -322,13 +325,16 @@ class Grammar:
             return Interpretation(kind, reason=reason, text=text, missing=missing, heard=heard, **slots)
 
         kinds = {m.slot for m in controls}
-        if kinds == {STOP_SLOT, CHANGE_SLOT}:
-            return result("REJECT", f"heard both stop and change in '{text.strip()}'")
-        if STOP_SLOT in kinds:
-            if pose:
-                stop = next(m.phrase for m in controls if m.slot == STOP_SLOT)
-                return result("REJECT", f"heard '{stop}' together with pose words: say it on its own")
-            return result("STOP")
+        if len(kinds) > 1:
+            both = " and ".join(_CONTROL_KIND[k].lower() for k in CONTROL_SLOTS if k in kinds)
+            return result("REJECT", f"heard both {both} in '{text.strip()}'")
+        for slot in (STOP_SLOT, UNDO_SLOT):
+            if slot in kinds:
+                if pose:
+                    word = next(m.phrase for m in controls if m.slot == slot)
+                    return result("REJECT",
+                                  f"heard '{word}' together with pose words: say it on its own")
+                return result(_CONTROL_KIND[slot])  # type: ignore[arg-type]
 
         values: dict[str, list[_Match]] = {}
         for m in pose:

@@ -1,4 +1,4 @@
-"""The labeler: recognized utterances -> commands (LABEL, CHANGE, STOP, REJECT).
+"""The labeler: recognized utterances -> commands (LABEL, CHANGE, STOP, UNDO, REJECT).
 
 People pause mid-command ("de pie ... girado a la derecha") and Vosk's endpointer then
 splits one command into several results. The labeler joins fragments whose gap (start of
@@ -11,7 +11,7 @@ interprets them:
   position, CHANGE followed by part of a pose) waits: the next fragment is joined to it
   when it comes within the window, and :meth:`Labeler.flush` gives it out once the window
   has passed (``now > end + join_window``);
-* a fragment that is a command of its own (STOP, CHANGE) after a pause is never glued to
+* a fragment that is a command of its own (STOP, CHANGE, UNDO) after a pause is never glued to
   the words before it, except a bare weak control ("para") after a pose fragment that
   still lacks its action or direction: there it is the preposition it then is
   ("girado ... para la derecha"); after a complete pose it is STOP.
@@ -23,6 +23,7 @@ standing first. Command times run from the first fragment's start to the last's 
 
 from __future__ import annotations
 
+from poseapp.defaults import JOIN_WINDOW_SECONDS
 from poseapp.events import Command, Utterance, label_name
 from poseapp.speech.grammar import Grammar, Interpretation, normalize
 
@@ -37,7 +38,7 @@ POSITION_PROMPT = {
 class Labeler:
     """Turns a stream of :class:`Utterance` into :class:`Command` (see the module doc)."""
 
-    def __init__(self, grammar: Grammar, join_window: float = 0.6) -> None:
+    def __init__(self, grammar: Grammar, join_window: float = JOIN_WINDOW_SECONDS) -> None:
         if join_window < 0:
             raise ValueError("join_window must be >= 0")
         self.grammar = grammar
@@ -45,6 +46,9 @@ class Labeler:
         self.last_position: str | None = None
         self._pending: list[Utterance] = []
         self._pending_meaning: Interpretation | None = None
+        #: What the grammar read in the last fragment fed, on its own (None for an empty
+        #: one): the session logs it with the utterance, so each text is interpreted once.
+        self.last_reading: Interpretation | None = None
 
     @property
     def pending(self) -> tuple[Utterance, ...]:
@@ -66,14 +70,15 @@ class Labeler:
         commands: list[Command] = []
         if self._pending and utterance.start - self._pending[-1].end > self.join_window:
             commands += self._finish_pending()
+        self.last_reading = None
         if not normalize(utterance.text):
             return commands  # an empty result (noise): only a clock tick
-        alone = self.grammar.interpret(utterance.text)
+        alone = self.last_reading = self.grammar.interpret(utterance.text)
         if self._pending:
             joined = self.grammar.interpret(_join_text([*self._pending, utterance]))
             unfinished = self._pending_meaning is not None and bool(self._pending_meaning.missing)
             glue_weak = unfinished and self.grammar.is_weak_control(utterance.text)
-            own_command = alone.kind in ("STOP", "CHANGE") and not glue_weak
+            own_command = alone.kind in ("STOP", "CHANGE", "UNDO") and not glue_weak
             if not own_command and (joined.label is not None or joined.extendable):
                 self._pending.append(utterance)
                 return commands + self._settle(joined)
@@ -118,7 +123,7 @@ class Labeler:
             self.last_position = position
             label = label_name(position, meaning.action, meaning.direction)
             return Command("LABEL", start, end, text, label=label, position_inferred=inferred)
-        if meaning.kind in ("STOP", "CHANGE"):
+        if meaning.kind in ("STOP", "CHANGE", "UNDO"):
             return Command(meaning.kind, start, end, text)
         return Command("REJECT", start, end, text, reason=meaning.reason)
 

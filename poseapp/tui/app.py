@@ -15,7 +15,6 @@ ready :class:`~poseapp.tui.drivers.SimulatorSource` / ``ReplaySource``. Speech f
 
 from __future__ import annotations
 
-import io
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -83,12 +82,15 @@ def simulator_control(source: SimulatorSource | ReplaySource) -> SimulatorContro
 
 def teach_driver(out_dir: str | Path, grammar: Any, frames: Any, speech: Any = None,
                  settings: Any = None, source_info: dict[str, Any] | None = None,
-                 speed: float = 1.0, manual_clock: bool = False) -> TeachDriver:
-    """A TeachSession in ``out_dir`` behind a driver (raises SessionFolderError at once)."""
+                 speed: float = 1.0, manual_clock: bool = False,
+                 resume: bool = False) -> TeachDriver:
+    """A TeachSession in ``out_dir`` behind a driver (raises SessionFolderError at once);
+    ``resume``: continue the session folder on disk."""
     from poseapp.session.teach import TeachSession
 
     def make_session(emit: Callable[[dict], None]) -> Any:
-        return TeachSession(out_dir, grammar, settings=settings, emit=emit, source=source_info)
+        return TeachSession(out_dir, grammar, settings=settings, emit=emit, source=source_info,
+                            resume=resume)
 
     return TeachDriver(make_session, frame_source(frames), speech,
                        SessionClock(speed=speed, manual=manual_clock))
@@ -118,7 +120,8 @@ def teach_app(driver: TeachDriver, notices: Iterable[str] = ()) -> PoseApp:
 
 def run_teach_tui(out_dir: str | Path, grammar: Any, frames: Any, *, speech: Any = None,
                   settings: Any = None, source_info: dict[str, Any] | None = None,
-                  notices: Iterable[str] = (), speed: float = 1.0) -> Any:
+                  notices: Iterable[str] = (), speed: float = 1.0,
+                  resume: bool = False) -> Any:
     """Run the teaching TUI; returns the TeachResult, or None if quit before STOP.
 
     ``grammar``: a loaded ``Grammar``; ``frames``: BodySimulator(s) or frames (see the module
@@ -127,7 +130,8 @@ def run_teach_tui(out_dir: str | Path, grammar: Any, frames: Any, *, speech: Any
     ``notices``: lines for the notice bar (e.g. "Vosk model not found: ...").
     Raises ``SessionFolderError`` before the screen opens if ``out_dir`` holds a session.
     """
-    driver = teach_driver(out_dir, grammar, frames, speech, settings, source_info, speed)
+    driver = teach_driver(out_dir, grammar, frames, speech, settings, source_info, speed,
+                          resume=resume)
     app = teach_app(driver, notices)
     app.run()
     driver.wait(timeout=None)
@@ -236,15 +240,10 @@ def demo_app(out_dir: str | Path | None = None, voice: str = "speak",
             model = PoseModel.load(result.model_path)
 
             def make_teller() -> Any:
-                from poseapp.live.teller import Teller, make_backend
+                from poseapp.session.recognize import build_teller
 
-                backend = make_backend(
-                    no_voice=voice == "none",
-                    voice_out=(voice_out or out / "voice") if voice == "wav" else None,
-                    language=model.language,
-                )
-                # The screen shows the teller's fallback notice; nothing goes to the terminal.
-                return Teller(backend, language=model.language, notice_stream=io.StringIO())
+                # The screen shows the teller's notice; nothing goes to the terminal.
+                return build_teller(model, voice, voice_out or out / "voice")
 
             rdriver = recognize_driver(model, iter_script_frames(recognize_script),
                                        speed=speed, manual_clock=manual_clock, score=True,

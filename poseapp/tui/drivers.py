@@ -27,7 +27,8 @@ from typing import Any
 
 from poseapp import records
 from poseapp.events import ACTIONS, DIRECTIONS, Utterance, label_name, split_label
-from poseapp.session.runner import MicFeed
+from poseapp.session.recognize import frame_accuracy, recognition_scores
+from poseapp.session.runner import MicFeed, end_speech, feed_frames
 from poseapp.skeleton import Frame
 
 #: Typed phrases last this long per word on the session clock (as the script transcripts).
@@ -396,27 +397,13 @@ class TeachDriver(SessionDriver):
         self._after()
 
     def _feed(self, frames: list[Frame], now: float) -> None:
-        session, feed = self.session, self.feed
-        if session.finished:
-            return
-        for frame in frames:
-            if feed is not None:
-                for event in feed.poll(frame.t):
-                    session.on_speech(event)
-            session.on_frame(frame)
-        if feed is not None and not session.finished:
-            for event in feed.poll(now):
-                session.on_speech(event)
-        session.tick(now)
+        if not self.session.finished:
+            feed_frames(self.session, frames, self.feed, now)
         self._after()
 
     def _end(self, now: float) -> None:
-        session, feed = self.session, self.feed
-        if feed is not None and not session.finished:
-            for event in feed.finish():
-                session.on_speech(event)
-        if not session.finished:
-            session.finish(reason="end")
+        if not end_speech(self.session, self.feed):
+            self.session.finish(reason="end")
         self._after()
 
     @property
@@ -488,6 +475,7 @@ class RecognizeDriver(SessionDriver):
         scores = recognition_scores(self.session)
         if self._scored_frames:
             scores["frame_accuracy"] = frame_accuracy(self.session.model, self._scored_frames)
+        # (both from poseapp.session.recognize: the headless demo scores the same way)
         self.emit(records.End(t=now, **scores).to_json())
 
     def _close_session(self) -> None:
@@ -499,22 +487,3 @@ class RecognizeDriver(SessionDriver):
         self.snapshot = Snapshot(now=self.clock.now(),
                                  frames_seen=int(getattr(self.session, "frames_seen", 0)),
                                  finished=self._finished)
-
-
-def frame_accuracy(model: Any, frames: list[Frame]) -> float:
-    """Share of labelled frames the model classifies right, frame by frame (no smoothing)."""
-    import numpy as np
-
-    from poseapp.skeleton import FrameBatch
-
-    batch = FrameBatch.from_frames(frames)
-    predicted = np.asarray(model.predict(batch)).astype(str)
-    return float(np.mean(predicted == batch.labels.astype(str)))
-
-
-def recognition_scores(session: Any) -> dict[str, Any]:
-    """Agreement of the announced poses with ground-truth frame labels, when there were any."""
-    scored = getattr(session, "scored", {})
-    frames = int(scored.get("frames", 0))
-    agree = int(scored.get("agree", 0))
-    return {"scored_frames": frames, "stable_accuracy": (agree / frames) if frames else None}

@@ -188,3 +188,35 @@ def test_a_killed_session_can_still_be_trained(tmp_path):
     train = poseapp("train", str(session), "-o", str(tmp_path / "model.json"))
     assert train.returncode == 0, train.stderr
     assert (tmp_path / "model.json").exists()
+
+
+def test_korean_undo_by_voice_takes_the_pose_back_and_train_agrees(tmp_path, korean_model):
+    """Real espeak-ng audio of "취소" through real Vosk: UNDO drops the pose taught before
+    it; the session's model and `poseapp train SESSION_DIR` know the same two poses."""
+    from tests.conftest import require_program
+
+    require_program("espeak-ng")
+    render = poseapp("script", "render", str(DATA / "ko-undo.script"), "-o", str(tmp_path),
+                     "--audio", "--word-by-word")
+    assert render.returncode == 0, render.stderr
+    taught = poseapp(
+        "teach", "--headless", "--frames", str(tmp_path / "frames.jsonl"),
+        "--audio", str(tmp_path / "audio.wav"), "--asr-model", korean_model, "--grammar", "ko",
+        "-o", str(tmp_path / "session"),
+    )
+    assert taught.returncode == 0, taught.stderr
+    records = events(taught.stdout)
+    assert commands(records) == [
+        ("LABEL", "STAND_TURNED_LEFT"), ("CHANGE", None), ("LABEL", "STAND_TURNED_RIGHT"),
+        ("UNDO", None), ("LABEL", "SIT_POINTING_FORWARD"), ("STOP", None),
+    ]
+    dropped = [(r["label"], r["why"]) for r in records if r["event"] == "segment_dropped"]
+    assert dropped == [("STAND_TURNED_RIGHT", "undo")]
+    trained = [r for r in records if r["event"] == "trained"][0]
+    assert set(trained["frames_per_label"]) == {"STAND_TURNED_LEFT", "SIT_POINTING_FORWARD"}
+    retrained = poseapp("train", str(tmp_path / "session"), "-o", str(tmp_path / "m.json"))
+    assert retrained.returncode == 0, retrained.stderr
+    from poseapp.learning.model import PoseModel
+
+    model = PoseModel.load(tmp_path / "m.json")
+    assert set(model.classes_) == set(trained["frames_per_label"])

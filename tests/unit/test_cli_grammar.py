@@ -87,7 +87,7 @@ def test_check_korean_grammar_against_the_korean_model(
     capsys = capfd  # file-descriptor level: Kaldi logs to the C stderr
     code, out, err = run(capsys, "grammar", "check", "--grammar", "ko", "--asr-model", korean_model)
     assert code == 0, out + err
-    assert out == f"grammar ko: all 10 words are in the model {korean_model}\n"
+    assert out == f"grammar ko: all 11 words are in the model {korean_model}\n"  # with 취소 (UNDO)
 
     ko = Grammar.load("ko")
     made_up = tmp_path / "ko-plus.abnf"
@@ -98,7 +98,7 @@ def test_check_korean_grammar_against_the_korean_model(
     code, out, err = run(capsys, "grammar", "check", "--grammar", str(made_up), "--asr-model", korean_model)
     assert code == 1
     assert out == (
-        f"grammar ko-plus: 1 of 11 words are missing from the model {korean_model} "
+        f"grammar ko-plus: 1 of 12 words are missing from the model {korean_model} "
         "(Vosk would drop them): 쀍쀍\n"
     )
     assert "LOG" not in err and "VLOG" not in err  # Kaldi's logging stays off the terminal

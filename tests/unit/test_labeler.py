@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from poseapp.defaults import JOIN_WINDOW_SECONDS
 from poseapp.events import Command, Utterance
 from poseapp.speech.grammar import Grammar
 from poseapp.speech.labeler import POSITION_PROMPT, Labeler
@@ -184,6 +185,6 @@ def test_korean_commands() -> None:
 
 
 def test_default_window_and_validation(es: Grammar) -> None:
-    assert Labeler(es).join_window == 0.6
+    assert Labeler(es).join_window == JOIN_WINDOW_SECONDS  # one value for every front end
     with pytest.raises(ValueError):
         Labeler(es, join_window=-1)
