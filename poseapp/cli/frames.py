@@ -9,8 +9,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from poseapp.cli import convert_media
+from poseapp.cli import convert_media, convert_utkinect
 
+#: Oriented frames `frames info` checks the orientation convention on.
+CONVENTION_SAMPLE = 600
 #: How many skipped lines `frames info` lists by default.
 SHOW_SKIPPED = 5
 
@@ -100,6 +102,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     cad60.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
     cad60.set_defaults(func=_convert_cad60)
     convert_media.register(convert_sub)
+    convert_utkinect.register(convert_sub)
 
 
 def _cli_error(message: str) -> Exception:
@@ -132,9 +135,12 @@ def summarise(path: Path | str) -> dict[str, Any]:
     unlabelled = 0
     frames = tracked = 0
     header: dict[str, Any] = {}
+    sample: list[Any] = []  # the first oriented frames, for the orientation-convention check
 
     def add(batch: Any) -> None:
         nonlocal frames, tracked, unlabelled
+        if sum(map(len, sample)) < CONVENTION_SAMPLE:
+            sample.append(batch.select(batch.tracked & batch.has_orient))
         frames += len(batch)
         tracked += int(batch.tracked.sum())
         for user in np.unique(batch.user):
@@ -221,6 +227,9 @@ def summarise(path: Path | str) -> dict[str, Any]:
         "skipped": len(skipped),
         "skipped_lines": [[line, reason] for line, reason in skipped],
     }
+    from poseapp.learning.conventions import check_convention
+
+    summary["orientations"] = check_convention(FrameBatch.concat(sample)).message
     if stats is not None:
         summary["source"] = stats
     return summary
@@ -249,6 +258,7 @@ def _info(args: argparse.Namespace) -> int:
     width = max((len(label) for label in summary["labels"]), default=0)
     for label, count in summary["labels"].items():
         out.append(f"  {label:<{width}}  {count}")
+    out.append(f"orient:    {summary['orientations']}")
     count = summary["skipped"]
     out.append(f"skipped:   {count} line{'' if count == 1 else 's'}")
     shown = summary["skipped_lines"][: max(args.show_skipped, 0)]
@@ -341,6 +351,18 @@ def _convert(args: argparse.Namespace) -> int:
 
 def _convert_cad60(args: argparse.Namespace) -> int:
     from poseapp.formats.cad60 import read_cad60
+
+    meta = {
+        "source": "CAD-60 (OpenNI/NITE)",
+        "sides": args.sides,
+        "inputs": [p.name for p in args.inputs],
+    }
+    return convert_text_files(args, read_cad60, meta)
+
+
+def convert_text_files(args: argparse.Namespace, read: Any, meta: dict[str, Any]) -> int:
+    """Convert ``args.inputs`` (read one by one with ``read(path, label=, t0=, rate=, sides=,
+    skipped=)``) into ``args.output``, joined in time ``args.gap`` seconds apart."""
     from poseapp.formats.jsonl import FrameWriter
 
     name = args.output.name.lower()
@@ -369,11 +391,6 @@ def _convert_cad60(args: argparse.Namespace) -> int:
             raise _cli_error(f"no such input file: {path}")
     _check_output(args.output, args.force)
 
-    meta = {
-        "source": "CAD-60 (OpenNI/NITE)",
-        "sides": args.sides,
-        "inputs": [p.name for p in args.inputs],
-    }
     suffix = ".gz" if name.endswith(".gz") else ""
     tmp = args.output.with_name(args.output.name + ".part" + suffix)
     t0 = 0.0
@@ -384,7 +401,7 @@ def _convert_cad60(args: argparse.Namespace) -> int:
             for path, label in zip(args.inputs, labels, strict=True):
                 skipped: list[tuple[int, str]] = []
                 try:
-                    batch = read_cad60(
+                    batch = read(
                         path, label=label, t0=t0, rate=args.rate, sides=args.sides,
                         skipped=skipped,
                     )

@@ -5,47 +5,75 @@
     order, ``pos_x, pos_y, pos_z, orient_x, orient_y, orient_z, orient_w, conf``.
 ``orientation``
     Orientation and confidence only (the thesis's M2/M4): 15 x 5 = 75 values.
-``body``
-    Ours: body-relative geometry that does not change when the person walks around the
-    area or when somebody taller teaches. Lost joints (confidence 0) give NaN (missing),
-    which the tree routes like Weka's missing values.
+``body`` (the default)
+    Ours: placement-free geometry, computed from joint positions only except one feature
+    (``head_yaw_rel_torso``). What each feature assumes is listed below; nothing depends
+    on the sensor's height, distance or sideways offset, on the person's size or place, or
+    on the orientation convention, and a position-only source gives the same values but
+    that one NaN (missing, which the tree routes like Weka's missing values).
+
+Lost and unsure joints
+    Tracking lost (torso confidence 0): every feature is NaN. A joint of confidence 0 in a
+    tracked frame is used when it hangs plausibly off its parent (bone length 0.15-1.6
+    spine lengths), since NITE and the Kinect SDK go on inferring joints they cannot see;
+    a joint at the sensor's origin or metres away is missing, and so are the bones from it.
 
 The body frame
-    Origin at the torso joint. ``right`` is the person's own right (from the left
-    shoulder/hip to the right shoulder/hip, made horizontal), ``up`` is the camera's y,
-    ``forward`` = right x up (where the chest points). Lengths are divided by the body's
-    size, the distance from the neck to the middle of the hips, so children and adults
-    give the same numbers.
+    ``up`` is the camera's y: gravity for a level sensor (or frames levelled first by
+    ``poseapp.learning.placement``). ``right`` is the person's own right (from the left
+    shoulder/hip to the right shoulder/hip, made horizontal) and ``forward = right x up``
+    (where the chest points). Limb directions are unit vectors in (right, up, forward).
+    Lengths are divided by the body's size (neck to mid-hips), so children and adults give
+    the same numbers. We tried the body's own up (spine plus shanks): it cannot tell a tilted
+    sensor from a person reclined on a couch (CAD-60 "relaxing on couch": spine, thighs and
+    shanks in one line 50 degrees from vertical), so gravity comes from the sensor.
 
-The sight frame and "turned"
-    TURNED LEFT/RIGHT/FORWARD is relative to the robot. A person standing off to the side
-    who faces the robot is turned *forward* even though their chest is not parallel to the
-    camera's z axis. So yaws are measured against the line of sight from the sensor to the
-    person (the sight frame is the camera frame rotated about the up axis until that line
-    is its z axis), never against the camera's z axis. 0 degrees = facing the sensor,
-    positive = turned towards the person's own left, in degrees in (-180, 180].
+Yaws and the line of sight
+    TURNED LEFT/RIGHT/FORWARD is relative to the robot: a person off to the side who faces
+    the sensor is turned *forward*. ``torso_yaw`` is the angle, about up, from the chest's
+    forward to the direction of the sensor as seen from the torso: 0 = facing the sensor,
+    positive = turned towards the person's own left, degrees in (-180, 180]; the wrap is at
+    facing away, a pose no tracker follows. Other angles: ``shoulder_twist`` (shoulder line
+    against hip line, about up), ``torso_pitch`` (spine against up in the sagittal plane,
+    + = leaning forward), ``raised_arm_yaw_rel_torso`` (the raised arm against forward) and
+    ``raised_arm_elevation`` (against the horizontal) all lie well inside (-180, 180).
+
+Orientation: one feature, convention-free
+    ``head_yaw_rel_torso`` is the angle about up of the rotation that takes the torso's
+    orientation to the head's (q_head * conj(q_torso)), + = looking to the person's left.
+    A relative rotation is the same in every convention that differs from NITE's by a
+    rotation of the world or of the joints' local frames (Kinect SDK axes, a convention in
+    which facing the sensor reads 180 degrees of yaw), and q / -q give the same value. A
+    mirrored convention flips its sign: ``poseapp.learning.conventions`` detects and fixes
+    that when a source starts. NaN without orientations: LOOKING_LEFT/RIGHT (the head turning
+    on a still body) then cannot be told from LOOKING_FORWARD by any of the 15 joints'
+    positions (bench/sim_thesis_protocol.py measures it).
+
+Sitting
+    ``thigh_horizontal`` is the horizontal extent of the more horizontal thigh (0 hanging
+    straight down, 1 horizontal) and the thighs' directions are features; with gravity as up
+    they read seated on a chair, on a couch and reclined alike. Knee and hip angles and the
+    hip height above the feet were features and are not: they depend on how a tracker places
+    the hip and foot joints and read a reclined sitter (straight legs) as standing; taught on
+    CAD-60 subject 1 they sent seated UTKinect people (thighs 37 degrees below horizontal,
+    knees at 122 degrees) to STAND. The torso's height above the sensor (which depends on
+    where the sensor is mounted) is gone for the same reason.
 
 Arms by role
-    The arm whose hand is higher in a frame is the ``raised`` arm (the pointing one), the
-    other the ``lower`` arm: ``raised_hand_height_rel_shoulder``, ``raised_arm_dir_right``,
-    ``raised_arm_yaw_rel_torso``... So a trainer pointing with the right hand teaches a tree
-    that also reads left-handed people, and pointing across the body. Legs keep their sides.
+    The arm whose hand is higher (along up) in a frame is the ``raised`` arm (the pointing
+    one), the other the ``lower`` arm: ``raised_hand_height_rel_shoulder``,
+    ``raised_arm_dir_right``, ``raised_arm_yaw_rel_torso``... So a trainer pointing with
+    the right hand teaches a tree that also reads left-handed people, and pointing across
+    the body. Legs keep their sides.
 
-What ``body`` holds (measured, see bench/thesis_experiment.py): 15 named angles and ratios
-(yaws, pitch, hip and knee angles, hand heights, the raised arm's yaw, elevation and reach,
-hip height, and the torso's height in metres above or below the sensor, which a robot
-carries at a fixed height: with the feet out of view it still tells sitting from standing) and
-the unit directions of 10 limbs in the body frame. Orientations enter through
-the torso's and head's yaws (from the quaternions, so q and -q give the same value). We also
-tried torso-relative joint positions, sign-free joint quaternions and confidences: with one
-trainer and other people testing they lowered the 18-pose accuracy from 85-87 % to 70-77 %
-(the tree latches on to the trainer's personal details, e.g. which limb the sensor sees
-worse when turned), so they are left out; lost joints still give NaN.
+What ``body`` holds: 11 named angles and ratios and the unit directions of 10 limbs in the
+body frame (see ``feature_names("body")``). Earlier we also tried torso-relative joint
+positions, sign-free joint quaternions and confidences: with one trainer and other people
+testing they lowered the 18-pose accuracy from 85-87 % to 70-77 % (the tree latches on to
+the trainer's personal details), so they are left out.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -104,27 +132,20 @@ _LIMB_END = np.array([_V[e] for _, _, e in LIMBS])
 
 _LIMB_NAMES = [limb for limb, _, _ in LIMBS]
 _THIGHS = [_LIMB_NAMES.index("left_thigh"), _LIMB_NAMES.index("right_thigh")]
-_SHINS = [_LIMB_NAMES.index("left_shin"), _LIMB_NAMES.index("right_shin")]
 _RAISED_ARM = _LIMB_NAMES.index("raised_arm")
 _AXES = ("right", "up", "forward")
 
 _SCALARS: tuple[str, ...] = (
     "torso_yaw",
-    "torso_orient_yaw",
-    "head_yaw",
+    "shoulder_twist",
     "head_yaw_rel_torso",
     "torso_pitch",
-    "left_hip_angle",
-    "right_hip_angle",
-    "left_knee_angle",
-    "right_knee_angle",
     "raised_hand_height_rel_shoulder",
     "lower_hand_height_rel_shoulder",
     "raised_arm_yaw_rel_torso",
     "raised_arm_elevation",
     "raised_arm_reach",
-    "hip_height_above_feet",
-    "torso_height",
+    "thigh_horizontal",
 )
 
 
@@ -158,7 +179,7 @@ _NAMES: dict[str, tuple[str, ...]] = {
 }
 
 #: ``body`` features computed from joint orientations although their names do not say "orient".
-_ORIENTATION_DERIVED = frozenset({"head_yaw", "head_yaw_rel_torso"})
+_ORIENTATION_DERIVED = frozenset({"head_yaw_rel_torso"})
 
 
 def needs_orientations(names: list[str] | tuple[str, ...]) -> bool:
@@ -214,12 +235,12 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
 
 
-def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Angle in degrees between vectors a and b (last axis)."""
-    cos = np.einsum("...i,...i->...", _unit(a), _unit(b))
-    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", a, b)
 
 
+_UP = np.array([0.0, 1.0, 0.0])
+_TIE = 1e-3  # hand heights (in body sizes) closer than this are a tie
 _CHUNK = 1024  # frames per block: keeps the temporaries in cache (2-3x faster than one block)
 
 
@@ -234,32 +255,83 @@ def _body(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
     return out
 
 
+#: (joint, parent) from the torso outwards, and the plausible length of each bone in spine
+#: lengths (neck to mid-hips): an adult's is 0.3-0.9, a child's or another tracker's a little
+#: different; a joint put at the sensor's origin or metres away fails it.
+_BONES = tuple((_J[a], _J[b]) for a, b in (
+    ("neck", "torso"), ("head", "neck"), ("left_shoulder", "neck"), ("right_shoulder", "neck"),
+    ("left_elbow", "left_shoulder"), ("right_elbow", "right_shoulder"),
+    ("left_hand", "left_elbow"), ("right_hand", "right_elbow"),
+    ("left_hip", "torso"), ("right_hip", "torso"), ("left_knee", "left_hip"),
+    ("right_knee", "right_hip"), ("left_foot", "left_knee"), ("right_foot", "right_knee")))
+_BONE_RANGE = (0.15, 1.6)
+
+
+def _lost_joints(pos: np.ndarray, conf: np.ndarray) -> np.ndarray:
+    """(n, 15) mask of joints to treat as missing. Tracking lost (torso confidence 0): all.
+    Otherwise a joint of confidence 0 is kept when it hangs plausibly off a kept parent:
+    NITE and the Kinect SDK go on inferring joints they cannot see (CAD-60's couch
+    recordings have both knees at confidence 0, with horizontal thighs, in 908 of 1681
+    frames), and dropping them left a tree to learn sitting from the teacher's arms."""
+    unsure = conf <= 0.0
+    lost = np.zeros_like(unsure)
+    lost[:] = unsure[:, TORSO : TORSO + 1]
+    if not (unsure & ~lost).any():
+        return lost
+    with np.errstate(invalid="ignore"):
+        spine = pos[:, _NECK] - 0.5 * (pos[:, _LHIP] + pos[:, _RHIP])
+        scale = np.sqrt(_dot(spine, spine))
+        scale = np.where((scale > 0.2) & (scale < 1.0), scale, np.nan)
+        for joint, parent in _BONES:
+            bone = pos[:, joint] - pos[:, parent]
+            length = np.sqrt(_dot(bone, bone)) / scale
+            plausible = (length >= _BONE_RANGE[0]) & (length <= _BONE_RANGE[1])
+            lost[:, joint] |= unsure[:, joint] & (lost[:, parent] | ~plausible)
+    return lost
+
+
+def _quat_mul_conj(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a * conj(b) for quaternions (x, y, z, w) on the last axis."""
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = -b[..., 0], -b[..., 1], -b[..., 2], b[..., 3]
+    return np.stack((aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz), axis=-1)
+
+
 def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
     n = pos.shape[0]
     d = len(_NAMES["body"])
     out = np.empty((n, d), dtype=np.float32)
     with np.errstate(invalid="ignore", divide="ignore"):
-        lost = conf <= 0.0
+        lost = _lost_joints(pos, conf)
         p = np.where(lost[:, :, None], np.nan, pos)
         torso = p[:, TORSO]
         hip_mid = 0.5 * (p[:, _LHIP] + p[:, _RHIP])
+        # Gravity: the camera's y (a level sensor, or frames levelled by
+        # poseapp.learning.placement); the body's own up (body_up) cannot tell a tilted
+        # sensor from a person reclined on a couch (measured on CAD-60).
+        up = np.broadcast_to(_UP, p[:, TORSO].shape)
 
-        # Sight frame: rotation about y that brings the sensor->person line onto +z.
-        phi = np.arctan2(torso[:, 0], torso[:, 2])
-        cos_phi, sin_phi = np.cos(phi), np.sin(phi)
-
-        # Body frame (right, up, forward) from shoulders and hips, made horizontal.
+        # Body frame: right (shoulders + hips, orthogonal to up), up, forward = right x up.
         lateral = (p[:, _RSH] - p[:, _LSH]) + (p[:, _RHIP] - p[:, _LHIP])
-        norm = np.hypot(lateral[:, 0], lateral[:, 2])
-        rx, rz = lateral[:, 0] / norm, lateral[:, 2] / norm
-        # right=(rx,0,rz), up=(0,1,0), forward = right x up = (-rz, 0, rx)
+        right = _unit(lateral - _dot(lateral, up)[:, None] * up)
+        fwd = np.cross(right, up)
+        frame = np.stack((right, up, fwd), axis=1)  # (n, 3 axes, 3)
         spine = p[:, _NECK] - hip_mid
-        scale = np.sqrt(np.einsum("ij,ij->i", spine, spine))
+        scale = np.sqrt(_dot(spine, spine))
 
-        # Arms by role: the raised arm (higher hand) and the lower arm.
-        hand_l = (p[:, _LHAND, 1] - p[:, _LSH, 1]) / scale
-        hand_r = (p[:, _RHAND, 1] - p[:, _RSH, 1]) / scale
-        left_raised = (hand_l > hand_r) | (np.isnan(hand_r) & ~np.isnan(hand_l))
+        # Shoulders against hips (the chest following the head or a pointing arm).
+        sh = p[:, _RSH] - p[:, _LSH]
+        hp = p[:, _RHIP] - p[:, _LHIP]
+        twist = np.degrees(np.arctan2(_dot(np.cross(hp, sh), up), _dot(hp, sh)))
+        # Arms by role: the raised arm (higher hand along up) and the lower arm.
+        hand_l = _dot(p[:, _LHAND] - p[:, _LSH], up) / scale
+        hand_r = _dot(p[:, _RHAND] - p[:, _RSH], up) / scale
+        # (a tie within _TIE keeps the right arm as the raised one, so that rounding in
+        # the estimated up axis never swaps the roles of two hands held at the same height)
+        left_raised = (hand_l > hand_r + _TIE) | (np.isnan(hand_r) & ~np.isnan(hand_l))
         swap = left_raised[:, None, None]
         pv = p.copy()
         pv[:, _LEFT_ARM] = np.where(swap, p[:, _RIGHT_ARM], p[:, _LEFT_ARM])
@@ -267,162 +339,45 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         p = pv
 
         limb = _unit(p[:, _LIMB_END] - p[:, _LIMB_START])
-        limb_right = limb[..., 0] * rx[:, None] + limb[..., 2] * rz[:, None]
-        limb_up = limb[..., 1]
-        limb_fwd = limb[..., 2] * rx[:, None] - limb[..., 0] * rz[:, None]
+        limb_b = np.einsum("nlj,naj->nla", limb, frame)  # (n, limbs, right/up/forward)
 
-        # Torso yaw from positions, in the sight frame: forward_s = R_y(-phi) forward.
-        fx, fz = -rz, rx
-        fxs = cos_phi * fx - sin_phi * fz
-        fzs = sin_phi * fx + cos_phi * fz
-        torso_yaw = np.degrees(np.arctan2(fxs, -fzs))
+        # Torso yaw against the line of sight: where the sensor is, seen from the body.
+        to_sensor = -torso
+        s_r, s_f = _dot(to_sensor, right), _dot(to_sensor, fwd)
+        torso_yaw = np.degrees(np.arctan2(s_r, s_f))
 
-        # Torso and head orientations in the sight frame: q_s = q_y(-phi) * q.
-        q = orient[:, [TORSO, _HEAD]]
-        q = np.where(lost[:, [TORSO, _HEAD], None], np.nan, q)
-        c = np.cos(-phi / 2)[:, None]
-        s = np.sin(-phi / 2)[:, None]
-        x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-        sight = np.empty((n, 2, 4))
-        sight[..., 0], sight[..., 1] = c * x + s * z, c * y + s * w
-        sight[..., 2], sight[..., 3] = c * z - s * x, c * w - s * y
+        # Head yaw relative to the torso from the orientations: the rotation taking the
+        # torso's orientation to the head's, its angle about the body's up axis. Relative,
+        # so it is the same in any convention that differs by a world rotation (Kinect SDK
+        # axes, a 180-degree facing yaw); mirrored conventions are fixed on input
+        # (poseapp.conventions). Sign-free: q and -q give the same value.
+        q = np.where(lost[:, [TORSO, _HEAD], None], np.nan, orient[:, [TORSO, _HEAD]])
+        rel = _quat_mul_conj(q[:, 1], q[:, 0])
+        sign = np.where(rel[:, 3] < 0, -1.0, 1.0)
+        # (a turn to the person's left is a negative rotation about up: R_y(-yaw))
+        head_rel = np.degrees(-2.0 * np.arctan2(sign * _dot(rel[:, :3], up), np.abs(rel[:, 3])))
 
-        # Yaw of a joint's forward axis (-local z) in the sight frame.
-        def q_yaw(qj: np.ndarray) -> np.ndarray:
-            x, y, z, w = qj[:, 0], qj[:, 1], qj[:, 2], qj[:, 3]
-            fwd_x = -2.0 * (x * z + w * y)
-            fwd_z = -(1.0 - 2.0 * (x * x + y * y))
-            return np.degrees(np.arctan2(fwd_x, -fwd_z))
-
-        torso_q_yaw = q_yaw(sight[:, 0])
-        head_yaw = q_yaw(sight[:, 1])
-        head_rel = (head_yaw - torso_q_yaw + 180.0) % 360.0 - 180.0
-
-        pitch = np.degrees(np.arctan2(spine[:, 2] * rx - spine[:, 0] * rz, spine[:, 1]))
-        # hip angle: spine vs thigh; knee angle: thigh (knee->hip) vs shin (knee->foot)
-        thigh = limb[:, _THIGHS]
-        shin = limb[:, _SHINS]
-        hip_l, hip_r, knee_l, knee_r = _angle(
-            np.stack((spine, spine, -thigh[:, 0], -thigh[:, 1]), axis=1),
-            np.stack((thigh[:, 0], thigh[:, 1], shin[:, 0], shin[:, 1]), axis=1),
-        ).T
+        pitch = np.degrees(np.arctan2(_dot(spine, fwd), _dot(spine, up)))
         raised_hand, lower_hand = np.fmax(hand_l, hand_r), np.fmin(hand_l, hand_r)
-        arm_r, arm_u, arm_f = (limb_right[:, _RAISED_ARM], limb_up[:, _RAISED_ARM],
-                               limb_fwd[:, _RAISED_ARM])
+        arm_r, arm_u, arm_f = limb_b[:, _RAISED_ARM].T
         arm_yaw = np.degrees(np.arctan2(-arm_r, arm_f))
         arm_elevation = np.degrees(np.arcsin(np.clip(arm_u, -1.0, 1.0)))
         reach_vec = p[:, _RHAND] - p[:, _RSH]  # the raised arm's slots
-        arm_reach = np.sqrt(np.einsum("ij,ij->i", reach_vec, reach_vec)) / scale
-        feet_y = np.fmin(p[:, _LFOOT, 1], p[:, _RFOOT, 1])
-        hip_height = (hip_mid[:, 1] - feet_y) / scale
+        arm_reach = np.sqrt(_dot(reach_vec, reach_vec)) / scale
+        # The more horizontal thigh: 0 hanging straight down, 1 horizontal (either leg can
+        # be the one a sensor loses when seated; one horizontal thigh is sitting).
+        thigh_h = np.fmax(*np.sqrt(np.clip(1.0 - limb_b[:, _THIGHS, 1] ** 2, 0.0, 1.0)).T)
 
         col = 0
-        for v in (torso_yaw, torso_q_yaw, head_yaw, head_rel, pitch, hip_l, hip_r,
-                  knee_l, knee_r, raised_hand, lower_hand, arm_yaw, arm_elevation, arm_reach,
-                  hip_height, torso[:, 1]):
+        for v in (torso_yaw, twist, head_rel, pitch, raised_hand, lower_hand, arm_yaw, arm_elevation, arm_reach,
+                  thigh_h):
             out[:, col] = v
             col += 1
         k = len(LIMBS)
-        block = out[:, col : col + 3 * k].reshape(n, k, 3)
-        block[..., 0], block[..., 1], block[..., 2] = limb_right, limb_up, limb_fwd
+        out[:, col : col + 3 * k] = limb_b.reshape(n, 3 * k)
     return out
 
 
-_NAN = float("nan")
-_DEG = 180.0 / math.pi
-_LIMB_PAIRS = tuple(zip(_LIMB_START.tolist(), _LIMB_END.tolist(), strict=True))
-_L_ARM, _R_ARM = _LEFT_ARM.tolist(), _RIGHT_ARM.tolist()
-
-
-def _div(a: float, b: float) -> float:
-    return a / b if b else _NAN
-
-
-def _fmax(a: float, b: float) -> float:
-    return b if a != a else (a if b != b else max(a, b))
-
-
-def _fmin(a: float, b: float) -> float:
-    return b if a != a else (a if b != b else min(a, b))
-
-
-def _acos_deg(c: float) -> float:
-    return math.acos(min(max(c, -1.0), 1.0)) * _DEG if c == c else _NAN
-
-
 def _body_frame(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
-    """``_body`` for one frame in plain Python floats (numpy's per-call cost dominates there)."""
-    nan3 = (_NAN, _NAN, _NAN)
-    cf = conf.tolist()
-    p = [xyz if c > 0.0 else nan3 for xyz, c in zip(pos.tolist(), cf, strict=True)]
-    tx, ty, tz = p[TORSO]
-    lh, rh = p[_LHIP], p[_RHIP]
-    hmx, hmy, hmz = 0.5 * (lh[0] + rh[0]), 0.5 * (lh[1] + rh[1]), 0.5 * (lh[2] + rh[2])
-    phi = math.atan2(tx, tz) if tx == tx and tz == tz else _NAN
-    cos_phi, sin_phi = math.cos(phi), math.sin(phi)
-    ls, rs = p[_LSH], p[_RSH]
-    lat_x = (rs[0] - ls[0]) + (rh[0] - lh[0])
-    lat_z = (rs[2] - ls[2]) + (rh[2] - lh[2])
-    norm = math.hypot(lat_x, lat_z)
-    rx, rz = _div(lat_x, norm), _div(lat_z, norm)
-    nk = p[_NECK]
-    sx, sy, sz = nk[0] - hmx, nk[1] - hmy, nk[2] - hmz
-    scale = math.sqrt(sx * sx + sy * sy + sz * sz) if sx == sx else _NAN
-    hand_l = _div(p[_LHAND][1] - ls[1], scale)
-    hand_r = _div(p[_RHAND][1] - rs[1], scale)
-    if hand_l > hand_r or (hand_r != hand_r and hand_l == hand_l):
-        p = list(p)
-        for a, b in zip(_L_ARM, _R_ARM, strict=True):
-            p[a], p[b] = p[b], p[a]
-    limbs = []
-    for a, b in _LIMB_PAIRS:
-        pa, pb = p[a], p[b]
-        dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
-        length = math.sqrt(dx * dx + dy * dy + dz * dz) if dx == dx else _NAN
-        dx, dy, dz = _div(dx, length), _div(dy, length), _div(dz, length)
-        limbs.append((dx, dy, dz))
-    fx, fz = -rz, rx
-    fxs = cos_phi * fx - sin_phi * fz
-    fzs = sin_phi * fx + cos_phi * fz
-    torso_yaw = math.atan2(fxs, -fzs) * _DEG if fxs == fxs and fzs == fzs else _NAN
-    c, s = math.cos(-phi / 2), math.sin(-phi / 2)
-    oq = orient.tolist()
-
-    def q_yaw(joint: int) -> float:
-        if cf[joint] <= 0.0:
-            return _NAN
-        x, y, z, w = oq[joint]
-        x, y, z, w = c * x + s * z, c * y + s * w, c * z - s * x, c * w - s * y
-        fwd_x = -2.0 * (x * z + w * y)
-        fwd_z = -(1.0 - 2.0 * (x * x + y * y))
-        return math.atan2(fwd_x, -fwd_z) * _DEG if fwd_x == fwd_x and fwd_z == fwd_z else _NAN
-
-    torso_q_yaw, head_yaw = q_yaw(TORSO), q_yaw(_HEAD)
-    head_rel = (head_yaw - torso_q_yaw + 180.0) % 360.0 - 180.0
-    pitch = math.atan2(sz * rx - sx * rz, sy) * _DEG if sy == sy and rx == rx else _NAN
-    sl = math.sqrt(sx * sx + sy * sy + sz * sz) if sx == sx else _NAN
-    su = (_div(sx, sl), _div(sy, sl), _div(sz, sl))
-
-    def angle(a: tuple, b: tuple) -> float:
-        return _acos_deg(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
-
-    thigh_l, shin_l = limbs[_THIGHS[0]], limbs[_SHINS[0]]
-    thigh_r, shin_r = limbs[_THIGHS[1]], limbs[_SHINS[1]]
-    neg = lambda v: (-v[0], -v[1], -v[2])  # noqa: E731
-    hip_l, hip_r = angle(su, thigh_l), angle(su, thigh_r)
-    knee_l, knee_r = angle(neg(thigh_l), shin_l), angle(neg(thigh_r), shin_r)
-    ax, ay, az = limbs[_RAISED_ARM]
-    arm_r, arm_f = ax * rx + az * rz, az * rx - ax * rz
-    arm_yaw = math.atan2(-arm_r, arm_f) * _DEG if arm_r == arm_r and arm_f == arm_f else _NAN
-    arm_elevation = math.asin(min(max(ay, -1.0), 1.0)) * _DEG if ay == ay else _NAN
-    hand, sh = p[_RHAND], p[_RSH]
-    vx, vy, vz = hand[0] - sh[0], hand[1] - sh[1], hand[2] - sh[2]
-    arm_reach = _div(math.sqrt(vx * vx + vy * vy + vz * vz), scale) if vx == vx else _NAN
-    feet_y = _fmin(p[_LFOOT][1], p[_RFOOT][1])
-    hip_height = _div(hmy - feet_y, scale)
-    values = [torso_yaw, torso_q_yaw, head_yaw, head_rel, pitch, hip_l, hip_r, knee_l, knee_r,
-              _fmax(hand_l, hand_r), _fmin(hand_l, hand_r), arm_yaw, arm_elevation, arm_reach,
-              hip_height, ty]
-    for lx, ly, lz in limbs:
-        values += (lx * rx + lz * rz, ly, lz * rx - lx * rz)
-    return np.array(values, dtype=np.float32)
+    """``_body`` for one frame."""
+    return _body_block(pos[None], orient[None], conf[None])[0]

@@ -34,7 +34,7 @@ def test_names_and_sizes():
     assert len(feature_names("orientation")) == 75
     body = feature_names("body")
     for name in ("torso_yaw", "head_yaw_rel_torso", "raised_hand_height_rel_shoulder",
-                 "left_knee_angle", "raised_forearm_dir_forward",
+                 "thigh_horizontal", "raised_forearm_dir_forward",
                  "raised_arm_yaw_rel_torso"):
         assert name in body
     assert len(set(body)) == len(body)
@@ -58,6 +58,7 @@ def test_all_is_the_raw_frame_in_thesis_order():
 def test_frame_path_equals_batch_path(name):
     batch = synthetic_batch(ALL_LABELS, 3)
     batch.conf[::4, [5, 11, 13]] = 0.0  # lost hand, foot, knee: NaN in both paths
+    batch.pos[::4, [5, 11, 13]] = 0.0
     batch.conf[3, 8] = 0.0
     x = compute_features(name, batch)
     for i in range(len(batch)):
@@ -75,21 +76,19 @@ def test_body_features_mean_what_their_names_say():
     assert 30 < np.median(by["STAND_TURNED_LEFT"][:, yaw]) < 60
     assert -60 < np.median(by["STAND_TURNED_RIGHT"][:, yaw]) < -30
     assert abs(np.median(by["STAND_TURNED_FORWARD"][:, yaw])) < 5
-    # the orientation-based torso yaw agrees with the positional one
-    np.testing.assert_allclose(x[:, col["torso_orient_yaw"]], x[:, yaw], atol=1.0)
     head = col["head_yaw_rel_torso"]
     assert np.median(by["STAND_LOOKING_LEFT"][:, head]) > 40
     assert abs(np.median(by["STAND_TURNED_LEFT"][:, head])) < 10
-    knee = col["right_hip_angle"]
-    assert np.median(by["SIT_POINTING_RIGHT"][:, knee]) < 120
-    assert np.median(by["STAND_TURNED_FORWARD"][:, knee]) > 160
+    thigh = col["right_thigh_dir_up"]
+    assert np.median(by["SIT_POINTING_RIGHT"][:, thigh]) > -0.2
+    assert np.median(by["STAND_TURNED_FORWARD"][:, thigh]) < -0.9
     hand = col["raised_arm_dir_right"]
     assert np.median(by["SIT_POINTING_RIGHT"][:, hand]) > 0.5
     assert np.median(by["SIT_POINTING_RIGHT"][:, col["raised_arm_yaw_rel_torso"]]) < -45
     assert np.median(by["SIT_POINTING_RIGHT"][:, col["raised_hand_height_rel_shoulder"]]) > -0.2
     assert np.median(by["STAND_TURNED_FORWARD"][:, col["raised_hand_height_rel_shoulder"]]) < -0.5
-    assert np.median(by["SIT_POINTING_RIGHT"][:, col["hip_height_above_feet"]]) < 1.2
-    assert np.median(by["STAND_TURNED_FORWARD"][:, col["hip_height_above_feet"]]) > 1.5
+    assert np.median(by["SIT_POINTING_RIGHT"][:, col["thigh_horizontal"]]) > 0.9
+    assert np.median(by["STAND_TURNED_FORWARD"][:, col["thigh_horizontal"]]) < 0.3
 
 
 def test_body_is_invariant_to_place_size_and_quaternion_sign():
@@ -113,13 +112,19 @@ def test_body_is_invariant_to_place_size_and_quaternion_sign():
     b.orient[:, [5, 8, 11, 14]] = (0, 0, 0, 1)
     b.orient[::2] *= -1  # q and -q are the same rotation
     xa, xb = compute_features("body", a), compute_features("body", b)
-    np.testing.assert_allclose(xa, xb, atol=2e-3)
+    # angles in degrees to 0.1 (the body's up axis leans a little with the knees, so the
+    # sensor's elevation enters the yaw a hair), ratios and directions to 2e-3
+    names = feature_names("body")
+    degrees = np.array([n.endswith(("_yaw", "_angle", "_twist", "_pitch", "_torso",
+                                    "_elevation")) for n in names])
+    np.testing.assert_allclose(xa[:, degrees], xb[:, degrees], atol=0.1)
+    np.testing.assert_allclose(xa[:, ~degrees], xb[:, ~degrees], atol=2e-3)
 
 
 def test_lost_joints_and_identity_quaternions_do_not_break_it():
     batch = synthetic_batch(TURNED, 10)
     batch.conf[:5, JOINT_INDEX["left_hand"]] = 0.0
-    batch.pos[:5, JOINT_INDEX["left_hand"]] = 0.0
+    batch.pos[:5, JOINT_INDEX["left_hand"]] = 0.0  # at the sensor: an implausible forearm
     batch.conf[5:8] = 0.0  # tracking lost entirely
     batch.pos[5:8] = 0.0
     batch.orient[8] = (0, 0, 0, 1)
@@ -144,3 +149,20 @@ def test_frame_path_is_fast():
         per_frame = (time.perf_counter() - start) / len(frames)
         # generous bound for a shared CI machine; the benchmark measures the real figure
         assert per_frame < budget * 5, f"{name}: {per_frame * 1e6:.0f} us per frame"
+
+
+def test_unsure_joints_are_used_when_plausible():
+    """NITE and the Kinect SDK keep inferring joints they mark unsure (confidence 0): a
+    seated person's occluded knees still give horizontal thighs; a joint thrown to the
+    sensor's origin is missing."""
+    batch = synthetic_batch(("SIT_TURNED_FORWARD",), 10, noise=0.0)
+    names = feature_names("body")
+    sure = compute_features("body", batch)
+    batch.conf[:, [JOINT_INDEX["left_knee"], JOINT_INDEX["right_knee"]]] = 0.0
+    unsure = compute_features("body", batch)
+    np.testing.assert_allclose(unsure, sure, atol=1e-6)
+    batch.pos[:, JOINT_INDEX["left_knee"]] = 0.0
+    x = compute_features("body", batch)
+    assert np.isnan(x[:, names.index("left_thigh_dir_up")]).all()
+    assert np.isnan(x[:, names.index("left_shin_dir_up")]).all()  # its child goes with it
+    assert np.isfinite(x[:, names.index("right_thigh_dir_up")]).all()

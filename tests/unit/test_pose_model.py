@@ -49,6 +49,7 @@ def test_unlabelled_and_lost_frames_are_skipped():
 def test_frame_path_equals_batch_path_and_is_fast(trained):
     test = synthetic_batch(ALL_LABELS, 20, seed=3)
     test.conf[::7, 5] = 0.0  # lost left hand: NaN features go the way sklearn sends them
+    test.pos[::7, 5] = 0.0  # lost: no position
     batch = trained.predict_proba(test)
     frames = [test.frame(i) for i in range(len(test))]
     start = time.perf_counter()
@@ -63,12 +64,14 @@ def test_own_tree_walk_matches_sklearn_with_missing_values():
 
     train = synthetic_batch(ALL_LABELS, 60, seed=4)
     train.conf[::5, [5, 8]] = 0.0
+    train.pos[::5, [5, 8]] = 0.0  # lost: no position
     x = compute_features("body", train)
     y = train.labels.astype(str)
     tree = DecisionTreeClassifier(criterion="entropy", min_samples_leaf=2).fit(x, y)
     arrays = TreeArrays.from_sklearn(tree.tree_)
     test = synthetic_batch(ALL_LABELS, 30, seed=5)
     test.conf[::3, [5, 8, 13]] = 0.0
+    test.pos[::3, [5, 8, 13]] = 0.0  # lost: no position
     xt = compute_features("body", test)
     assert np.isnan(xt).any()
     np.testing.assert_allclose(arrays.predict_proba(xt), tree.predict_proba(xt))
@@ -241,6 +244,7 @@ def test_equally_good_splits_are_chosen_by_their_margin():
 def test_missing_values_go_to_the_larger_child():
     train = synthetic_batch(ALL_LABELS, 40, seed=11)
     train.conf[::3, [5, 8, 11, 13]] = 0.0
+    train.pos[::3, [5, 8, 11, 13]] = 0.0  # lost: no position
     model = PoseModel(ccp_alpha=0.0).fit(train)
     tree = model.tree_
     internal = np.flatnonzero(~tree.is_leaf)

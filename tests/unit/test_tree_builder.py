@@ -19,6 +19,7 @@ def _datasets():
     rng = np.random.default_rng(5)
     missing = synthetic_batch(ALL_LABELS, 40, seed=11)
     missing.conf[::3, [5, 8, 11, 13]] = 0.0
+    missing.pos[::3, [5, 8, 11, 13]] = 0.0  # lost: no position
     noisy = synthetic_batch(TURNED, 200, seed=6, noise=0.03)
     flip = rng.random(len(noisy)) < 0.15
     noisy.labels[flip] = rng.choice(TURNED, flip.sum())
