@@ -77,17 +77,6 @@ def load_model(path: str) -> Any:
         raise CliError(str(exc)) from None
 
 
-def run_front_end(args: argparse.Namespace, command: str) -> int:
-    """The TUI in a terminal, headless otherwise (or with --headless), for teach/recognize/demo."""
-    from poseapp.cli import _frontends
-
-    if not args.headless and interactive_terminal():
-        return getattr(_frontends, f"{command}_tui")(args)
-    if not args.headless:
-        notice(f"no terminal for the TUI: running {command} headless")
-    return getattr(_frontends, f"{command}_headless")(args)
-
-
 def interactive_terminal() -> bool:
     return sys.stdin.isatty() and sys.stdout.isatty()
 

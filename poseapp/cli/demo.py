@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from poseapp.cli._common import run_front_end
+from poseapp.cli._dispatch import run_front_end
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from poseapp.cli._common import FRAMES_HELP, add_camera_options, add_grammar_option, run_front_end
+from poseapp.cli._common import FRAMES_HELP, add_camera_options, add_grammar_option
+from poseapp.cli._dispatch import run_front_end
 
 
 def register(sub: argparse._SubParsersAction) -> None:
