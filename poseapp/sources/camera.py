@@ -23,11 +23,12 @@ MediaPipe's metric estimates and do not depend on the field of view.
 A mirrored ("selfie") picture shows a mirror-image person whose left is the real right:
 ``mirror=True`` negates x and exchanges the left and right landmarks before conversion.
 
-Live cameras: a reader thread keeps only the newest picture; when pose estimation is
-slower than the camera, older pictures are dropped (never queued) and counted in
-``stats.dropped``. Each frame is stamped with the session clock at the picture's arrival.
-A video file keeps its own time: frame number / the file's frame rate. Frames carry positions
-only (``orient=None``): MediaPipe gives no joint orientations.
+Live cameras: a reader thread grabs every picture and hands one over only when pose
+estimation is free; when estimation is slower than the camera, the others are dropped
+undecoded (never queued) and counted in ``stats.dropped``. Each frame is stamped with the
+session clock at the picture's arrival. A video file keeps its own time: frame number / the
+file's frame rate. Frames carry positions only (``orient=None``): MediaPipe gives no joint
+orientations.
 """
 
 from __future__ import annotations
@@ -408,10 +409,11 @@ class VideoSource(FrameSource):
 class CameraSource(LiveSource):
     """A live camera (or any OpenCV capture target) where the newest picture wins.
 
-    A reader thread grabs pictures as fast as the device delivers them and keeps only the
-    latest, stamped with the session clock on arrival; the source's receiver thread
-    estimates the pose of the latest one not yet seen and hands the frame over. Pictures
-    replaced before they were estimated are counted in ``stats.dropped``.
+    A reader thread grabs every picture as the device delivers it, stamped with the session
+    clock on arrival. When the estimator (the source's receiver thread) is waiting, the
+    picture is decoded and handed to it; when it is still busy with an earlier one, the
+    picture is dropped undecoded and counted in ``stats.dropped``. So frames never queue:
+    each one is of the newest picture at the moment the estimator was free.
     """
 
     kind = "camera"
@@ -443,6 +445,7 @@ class CameraSource(LiveSource):
         self._estimator = PoseEstimator(still=False, first=first if ok else None)
         self._cond = threading.Condition()
         self._latest: tuple[float, np.ndarray] | None = None
+        self._waiting = False  # the estimator waits for a picture
         self._ended = False
         self._reader = threading.Thread(target=self._read_loop, name="poseapp-camera-reader",
                                         daemon=True)
@@ -467,15 +470,22 @@ class CameraSource(LiveSource):
                     if delay > 0:
                         time.sleep(delay)
                     next_due += 1.0 / self._pace
-                ok, image = self._cap.read()
-                if not ok:
+                if not self._cap.grab():
                     break
                 arrived = self.clock.now()
                 with self._cond:
                     self.stats.received += 1
-                    if self._latest is not None:
+                    if not self._waiting:
+                        # Estimation is busy: this picture is dropped without being decoded
+                        # into an image (retrieve), which would cost the busy core more.
                         self.stats.dropped += 1
+                        continue
+                    ok, image = self._cap.retrieve()
+                    if not ok:
+                        self.stats.dropped += 1
+                        continue
                     self._latest = (arrived, image)
+                    self._waiting = False
                     self._cond.notify()
         finally:
             with self._cond:
@@ -484,8 +494,10 @@ class CameraSource(LiveSource):
 
     def _receive(self) -> bool:
         with self._cond:
+            self._waiting = True
             while self._latest is None and not self._ended and not self._stop.is_set():
                 self._cond.wait(POLL_SECONDS)
+            self._waiting = False
             if self._latest is None:
                 return False
             arrived, image = self._latest
