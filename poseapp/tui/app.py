@@ -99,7 +99,7 @@ def teach_driver(out_dir: str | Path, grammar: Any, frames: Any, speech: Any = N
 def teach_app(driver: TeachDriver, notices: Iterable[str] = ()) -> PoseApp:
     """The teaching app over a ready driver (see :func:`teach_driver`)."""
     source = driver.frames
-    notices = list(notices)
+    notices = list(notices) + _source_notices(source)
     if not driver.has_speech:
         notices.append("no speech input: press Enter and type what you would say")
 
@@ -153,9 +153,15 @@ def recognize_driver(model: Any, frames: Any, teller: Any = None, settings: Any 
                            SessionClock(speed=speed, manual=manual_clock), score=score)
 
 
+def _source_notices(source: Any) -> list[str]:
+    """A camera source's notice (MediaPipe tracks one person) for the notice bar."""
+    notice = getattr(source, "notice", None)
+    return [notice] if isinstance(notice, str) else []
+
+
 def recognize_app(driver: RecognizeDriver, teller: Any = None,
                   notices: Iterable[str] = ()) -> PoseApp:
-    notices = list(notices)
+    notices = list(notices) + _source_notices(driver.frames)
     if teller is None:
         notices.append("no voice output: announcements are shown as text only")
 

@@ -101,6 +101,10 @@ class _LiveSessionMixin:
         latest = self.driver.latest  # type: ignore[attr-defined]
         self.query_one("#front", SkeletonView).show(latest)  # type: ignore[attr-defined]
         self.query_one("#top", TopView).show(latest)  # type: ignore[attr-defined]
+        source = self.driver.frames  # type: ignore[attr-defined]
+        if getattr(source, "notice", None):  # a camera: who it tracks, pictures dropped
+            _update(self.query_one("#body-pose", Static),  # type: ignore[attr-defined]
+                    Text(f"{source.description}: {source.stats.line()}", style="dim"))
         return latest
 
 

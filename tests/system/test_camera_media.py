@@ -247,3 +247,38 @@ def test_teach_with_a_missing_camera_says_so_in_one_line(camera, tmp_path, capsy
                  "-o", str(tmp_path / "s")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "cannot open camera 97" in err, err
+
+
+async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
+    import time
+
+    from textual.widgets import Static
+
+    from poseapp.learning.tree import PoseModel
+    from poseapp.sim.simulator import Person, simulate_batch
+    from poseapp.tui.app import recognize_app, recognize_driver
+    from poseapp.tui.widgets import UserPanel
+
+    labels = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "SIT_LOOKING_RIGHT"]
+    batch = simulate_batch([Person(1.72, seed=1)], labels, seconds_per_pose=4, seed=1)
+    model = PoseModel(feature_set="body", ccp_alpha=0.0).fit(batch)
+    source = camera.CameraSource(str(VIDEO), pace=60.0).start()  # faster than estimation
+    driver = recognize_driver(model, source, manual_clock=True)
+    app = recognize_app(driver)
+    try:
+        async with app.run_test(size=(120, 40)) as pilot:
+            deadline = time.monotonic() + 60
+            while not source.done:
+                assert time.monotonic() < deadline, "the camera source did not finish"
+                driver.advance(0.1)
+                await pilot.pause(0.05)
+            driver.advance(0.1)
+            await pilot.pause(0.2)
+            assert "tracks one person" in str(app.screen.query_one("#notice").render())
+            status = str(app.screen.query_one("#body-pose", Static).render())
+            assert "dropped" in status and f"{source.stats.dropped} dropped" in status
+            panels = list(app.screen.query(UserPanel))
+            assert [p.user for p in panels] == [1]
+            assert panels[0].label.startswith("STAND_")
+    finally:
+        source.close()
