@@ -52,13 +52,27 @@ class ArffData:
             if names else np.zeros((len(self), 0))
 
 
-_NEEDS_QUOTES = re.compile(r"[\s,{}'\"%\\]")
+# Weka's Utils.quote: these characters are backslash-escaped (and force quotes); the
+# others below force quotes. Other control characters (ESC, ...) are whitespace to Weka's
+# tokenizer, so they are quoted too and written as octal escapes, which Weka's tokenizer
+# (java.io.StreamTokenizer) and ours both read back.
+_ESCAPES = {"\\": "\\\\", "'": "\\'", '"': '\\"', "\n": "\\n", "\r": "\\r",
+            "\t": "\\t", "%": "\\%"}
+_NEEDS_ESCAPE = re.compile(r"[\\'\"%\x00-\x1f\x7f]")
+_NEEDS_QUOTES = re.compile(r"[\s,{}\x00-\x20\x7f]")
+
+
+def _escape_char(match: re.Match[str]) -> str:
+    char = match.group(0)
+    return _ESCAPES.get(char) or f"\\{ord(char):03o}"
 
 
 def quote(text: str) -> str:
-    """An ARFF name or value, quoted when it has to be."""
+    """An ARFF name or value, quoted and escaped as Weka's ``Utils.quote`` does when needed."""
+    if _NEEDS_ESCAPE.search(text):
+        return "'" + _NEEDS_ESCAPE.sub(_escape_char, text) + "'"
     if text == "" or text == "?" or _NEEDS_QUOTES.search(text):
-        return "'" + text.replace("\\", "\\\\").replace("'", "\\'") + "'"
+        return "'" + text + "'"
     return text
 
 
@@ -143,49 +157,68 @@ def read_csv_table(path: str | Path) -> ArffData:
 
 # ---------------------------------------------------------------------- reading
 
-_TOKEN = re.compile(r"""\s*(?:'((?:[^'\\]|\\.)*)'|"((?:[^"\\]|\\.)*)"|([^,\s{}'"][^,{}]*?))\s*(?:,|$)""")
+# A quoted token: unambiguous, so matching is linear in its length (no backtracking blow-up).
+_QUOTED = {"'": re.compile(r"'((?:[^'\\]|\\.)*)'", re.DOTALL),
+           '"': re.compile(r'"((?:[^"\\]|\\.)*)"', re.DOTALL)}
+_BACKSLASH = re.compile(r"\\([0-7]{1,3}|.)", re.DOTALL)
+_NAMED_ESCAPES = {"n": "\n", "r": "\r", "t": "\t", "b": "\b", "f": "\f", "a": "\a", "v": "\v"}
+_BLANKS = " \t\r\n\x0b\x0c"
+
+
+def _unescape(match: re.Match[str]) -> str:
+    code = match.group(1)
+    if code[0] in "01234567":
+        return chr(int(code, 8))
+    return _NAMED_ESCAPES.get(code, code)
 
 
 def _unquote(text: str) -> str:
-    return re.sub(r"\\(.)", r"\1", text)
+    """Backslash escapes as java.io.StreamTokenizer (Weka's reader) reads them."""
+    return _BACKSLASH.sub(_unescape, text) if "\\" in text else text
 
 
 def _split_values(line: str, where: str) -> list[str | None]:
-    """Comma-separated values with quotes; None for ``?``."""
+    """Comma-separated values with quotes; None for ``?``. Linear in the line's length."""
     if "'" not in line and '"' not in line:
         return [None if v.strip() == "?" else v.strip() for v in line.split(",")]
     out: list[str | None] = []
-    pos = 0
-    line = line.strip()
-    while pos < len(line):
-        m = _TOKEN.match(line, pos)
-        if not m or m.end() == pos:
-            raise ArffError(f"{where}: cannot read the values near {line[pos:pos + 20]!r}")
-        if m.group(1) is not None:
+    n, pos = len(line), 0
+    while True:
+        while pos < n and line[pos] in _BLANKS:
+            pos += 1
+        if pos >= n:
+            break
+        char = line[pos]
+        if char in _QUOTED:
+            m = _QUOTED[char].match(line, pos)
+            if m is None:
+                raise ArffError(f"{where}: unclosed quote near {line[pos:pos + 20]!r}")
             out.append(_unquote(m.group(1)))
-        elif m.group(2) is not None:
-            out.append(_unquote(m.group(2)))
+            pos = m.end()
+            while pos < n and line[pos] in _BLANKS:
+                pos += 1
+            if pos < n and line[pos] != ",":
+                raise ArffError(f"{where}: cannot read the values near {line[pos:pos + 20]!r}")
         else:
-            v = m.group(3).strip()
+            end = line.find(",", pos)
+            end = n if end < 0 else end
+            v = line[pos:end].strip()
+            if not v or "{" in v or "}" in v:
+                raise ArffError(f"{where}: cannot read the values near {line[pos:pos + 20]!r}")
             out.append(None if v == "?" else v)
-        pos = m.end()
+            pos = end
+        pos += 1  # past the comma
     return out
 
 
 def _read_name(text: str, where: str) -> tuple[str, str]:
     """A possibly quoted name at the start of ``text`` and the rest."""
     text = text.strip()
-    if text[:1] in ("'", '"'):
-        q = text[0]
-        i = 1
-        while i < len(text):
-            if text[i] == "\\":
-                i += 2
-                continue
-            if text[i] == q:
-                return _unquote(text[1:i]), text[i + 1 :].strip()
-            i += 1
-        raise ArffError(f"{where}: unclosed quote in {text!r}")
+    if text[:1] in _QUOTED:
+        m = _QUOTED[text[0]].match(text)
+        if m is None:
+            raise ArffError(f"{where}: unclosed quote in {text[:40]!r}")
+        return _unquote(m.group(1)), text[m.end():].strip()
     parts = text.split(None, 1)
     if not parts:
         raise ArffError(f"{where}: a name is missing")
@@ -193,7 +226,13 @@ def _read_name(text: str, where: str) -> tuple[str, str]:
 
 
 def read_arff(path: str | Path) -> ArffData:
-    """Parse an ARFF file (dense and sparse rows); ArffError with file:line on bad input."""
+    """Parse an ARFF file (dense and sparse rows); ArffError with file:line on bad input.
+
+    The usual table (numeric attributes, at most a nominal or string class last, no quotes
+    in the data) is parsed by numpy's C reader once the header is read (np.loadtxt speed);
+    any other data section, and any file that reader refuses, goes line by line, which
+    gives the error with its line number.
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8", errors="strict")
@@ -204,28 +243,97 @@ def read_arff(path: str | Path) -> ArffData:
             text = path.read_text(encoding="latin-1")
         except OSError as exc:  # pragma: no cover - same file just read
             raise ArffError(f"{path}: cannot read it ({exc})") from None
+    relation, attributes, data_line, data_start = _read_header(text, path)
+    data = text[data_start:]
+    lines = data.splitlines()
+    columns = None
+    if "'" not in data and '"' not in data and "{" not in data:
+        columns = _fast_columns(lines, attributes)
+    if columns is None:
+        columns = _slow_columns(lines, data_line, attributes, path)
+    return ArffData(relation, attributes, columns)
+
+
+def _read_header(text: str, path: Path) -> tuple[str, list[Attribute], int, int]:
+    """Relation, attributes, the ``@data`` line's number and where the data start."""
     relation = path.stem
     attributes: list[Attribute] = []
-    rows: list[list[str | None]] = []
-    in_data = False
-    for lineno, raw in enumerate(text.splitlines(), start=1):
+    start = 0
+    lineno = 0
+    while start < len(text):
+        end = text.find("\n", start)
+        end = len(text) if end < 0 else end
+        raw = text[start:end]
+        start = end + 1
+        lineno += 1
         where = f"{path}:{lineno}"
         line = raw.strip()
         if not line or line.startswith("%"):
             continue
-        if not in_data:
-            low = line.lower()
-            if low.startswith("@relation"):
-                relation, _ = _read_name(line[9:], where)
-            elif low.startswith("@attribute"):
-                name, rest = _read_name(line[10:], where)
-                attributes.append(_parse_type(name, rest, where))
-            elif low.startswith("@data"):
-                if not attributes:
-                    raise ArffError(f"{where}: @data before any @attribute")
-                in_data = True
-            else:
-                raise ArffError(f"{where}: expected @relation, @attribute or @data, got {line[:30]!r}")
+        low = line.lower()
+        if low.startswith("@relation"):
+            relation, _ = _read_name(line[9:], where)
+        elif low.startswith("@attribute"):
+            name, rest = _read_name(line[10:], where)
+            attributes.append(_parse_type(name, rest, where))
+        elif low.startswith("@data"):
+            if not attributes:
+                raise ArffError(f"{where}: @data before any @attribute")
+            return relation, attributes, lineno, start
+        else:
+            raise ArffError(f"{where}: expected @relation, @attribute or @data, got {line[:30]!r}")
+    raise ArffError(f"{path}: no @data section (not an ARFF file?)")
+
+
+def _fast_columns(lines: list[str], attributes: list[Attribute]) -> list[np.ndarray] | None:
+    """The columns by numpy's C parser, or None when this data needs the line-by-line path
+    (which then names the line and value at fault). No quotes or braces in ``lines``."""
+    import io
+
+    kinds = [a.kind for a in attributes]
+    d = len(attributes)
+    tail = kinds[-1] != "numeric"
+    if any(k != "numeric" for k in kinds[: d - 1]) or (tail and kinds[-1] == "date"):
+        return None
+    rows = [line for line in (raw.strip() for raw in lines) if line and line[0] != "%"]
+    if not rows:
+        return None
+    if tail:
+        parts = [r.rpartition(",") for r in rows]
+        if d == 1:
+            return None
+        heads = "\n".join(p[0] for p in parts)
+        last: list[str | None] = [p[2].strip() for p in parts]
+    else:
+        heads = "\n".join(rows)
+        last = []
+    n_numeric = d - 1 if tail else d
+    try:
+        x = np.loadtxt(io.StringIO(heads.replace("?", "nan")), delimiter=",",
+                       dtype=np.float64, ndmin=2, comments=None)
+    except ValueError:
+        return None
+    if x.shape != (len(rows), n_numeric) or np.isinf(x).any():
+        return None
+    columns = [x[:, j].copy() for j in range(n_numeric)]
+    if tail:
+        last = [None if v == "?" else v for v in last]
+        col = np.array(last, dtype=object)
+        if kinds[-1] == "nominal":
+            allowed = set(attributes[-1].values)
+            if any(v is not None and v not in allowed for v in set(last)):
+                return None
+        columns.append(col)
+    return columns
+
+
+def _slow_columns(lines: list[str], first_lineno: int, attributes: list[Attribute],
+                  path: Path) -> list[np.ndarray]:
+    rows: list[list[str | None]] = []
+    for offset, raw in enumerate(lines, start=1):
+        where = f"{path}:{first_lineno + offset}"
+        line = raw.strip()
+        if not line or line.startswith("%"):
             continue
         if line.startswith("{"):
             rows.append(_sparse_row(line, attributes, where))
@@ -234,8 +342,6 @@ def read_arff(path: str | Path) -> ArffData:
         if len(values) != len(attributes):
             raise ArffError(f"{where}: {len(values)} values, expected {len(attributes)}")
         rows.append(values)
-    if not in_data:
-        raise ArffError(f"{path}: no @data section (not an ARFF file?)")
     columns = []
     for j, attr in enumerate(attributes):
         cells = [r[j] for r in rows]
@@ -246,6 +352,10 @@ def read_arff(path: str | Path) -> ArffData:
                 bad = next(c for c in cells if c is not None and not _is_number(c))
                 raise ArffError(f"{path}: attribute {attr.name!r} is numeric but has the value "
                                 f"{bad!r}") from None
+            if np.isinf(col).any():
+                bad = next(c for c in cells if c is not None and math.isinf(float(c)))
+                raise ArffError(f"{path}: attribute {attr.name!r} has the value {bad!r}: "
+                                "infinite values are not allowed")
         else:
             col = np.array(cells, dtype=object)
             if attr.kind == "nominal":
@@ -255,7 +365,7 @@ def read_arff(path: str | Path) -> ArffData:
                     raise ArffError(f"{path}: {bad[0]!r} is not one of the values declared for "
                                     f"{attr.name!r}")
         columns.append(col)
-    return ArffData(relation, attributes, columns)
+    return columns
 
 
 def _is_number(text: str) -> bool:
@@ -293,10 +403,14 @@ def _sparse_row(line: str, attributes: list[Attribute], where: str) -> list[str 
     body = line[1:end].strip()
     if not body:
         return row
-    for item in _split_values(body, where):
-        if item is None:
-            raise ArffError(f"{where}: bad sparse entry")
-        parts = item.strip().split(None, 1)
+    try:
+        items = _split_values(body, where)
+    except ArffError:
+        raise ArffError(f"{where}: cannot read the sparse row {line[:40]!r}") from None
+    for item in items:
+        parts = (item or "").strip().split(None, 1)
+        if not parts:
+            raise ArffError(f"{where}: a sparse entry is empty in {line[:40]!r}")
         try:
             index = int(parts[0])
         except ValueError:
@@ -304,7 +418,7 @@ def _sparse_row(line: str, attributes: list[Attribute], where: str) -> list[str 
         if not 0 <= index < len(attributes) or len(parts) != 2:
             raise ArffError(f"{where}: sparse entry {item!r} is out of range or has no value")
         value = parts[1].strip()
-        if value[:1] in ("'", '"') and value[-1:] == value[:1]:
+        if value[:1] in _QUOTED and value[-1:] == value[:1] and len(value) >= 2:
             value = _unquote(value[1:-1])
         row[index] = None if value == "?" else value
     return row

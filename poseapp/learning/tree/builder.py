@@ -153,6 +153,7 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
     near: list[np.ndarray] = []  # per feature: cut positions within _SLACK of its best
     known = np.zeros(d, dtype=np.intp)
     block = int(np.clip(_BLOCK_CELLS // max(n, 1), _MIN_BLOCK, d))
+    node_counts = np.bincount(labels[rows], minlength=k)
     n_left = np.arange(1, n)
     for start in range(0, d, block):
         stop = min(start + block, d)
@@ -160,11 +161,12 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
         b = stop - start
         vs = sorted_x[start:stop]  # (b, n) sorted values
         ys = labels[o]  # (b, n) class of each sorted frame
-        m = n - np.isnan(vs).sum(axis=1)
+        m = np.full(b, n, dtype=np.intp)  # known values per feature (NaN sorted last)
+        for jj in np.flatnonzero(np.isnan(vs[:, -1])):
+            m[jj] = n - int(np.isnan(vs[jj]).sum())
         known[start:stop] = m
         # counts per class, of all frames and of the known ones (NaN sorted last)
-        counts = np.bincount((ys + k * np.arange(b, dtype=np.intp)[:, None]).ravel(),
-                             minlength=b * k).reshape(b, k)
+        counts = np.broadcast_to(node_counts, (b, k))
         total = counts.copy()
         partial = np.flatnonzero(m < n)
         for jj in partial:
@@ -187,8 +189,8 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
             score -= clog[np.maximum(m[:, None] - n_left[None, :], 0)]
         else:
             score += (clog[n] - clog[n_left] - clog[n - n_left])[None, :]
-        with np.errstate(invalid="ignore"):
-            score[~(vs[:, 1:] > vs[:, :-1])] = -np.inf
+        # equal neighbours cannot be cut apart (NaN neighbours are past m - 2, cut below)
+        np.copyto(score, -np.inf, where=vs[:, 1:] <= vs[:, :-1])
         score[:, : MIN_SAMPLES_LEAF - 1] = -np.inf
         for jj in range(b):
             score[jj, max(int(m[jj]) - MIN_SAMPLES_LEAF, 0):] = -np.inf
@@ -201,10 +203,17 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
     if not np.isfinite(fast).any() or fast.max() <= 1e-9 - _SLACK:
         return None
     top = fast.max()
-    # exact (C4.5's per-class sums, as the reference grower) wherever the choice could turn
-    exact = np.full(d, -np.inf)
-    cut = np.zeros(d, dtype=np.intp)
-    for j in np.flatnonzero(fast >= (1.0 - tolerance) * top - 1e-12 - 2 * _SLACK):
+    # Exact gains (C4.5's per-class sums, as the reference grower) only where the choice
+    # could turn on the last bits: a feature near the candidate boundary (then also the top
+    # ones, which set the boundary), near the no-split limit, or with several near-best cuts.
+    boundary = (1.0 - tolerance) * top - 1e-12
+    ambiguous = np.abs(fast - boundary) <= 3 * _SLACK
+    exact = fast.copy()
+    cut = np.array([p[0] if len(p) else 0 for p in near], dtype=np.intp)
+    redo = ambiguous | (np.array([len(p) > 1 for p in near]) & (fast > boundary))
+    if ambiguous.any() or top <= 1e-9 + 3 * _SLACK:
+        redo |= fast >= top - 3 * _SLACK
+    for j in np.flatnonzero(redo):
         exact[j], cut[j] = _exact_gain(labels[order[j]], near[j], int(known[j]), n, present,
                                        k, clog)
     g = exact.max()
