@@ -174,6 +174,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     if cv:
         lines.append(f"Cross-validated accuracy: {100 * cv['accuracy']:.1f} % "
                      f"(+/- {100 * cv['accuracy_se']:.1f}, {cv['folds']} folds {cv['grouping']})")
+        if cv.get("estimates"):
+            lines.append(f"  (it estimates the accuracy on {cv['estimates']})")
     if len(summary.get("feature_set_cv_accuracy", {})) > 1:
         parts = ", ".join(f"{k} {100 * v:.1f} %" for k, v in
                           summary["feature_set_cv_accuracy"].items() if v is not None)

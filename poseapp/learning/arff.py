@@ -101,17 +101,32 @@ def write_arff(path: str | Path, relation: str, names: list[str], x: np.ndarray,
 
 
 def _write_rows(fh, x: np.ndarray, last: list[str]) -> None:
+    """Rows of numbers then the last value; NaN and infinities become ``?``.
+
+    float32 columns are written with 9 significant digits, which round-trip every float32
+    exactly (float64 ones with Python's shortest repr): half the digits of a float64 repr,
+    so the file is smaller and faster to read for poseapp and Weka alike.
+    """
     x = np.asarray(x)
-    for start in range(0, len(x), 4096):
-        block = x[start : start + 4096]
-        text = [",".join(_fmt(v) for v in row) for row in block.tolist()]
-        fh.write("".join(f"{row},{tail}\n" for row, tail in zip(text, last[start : start + 4096], strict=True)))
+    n, d = x.shape if x.ndim == 2 else (len(x), 0)
+    single = x.dtype == np.float32
+    row_format = ",".join(["%.9g"] * d)
+    for start in range(0, n, 4096):
+        block = x[start : start + 4096].astype(np.float64)
+        block[~np.isfinite(block)] = np.nan
+        tails = last[start : start + 4096]
+        if single and d:
+            text = [(row_format % tuple(row)).replace("nan", "?") for row in block.tolist()]
+        else:
+            text = [",".join(_fmt(v) for v in row) for row in block.tolist()]
+        if d:
+            fh.write("".join(f"{row},{tail}\n" for row, tail in zip(text, tails, strict=True)))
+        else:
+            fh.write("".join(f"{tail}\n" for tail in tails))
 
 
 def _fmt(v: float) -> str:
-    if v != v:
-        return "?"
-    return repr(v) if not math.isinf(v) else "?"
+    return "?" if v != v else repr(v)
 
 
 def write_csv(path: str | Path, names: list[str], x: np.ndarray, labels, class_name="class") -> None:

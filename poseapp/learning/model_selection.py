@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from poseapp.learning.tree.builder import grow_tree
-from poseapp.learning.tree.pruning import pruned_nodes
+from poseapp.learning.tree.builder import grow_tree, presort, subset_order
+from poseapp.learning.tree.pruning import pruned_leaf, pruned_nodes
 
-__all__ = ["SAME_BODY_POSE", "ALPHA_GRID", "choose_alpha", "confusion_warnings",
+__all__ = ["SAME_BODY_POSE", "ALPHA_GRID", "ESTIMATES", "assign_folds", "choose_alpha", "confusion_warnings",
            "default_groups", "group_k_fold", "same_pose_groups"]
 
 #: Pairs of labels that are one and the same body pose (looking forward = turned forward).
@@ -83,6 +83,50 @@ def group_k_fold(groups: np.ndarray, n_splits: int) -> Iterator[tuple[np.ndarray
         yield np.flatnonzero(fold != f), np.flatnonzero(fold == f)
 
 
+def assign_folds(groups: np.ndarray, y: np.ndarray, strategy: str,
+                 n_folds: int = 3) -> np.ndarray:
+    """Fold index of every frame, from its group, so that every fold still trains every
+    label it can.
+
+    Recording segments (several per label) are dealt out label by label, each to the fold
+    holding the fewest frames of that label: a fold never holds out every segment of a
+    label (scikit-learn's GroupKFold on segments did: with 18 labels recorded in turn by each
+    person it held out all the segments of 6 labels per fold, and the estimate read 4 %).
+    Users, given groups and blocks are folded as GroupKFold does.
+    """
+    groups = np.asarray(groups)
+    unique, group_idx = np.unique(groups, return_inverse=True)
+    n_splits = min(n_folds, len(unique))
+    if n_splits < 2:
+        return np.zeros(len(groups), dtype=np.intp)
+    if strategy != "by recording segment":
+        fold = np.zeros(len(groups), dtype=np.intp)
+        for f, (_, test) in enumerate(group_k_fold(groups, n_splits)):
+            fold[test] = f
+        return fold
+    y = np.asarray(y)
+    sizes = np.bincount(group_idx)
+    label_of = np.zeros(len(unique), dtype=np.intp)
+    label_of[group_idx] = y  # a segment holds one label
+    per_label = np.zeros((n_splits, int(y.max()) + 1 if len(y) else 1))
+    per_fold = np.zeros(n_splits)
+    group_to_fold = np.zeros(len(unique), dtype=np.intp)
+    for g in np.lexsort((-sizes, label_of)):
+        lab = label_of[g]
+        f = int(np.lexsort((per_fold, per_label[:, lab]))[0])
+        group_to_fold[g] = f
+        per_label[f, lab] += sizes[g]
+        per_fold[f] += sizes[g]
+    return group_to_fold[group_idx]
+
+
+#: What a cross-validated accuracy estimates, by how its folds were made.
+ESTIMATES = {"by user": "other people",
+             "by recording segment": "other recordings of the same people",
+             "by contiguous block of each segment": "the same recording (not other people)",
+             "by given groups": "the given groups"}
+
+
 def same_pose_groups(classes: np.ndarray) -> np.ndarray:
     """Class index -> group index, one group for the labels of one body pose."""
     group = np.arange(len(classes))
@@ -127,11 +171,13 @@ def confusion_warnings(confusion: np.ndarray, classes: Sequence[str],
 
 def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
                  rng: np.random.Generator, group: np.ndarray, tolerance: float,
-                 ccp_alpha: float | None = None, cv_folds: int = 3) -> dict[str, Any]:
+                 ccp_alpha: float | None = None, cv_folds: int = 3,
+                 order: np.ndarray | None = None) -> dict[str, Any]:
     """Pruning strength by grouped CV over a fixed grid of alphas (1-SE rule).
 
     ``ccp_alpha`` fixes it (the CV then only estimates the accuracy). Returns ``{"alpha",
-    "cv"}`` where ``cv`` is None when fewer than two groups exist.
+    "cv"}`` where ``cv`` is None when fewer than two groups exist. ``order`` is
+    ``presort(x)`` if the caller has it (each fold's order is then a subset of it).
     """
     n_groups = len(np.unique(groups))
     if ccp_alpha is not None and n_groups < 2:
@@ -145,15 +191,25 @@ def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
     for train, test in group_k_fold(groups, min(cv_folds, n_groups)):
         train = train[_subsample(len(train), CV_MAX_TRAIN, rng)]
         test = test[_subsample(len(test), CV_MAX_TEST, rng)]
-        arrays, risk = grow_tree(x[train], y[train], k, group, tolerance)
+        # a label this fold's tree never saw cannot be scored (and must not read as confused)
+        test = test[np.isin(y[test], np.unique(y[train]))]
+        if len(test) == 0:
+            continue
+        if order is None:
+            order = presort(x)
+        arrays, risk = grow_tree(x[train], y[train], k, group, tolerance,
+                                 order=subset_order(order, train))
+        leaf = arrays.apply(x[test])  # the full tree's leaves; each alpha cuts above them
+        best_class = np.argmax(arrays.value, axis=1)
         accs = []
         for a, alpha in enumerate(alphas):
             prune = pruned_nodes(arrays, risk, alpha)
-            node = arrays.apply(x[test], prune)
-            pred = np.argmax(arrays.value[node], axis=1)
+            pred = best_class[pruned_leaf(arrays, prune)[leaf]]
             predictions[a, test] = pred
             accs.append(float((pred == y[test]).mean()))
         fold_acc.append(accs)
+    if not fold_acc:
+        return {"alpha": 0.0 if ccp_alpha is None else float(ccp_alpha), "cv": None}
     fold_acc = np.array(fold_acc)  # (folds, alphas)
     scored = predictions[0] >= 0
     acc = np.array([(predictions[a, scored] == y[scored]).mean() for a in range(n_alpha)])
@@ -169,6 +225,7 @@ def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
         "accuracy_se": round(float(fold_acc[:, choice].std(ddof=1) / np.sqrt(len(fold_acc)))
                              if len(fold_acc) > 1 else 0.0, 6),
         "best_accuracy": round(float(acc[best]), 6),
+        "labels_not_estimated": [int(c) for c in np.setdiff1d(np.unique(y), y[scored])],
         "confusion": confusion}}
 
 

@@ -16,10 +16,12 @@ def test_roundtrip_with_missing_values(tmp_path):
     text = path.read_text()
     assert "@attribute 'head conf' numeric" in text
     assert "@attribute class {SIT_TURNED_LEFT,STAND_X}" in text
-    assert "?,3.0,STAND_X" in text
+    assert "?,3,STAND_X" in text  # float32: 9 significant digits, shortest form
     data = read_arff(path)
     assert data.relation == "poses" and data.names == ["torso_yaw", "head conf", "class"]
-    np.testing.assert_array_equal(data.numeric_matrix(["torso_yaw", "head conf"]), x)
+    # float32 tables are written with 9 significant digits: exact once read back as float32
+    np.testing.assert_array_equal(
+        data.numeric_matrix(["torso_yaw", "head conf"]).astype(np.float32), x)
     assert data.columns[2].tolist() == ["SIT_TURNED_LEFT", "STAND_X"]
 
 

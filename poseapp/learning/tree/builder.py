@@ -12,8 +12,8 @@ import numpy as np
 
 from poseapp.learning.modelfile import TreeArrays
 
-__all__ = ["MIN_SAMPLES_LEAF", "SPLIT_GAIN_TOLERANCE", "MARGIN_QUANTILE", "grow_tree",
-           "split_tolerance"]
+__all__ = ["MIN_SAMPLES_LEAF", "SPLIT_GAIN_TOLERANCE", "MARGIN_QUANTILE", "grow_tree", "presort",
+           "split_tolerance", "subset_order"]
 
 #: C4.5's ``-M 2``: at least two frames on each side of a split.
 MIN_SAMPLES_LEAF = 2
@@ -36,8 +36,28 @@ def split_tolerance(feature_set: str) -> float:
     return SPLIT_GAIN_TOLERANCE if feature_set == "body" else 0.0
 
 
+def presort(x: np.ndarray) -> np.ndarray:
+    """Each feature's stable sort order (d, n), NaN last: give it to :func:`grow_tree` (or
+    :func:`subset_order` of it for a subset of the rows) to sort once for several trees."""
+    return np.argsort(np.asarray(x).T, axis=1, kind="stable").astype(_index_type(len(x)))
+
+
+def subset_order(order: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The presorted order of ``x[rows]`` (``rows`` ascending) from that of ``x``."""
+    inside = np.zeros(order.shape[1], dtype=bool)
+    inside[rows] = True
+    local = np.full(order.shape[1], -1, dtype=order.dtype)
+    local[rows] = np.arange(len(rows), dtype=order.dtype)
+    return local[order[inside[order]].reshape(order.shape[0], len(rows))]
+
+
+def _index_type(n: int) -> type:
+    return np.int32 if n < 2**31 else np.intp
+
+
 def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = None,
-              tolerance: float = SPLIT_GAIN_TOLERANCE) -> tuple[TreeArrays, np.ndarray]:
+              tolerance: float = SPLIT_GAIN_TOLERANCE,
+              order: np.ndarray | None = None) -> tuple[TreeArrays, np.ndarray]:
     """Grow the full C4.5-like tree; returns it and each node's pruning risk.
 
     Split search is C4.5's: per feature, the threshold with the largest information gain
@@ -55,6 +75,8 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
     the tree does not spend its top splits on telling apart what cannot be told apart.
     Missing values (NaN) go to the child with more frames, in training too, so that child's
     subtree learns to place such frames by the features they do have.
+
+    ``order`` is :func:`presort` of ``x`` when the caller has it already.
 
     Node indices are in creation order (children after their parent). The risk of a node
     is its entropy times its share of the frames (sklearn's cost-complexity measure).
@@ -79,7 +101,7 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
         clog = np.where(count > 0, count * np.log2(count), 0.0)  # c * log2(c), by count
     step = np.diff(clog)  # step[c] = clog[c + 1] - clog[c]
     xt = np.ascontiguousarray(x.T)  # (d, n): one feature per row
-    index_type = np.int32 if n_all < 2**31 else np.intp
+    index_type = _index_type(n_all)
     is_left = np.zeros(n_all, dtype=bool)
     left_of: list[int] = []
     right_of: list[int] = []
@@ -102,7 +124,7 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
         return len(left_of) - 1
 
     root_rows = np.arange(n_all, dtype=index_type)
-    root_order = np.argsort(xt, axis=1, kind="stable").astype(index_type)  # NaN last
+    root_order = presort(x) if order is None else order.astype(index_type, copy=False)
     root_sorted = np.take_along_axis(xt, root_order, axis=1)
     stack = [(new_node(root_rows), root_rows, root_order, root_sorted)]
     while stack:

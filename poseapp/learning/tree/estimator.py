@@ -27,6 +27,8 @@ from poseapp.learning.features import (
     needs_orientations,
 )
 from poseapp.learning.model_selection import (
+    ESTIMATES,
+    assign_folds,
     choose_alpha,
     confusion_warnings,
     default_groups,
@@ -38,7 +40,7 @@ from poseapp.learning.modelfile import (
     read_model_file,
     write_model_file,
 )
-from poseapp.learning.tree.builder import grow_tree, split_tolerance
+from poseapp.learning.tree.builder import grow_tree, presort, split_tolerance
 from poseapp.learning.tree.export import export_dot, export_text
 from poseapp.learning.tree.pruning import compact, pruned_nodes
 from poseapp.skeleton import Frame, FrameBatch
@@ -119,10 +121,13 @@ class PoseModel:
         rng = np.random.default_rng(self.random_state)
         group = same_pose_groups(classes)
         candidates = {}
+        orders: dict[str, np.ndarray] = {}
+        folds = assign_folds(groups, y_idx, strategy, self.cv_folds)
         for name, x in matrices.items():
-            candidates[name] = choose_alpha(x, y_idx, len(classes), groups, rng, group,
+            orders[name] = presort(x)  # once for the fold trees and the final tree
+            candidates[name] = choose_alpha(x, y_idx, len(classes), folds, rng, group,
                                            split_tolerance(name), self.ccp_alpha,
-                                           self.cv_folds)
+                                           self.cv_folds, order=orders[name])
         # best cross-validated accuracy; ties go to the order of FEATURE_SETS preference
         preference = ("body", "orientation", "all")
         best = max(candidates, key=lambda n: (
@@ -130,7 +135,9 @@ class PoseModel:
             -preference.index(n)))
         chosen = candidates[best]
         x = matrices[best]
-        full, risk = grow_tree(x, y_idx, len(classes), group, split_tolerance(best))
+        full, risk = grow_tree(x, y_idx, len(classes), group, split_tolerance(best),
+                               order=orders.pop(best))
+        orders.clear()
         self.feature_set = best
         self.classes_ = classes.astype(object)
         self.tree_ = compact(full, pruned_nodes(full, risk, chosen["alpha"]))
@@ -139,7 +146,15 @@ class PoseModel:
         warnings = []
         if cv is not None:
             cv["confusion"] = cv["confusion"].tolist()
+            cv["labels_not_estimated"] = [str(classes[i]) for i in cv["labels_not_estimated"]]
+            cv["estimates"] = ESTIMATES.get(strategy, strategy)
             warnings = confusion_warnings(np.array(cv["confusion"]), list(classes))
+            if cv["labels_not_estimated"]:
+                names = ", ".join(cv["labels_not_estimated"])
+                warnings.append({"kind": "labels_not_estimated",
+                                 "labels": cv["labels_not_estimated"],
+                                 "message": f"the accuracy on {names} is unknown: each was "
+                                            "taught by one person or in one recording only"})
         else:
             warnings.append({"kind": "no_cross_validation", "labels": [],
                              "message": "too little data for cross-validation: the tree is not "

@@ -6,7 +6,7 @@ import numpy as np
 
 from poseapp.learning.modelfile import TreeArrays
 
-__all__ = ["compact", "pruned_nodes"]
+__all__ = ["compact", "pruned_leaf", "pruned_nodes"]
 
 
 def pruned_nodes(tree: TreeArrays, risk: np.ndarray, alpha: float) -> np.ndarray:
@@ -45,3 +45,17 @@ def compact(tree: TreeArrays, prune: np.ndarray) -> TreeArrays:
     return TreeArrays(left, right, np.where(cut, -2, tree.feature[keep_arr]),
                       np.where(cut, -2.0, tree.threshold[keep_arr]),
                       tree.missing_go_to_left[keep_arr] & ~cut, tree.value[keep_arr])
+
+
+def pruned_leaf(tree: TreeArrays, prune: np.ndarray) -> np.ndarray:
+    """Node -> the node that is its leaf once the ``prune`` nodes are cut (the highest
+    pruned ancestor, or itself): ``pruned_leaf(tree, prune)[tree.apply(x)]`` equals
+    ``tree.apply(x, prune)`` without walking the tree again."""
+    top = np.arange(tree.n_nodes)
+    internal = np.flatnonzero(~tree.is_leaf)  # ascending: parents before children
+    for node in internal.tolist():
+        stop = top[node] if top[node] != node else (node if prune[node] else -1)
+        if stop >= 0:
+            top[tree.children_left[node]] = stop
+            top[tree.children_right[node]] = stop
+    return top
