@@ -23,6 +23,16 @@ def label_name(position: str, action: str, direction: str) -> str:
     return f"{position}_{action}_{direction}"
 
 
+def label_words(label: str) -> str:
+    """A label as words for people: ``"ARMS_UP"`` -> ``"arms up"``."""
+    return " ".join(part for part in label.lower().split("_") if part)
+
+
+def is_composed(label: str) -> bool:
+    """True for the 18 position/action/direction labels (``split_label`` works)."""
+    return label in ALL_LABELS
+
+
 def split_label(label: str) -> tuple[str, str, str]:
     """``"STAND_TURNED_RIGHT"`` -> ``("STAND", "TURNED", "RIGHT")``."""
     position, action, direction = label.split("_")

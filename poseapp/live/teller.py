@@ -46,7 +46,7 @@ from pathlib import Path
 from typing import NamedTuple, Protocol, TextIO
 
 from poseapp.errors import DeviceUnavailable
-from poseapp.events import UNKNOWN, PoseEvent, split_label
+from poseapp.events import UNKNOWN, PoseEvent, is_composed, label_words, split_label
 
 LANGUAGES = ("es", "en", "ko")
 
@@ -71,8 +71,12 @@ def _language(language: str) -> str:
 
 
 def sentence(label: str | None, language: str = "es", user: int | None = None,
-             several: bool = False) -> str:
-    """The sentence for a pose label, ``UNKNOWN``, or None (the user was lost)."""
+             several: bool = False, phrases: dict[str, str] | None = None) -> str:
+    """The sentence for a pose label, ``UNKNOWN``, or None (the user was lost).
+
+    A label outside the 18 position/action/direction poses (a grammar's own vocabulary) is
+    said with its words: ``phrases[label]`` (the grammar's phrase) or the label's words.
+    """
     lang = _language(language)
     named = several and user is not None
     if label is None:
@@ -89,6 +93,12 @@ def sentence(label: str | None, language: str = "es", user: int | None = None,
             else "I do not recognise the pose",
             "ko": f"{user}번 사람의 자세를 모르겠어요" if named else "자세를 모르겠어요",
         }[lang]
+    if not is_composed(label):
+        words = (phrases or {}).get(label) or label_words(label)
+        if not named:
+            return words
+        return {"es": f"La persona {user}: {words}", "en": f"Person {user}: {words}",
+                "ko": f"{user}번 사람: {words}"}[lang]
     position, action, direction = split_label(label)
     if lang == "es":
         g = 1 if named else 0
@@ -327,8 +337,10 @@ class Teller:
                  several: bool = False, say_lost: bool = False,
                  echo: Callable[[str], None] | None = None,
                  notice_stream: TextIO | None = None, open_timeout: float = 10.0,
-                 keep_all: bool = False, fallback_stream: TextIO | None = None) -> None:
+                 keep_all: bool = False, fallback_stream: TextIO | None = None,
+                 phrases: dict[str, str] | None = None) -> None:
         self.language = _language(language)
+        self.phrases = dict(phrases or {})  # label -> words, for labels outside the 18
         self._fallback_stream = fallback_stream
         self.keep_all = keep_all
         self._last_queued: dict[int, str] = {}
@@ -377,7 +389,7 @@ class Teller:
             pending = self._pending.get(user)
             if pending is not None and pending.label == event.label:
                 return None  # already waiting to be said
-            text = sentence(event.label, self.language, user, self.several)
+            text = sentence(event.label, self.language, user, self.several, self.phrases)
             self._drop(user)
             self._queue(user, _Pending(self._seq + 1, event.t, user, event.label, text))
             return text
@@ -398,7 +410,7 @@ class Teller:
                 if self._last_queued.get(user) == event.label:
                     return None
                 self._last_queued[user] = event.label
-            text = sentence(event.label, self.language, user, self.several)
+            text = sentence(event.label, self.language, user, self.several, self.phrases)
             self._queue(self._seq + 1, _Pending(self._seq + 1, event.t, user, event.label, text))
             return text
 

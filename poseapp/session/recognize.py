@@ -32,8 +32,11 @@ class RecognizeSession:
         self.model = model
         self.tracker = PoseTracker(model, settings or TrackerSettings())
         self.teller = teller
-        self.language = getattr(model, "language", "es") or "es"
+        self.language, notice = sentence_language(getattr(model, "language", "es"))
+        self.phrases = label_phrases(model)
         self._emit = emit
+        if notice and emit is not None:
+            emit(records.Notice(message=notice).to_json())
         self.events: list[dict[str, Any]] = []
         self.frames_seen = 0
         self.checked = False
@@ -64,7 +67,8 @@ class RecognizeSession:
         spoken = self.teller.announce(event) if self.teller is not None else None
         several = self.teller.several if self.teller is not None else len(self.tracker.users) > 1
         text = spoken or (
-            sentence(event.label, self.language, user=event.user, several=several)
+            sentence(event.label, self.language, user=event.user, several=several,
+                     phrases=self.phrases)
             if event.label is not None
             else ""
         )
@@ -100,14 +104,37 @@ def build_teller(model: Any, voice: str = "speak", voice_out: Any = None,
 
     from poseapp.live.teller import Teller, make_backend
 
-    language = getattr(model, "language", "es") or "es"
+    language, _ = sentence_language(getattr(model, "language", "es"))
     backend = make_backend(voice_out=voice_out if voice == "wav" else None, language=language)
+    phrases = label_phrases(model)
     if not quiet:
-        return Teller(backend, language=language, keep_all=keep_all)
+        return Teller(backend, language=language, keep_all=keep_all, phrases=phrases)
     return Teller(
         backend, language=language, keep_all=keep_all, notice_stream=io.StringIO(),
         fallback_stream=open(os.devnull, "w"),  # noqa: SIM115 - closed with the process
+        phrases=phrases,
     )
+
+
+def sentence_language(language: Any) -> tuple[str, str | None]:
+    """The language announcements are said in, and a notice when the model's language has
+    no sentences (``train --language fr``): English then, never an error mid-recognition."""
+    from poseapp.live.teller import LANGUAGES
+
+    code = str(language or "es").lower().replace("_", "-").split("-")[0]
+    if code in LANGUAGES:
+        return code, None
+    return "en", (f"no sentences for the model's language {str(language)!r} "
+                  f"({', '.join(LANGUAGES)} have them): announcing in English")
+
+
+def label_phrases(model: Any) -> dict[str, str]:
+    """The words a teaching session's grammar had for each label (kept in the model)."""
+    summary = getattr(model, "training_summary", None) or {}
+    phrases = summary.get("label_phrases") if isinstance(summary, dict) else None
+    if not isinstance(phrases, dict):
+        return {}
+    return {str(k): str(v) for k, v in phrases.items() if isinstance(v, str)}
 
 
 def frame_accuracy(model: Any, frames: Any) -> float | None:

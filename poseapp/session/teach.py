@@ -403,6 +403,10 @@ class TeachSession:
             feature_set=self.settings.features, language=getattr(self.grammar, "language", "es")
         )
         model.fit(batch)
+        phrase = getattr(self.grammar, "phrase", None)
+        if phrase is not None:  # the grammar's words for each label, for the sentences
+            model.training_summary["label_phrases"] = {
+                str(label): phrase(str(label)) for label in model.classes_}
         self.model_path = self.out_dir / store.MODEL
         model.save(self.model_path)
         self.model = model

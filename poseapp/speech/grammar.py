@@ -24,7 +24,7 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Any, Literal
 
-from poseapp.events import ACTIONS, DIRECTIONS, POSITIONS, label_name
+from poseapp.events import ACTIONS, DIRECTIONS, POSITIONS, label_name, label_words
 from poseapp.speech.abnf import (
     CompiledGrammar,
     GrammarError,
@@ -34,6 +34,7 @@ from poseapp.speech.abnf import (
     parse,
     read_grammar_bytes,
 )
+from poseapp.text import label_problem
 
 __all__ = [
     "BUILTIN_GRAMMARS",
@@ -59,6 +60,9 @@ SLOT_VALUES: dict[str, tuple[str, ...]] = {
     UNDO_SLOT: ("UNDO",),
 }
 CONTROL_SLOTS = (STOP_SLOT, CHANGE_SLOT, UNDO_SLOT)
+#: A whole pose in one tag, any label of the label alphabet (``{<@LABEL $value>}`` with
+#: values such as WAVE, ARMS_UP): a grammar with its own vocabulary.
+LABEL_SLOT = "LABEL"
 _CONTROL_KIND = {STOP_SLOT: "STOP", CHANGE_SLOT: "CHANGE", UNDO_SLOT: "UNDO"}
 POSE_SLOTS = (POSITION, ACTION, DIRECTION)
 _SLOT_NOUN = {POSITION: ("position", "positions"), ACTION: ("action", "actions"),
@@ -97,6 +101,7 @@ class Interpretation:
     position: str | None = None
     action: str | None = None
     direction: str | None = None
+    value: str | None = None  # a whole label from a LABEL slot (a grammar's own vocabulary)
     reason: str = ""
     text: str = ""
     missing: tuple[str, ...] = ()
@@ -104,7 +109,10 @@ class Interpretation:
 
     @property
     def label(self) -> str | None:
-        """The 18-way label when all three slots are known."""
+        """The label: a LABEL slot's value, or the 18-way label when all three slots are
+        known."""
+        if self.kind == "LABEL" and self.value:
+            return self.value
         if self.kind == "LABEL" and self.position and self.action and self.direction:
             return label_name(self.position, self.action, self.direction)
         return None
@@ -113,7 +121,7 @@ class Interpretation:
     def extendable(self) -> bool:
         """True when words that follow (a later fragment) could still change the meaning."""
         if self.kind == "LABEL":
-            return self.position is None
+            return self.value is None and self.position is None
         return bool(self.missing) and self.kind in ("REJECT", "CHANGE")
 
     def to_dict(self) -> dict[str, Any]:
@@ -154,11 +162,16 @@ class Grammar:
         self.slot_values: dict[str, dict[str, list[str]]] = {}
         for sp in compiled.slot_phrases:
             allowed = SLOT_VALUES.get(sp.slot)
-            if allowed is None:
+            if sp.slot == LABEL_SLOT:
+                problem = label_problem(sp.value)
+                if problem is not None:
+                    raise GrammarError(f"slot LABEL: {problem}", sp.line, sp.col, self.source)
+            elif allowed is None:
+                known = ", ".join([*SLOT_VALUES, LABEL_SLOT])
                 raise GrammarError(
-                    f"unknown slot {sp.slot} (known: {', '.join(SLOT_VALUES)})", sp.line, sp.col, self.source
+                    f"unknown slot {sp.slot} (known: {known})", sp.line, sp.col, self.source
                 )
-            if sp.value not in allowed:
+            elif sp.value not in allowed:
                 raise GrammarError(
                     f"slot {sp.slot} cannot take the value {sp.value} (expected {', '.join(allowed)})",
                     sp.line,
@@ -176,12 +189,16 @@ class Grammar:
                 )
             self._table.setdefault(key, (sp.slot, sp.value, sp.text))
             self.slot_values.setdefault(sp.slot, {}).setdefault(sp.value, []).append(sp.text)
-        for slot in (ACTION, DIRECTION):
-            if slot not in self.slot_values:
-                raise GrammarError(f"the grammar has no {slot} slot ({{<@{slot} $value>}})", source=self.source)
+        if LABEL_SLOT not in self.slot_values:
+            for slot in (ACTION, DIRECTION):
+                if slot not in self.slot_values:
+                    raise GrammarError(
+                        f"the grammar has no {slot} slot ({{<@{slot} $value>}}) and no "
+                        f"{LABEL_SLOT} slot ({{<@{LABEL_SLOT} $value>}})", source=self.source)
         self._longest = max(len(k) for k in self._table)
         self._known_words = {w for k in self._table for w in k}
-        pose_keys = [k for k, (slot, _, _) in self._table.items() if slot in POSE_SLOTS]
+        pose_keys = [k for k, (slot, _, _) in self._table.items()
+                     if slot in POSE_SLOTS or slot == LABEL_SLOT]
         pose_words = {w for k in pose_keys for w in k}
         # Control phrases made only of words that also occur in pose phrases ("para").
         self._weak_controls = {
@@ -204,7 +221,7 @@ class Grammar:
             slot, value, _ = self._table[k]
             for w in k:
                 owners.setdefault(w, set()).add((slot, value))
-        control_words = {w for k, (s, _, _) in self._table.items() if s not in POSE_SLOTS for w in k}
+        control_words = {w for k, (s, _, _) in self._table.items() if s in CONTROL_SLOTS for w in k}
         self._heads: dict[str, tuple[str, str]] = {}
         for k in pose_keys:
             head = k[-1]
@@ -242,14 +259,30 @@ class Grammar:
 
     @property
     def labels(self) -> list[str]:
-        """The labels this grammar can express (all 18 for the shipped grammars)."""
+        """The labels this grammar can express (all 18 for the shipped grammars; a grammar
+        with a LABEL slot adds its own, in the order they are written)."""
         values = self.slot_values
-        return [
+        composed = [
             label_name(p, a, d)
             for p in POSITIONS if p in values.get(POSITION, {})
-            for a in ACTIONS if a in values[ACTION]
-            for d in DIRECTIONS if d in values[DIRECTION]
+            for a in ACTIONS if a in values.get(ACTION, {})
+            for d in DIRECTIONS if d in values.get(DIRECTION, {})
         ]
+        return composed + [v for v in values.get(LABEL_SLOT, {}) if v not in composed]
+
+    def phrase(self, label: str) -> str:
+        """Words for ``label`` in this grammar: its first LABEL phrase, or the first phrase
+        of each of its parts; else the label's words in lower case ("ARMS_UP" -> "arms up")."""
+        own = self.slot_values.get(LABEL_SLOT, {}).get(label)
+        if own:
+            return own[0]
+        parts = label.split("_")
+        if len(parts) == 3:
+            words = [self.slot_values.get(slot, {}).get(value, [None])[0]
+                     for slot, value in zip(POSE_SLOTS, parts, strict=True)]
+            if all(words):
+                return " ".join(w for w in words if w)
+        return label_words(label)
 
     def vosk_phrases(self, include_unk: bool = True) -> list[str]:
         """The phrase list for ``KaldiRecognizer(model, rate, json.dumps(...))``; ``[unk]`` lets
@@ -307,7 +340,7 @@ class Grammar:
         """Read an utterance (recognized or typed) as LABEL, CHANGE, STOP, UNDO or REJECT."""
         tokens = normalize(text)
         matches = self._matches(tokens)
-        pose = [m for m in matches if m.slot in POSE_SLOTS]
+        pose = [m for m in matches if m.slot in POSE_SLOTS or m.slot == LABEL_SLOT]
         controls = []
         for m in matches:
             if m.slot not in CONTROL_SLOTS:
@@ -335,6 +368,15 @@ class Grammar:
                     return result("REJECT",
                                   f"heard '{word}' together with pose words: say it on its own")
                 return result(_CONTROL_KIND[slot])  # type: ignore[arg-type]
+
+        whole = {m.value: m for m in pose if m.slot == LABEL_SLOT}
+        if whole:
+            if len(whole) > 1 or len(pose) > len([m for m in pose if m.slot == LABEL_SLOT]):
+                names = " and ".join(m.phrase for m in pose)
+                return result("REJECT", f"heard two poses: {names}")
+            if CHANGE_SLOT in kinds:
+                return result("REJECT", f"heard both change and a pose in '{text.strip()}'")
+            return result("LABEL", value=next(iter(whole)))
 
         values: dict[str, list[_Match]] = {}
         for m in pose:

@@ -114,6 +114,8 @@ class Labeler:
     def _command(self, meaning: Interpretation, fragments: list[Utterance]) -> Command:
         start, end = fragments[0].start, fragments[-1].end
         text = _join_text(fragments)
+        if meaning.kind == "LABEL" and meaning.value is not None:  # the grammar's own label
+            return Command("LABEL", start, end, text, label=meaning.value)
         if meaning.kind == "LABEL":
             assert meaning.action is not None and meaning.direction is not None
             inferred = meaning.position is None
