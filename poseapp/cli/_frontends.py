@@ -147,7 +147,15 @@ def teach_headless(args: argparse.Namespace) -> int:
     except SessionFolderError as exc:
         raise CliError(str(exc)) from None
     realtime = args.realtime or args.mic  # live speech: the frames must keep its pace
-    result = run_teach(session, watch_skipped(frames, reader, session.warn), feed, realtime)
+    try:
+        result = run_teach(session, watch_skipped(frames, reader, session.warn), feed, realtime)
+    except KeyboardInterrupt:
+        session.abandon(reason="interrupted")
+        close = getattr(feed, "close", None)
+        if close is not None:
+            close()
+        notice(f"interrupted: the session is kept in {out}; train it with: poseapp train {out}")
+        return 130
     if result.model_path is None:
         notice(f"no model trained; the recording is kept in {result.out_dir}")
         return 1

@@ -101,10 +101,23 @@ def demo_out_dir(out_dir: str | Path | None) -> Path:
     """A fresh folder for the demo's session (a temporary one unless given)."""
     if out_dir is None:
         return Path(tempfile.mkdtemp(prefix="poseapp-demo-"))
+    from poseapp.errors import OutputError
+    from poseapp.session.store import describe_os_error
+
     path = Path(out_dir)
-    if path.exists() and any(path.iterdir()):
-        raise FileExistsError(f"{path} is not empty: choose a new folder for the demo")
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        if path.exists() and not path.is_dir():
+            raise OutputError(f"{path} is a file, not a folder: choose a new folder for the demo")
+        if path.exists() and any(path.iterdir()):
+            raise FileExistsError(f"{path} is not empty: choose a new folder for the demo")
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".poseapp-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except (FileExistsError, OutputError):
+        raise
+    except OSError as exc:
+        raise OutputError(describe_os_error(path, exc)) from None
     return path
 
 

@@ -160,7 +160,8 @@ class TeachSession:
         self.model_path: Path | None = None
         self.model: Any = None
         self.summary: dict[str, Any] = {}
-        self.finished = False
+        self.finished = False  # no more input is taken (STOP, end, quit)
+        self.closed = False  # the files are closed (trained, or abandoned)
         self._phrases: dict[str, str] = {}
         self._started = time.time()
         source = source or {}
@@ -338,19 +339,21 @@ class TeachSession:
         self.frames.close()
         if reason != "stop":
             self.warn("no STOP was heard: training on what was recorded")
-        self._train(counts)
+        self._guard_write(self._train, counts)
         self._write_summary(final=True)
         self.log.close()
+        self.closed = True
         return self.result()
 
     def abandon(self, reason: str = "quit") -> None:
-        """Stop without training (the user quit, Ctrl+C): close the files, keep everything.
+        """Stop without training (the user quit, Ctrl+C, also during the final training):
+        close the files, keep everything, write summary.json (``finished`` false).
 
         The folder can still be trained later with ``poseapp train SESSION_DIR``.
         """
-        if self.finished:
+        if self.closed:
             return
-        self.finished = True
+        self.finished = self.closed = True  # also when training was interrupted
         with contextlib.suppress(OSError, OutputError):  # a full disk: trainable as it is
             self._record(records.Abandoned(t=self.now, reason=reason))
             self._write_summary(final=False)
@@ -457,7 +460,7 @@ class TeachSession:
             return fn(*args)
         except OSError as exc:
             message = store.describe_os_error(self.out_dir, exc)
-            self.finished = True
+            self.finished = self.closed = True
             for part in (self.dataset, self.frames, self.log):
                 with contextlib.suppress(OSError):
                     part.close()
