@@ -18,6 +18,7 @@ import gzip
 import hashlib
 import json
 import math
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,10 +26,18 @@ from typing import Any
 import numpy as np
 
 from poseapp.errors import InputError
+from poseapp.text import label_problem, safe
 
 FORMAT = "poseapp-model"
 VERSION = 1
 _BLOCK = 65536
+#: Largest model file, and largest decompressed content of a ``.gz`` one (a 20,000-deep
+#: tree is about 9 MB of JSON): a decompression bomb stops here, unread beyond it.
+MAX_MODEL_BYTES = 64 << 20
+#: Deepest JSON nesting in a model file (the format itself nests 5 deep).
+MAX_JSON_DEPTH = 32
+#: Longest integer literal (node indices and counts have fewer digits).
+MAX_INT_DIGITS = 20
 
 
 class ModelFileError(InputError):
@@ -215,6 +224,10 @@ def canonical_digest(payload: dict[str, Any]) -> str:
 def write_model_file(path: str | Path, payload: dict[str, Any]) -> None:
     """Write atomically (temporary file then rename), gzip when the name ends in .gz."""
     path = Path(path)
+    for name in payload.get("classes") or ():
+        problem = label_problem(name)
+        if problem is not None:
+            raise ModelFileError(f"{path}: cannot save a model whose class {problem}")
     doc = {"format": FORMAT, "version": VERSION, "sha256": canonical_digest(payload),
            "payload": payload}
     text = json.dumps(doc, indent=1, ensure_ascii=False, allow_nan=False) + "\n"
@@ -226,25 +239,93 @@ def write_model_file(path: str | Path, payload: dict[str, Any]) -> None:
     tmp.replace(path)
 
 
+def _inflate(raw: bytes, path: Path) -> bytes:
+    """Decompress gzip data, stopping (refused) past ``MAX_MODEL_BYTES`` of output."""
+    out = bytearray()
+    stream = zlib.decompressobj(16 + zlib.MAX_WBITS)
+    data = raw
+    try:
+        while True:
+            budget = MAX_MODEL_BYTES + 1 - len(out)
+            out += stream.decompress(data, budget)
+            if len(out) > MAX_MODEL_BYTES:
+                raise ModelFileError(
+                    f"{path}: decompresses to more than {MAX_MODEL_BYTES >> 20} MB: not a model "
+                    "file (a decompression bomb?)")
+            if stream.eof:
+                data = stream.unused_data
+                if not data.strip(b"\x00"):
+                    return bytes(out)
+                stream = zlib.decompressobj(16 + zlib.MAX_WBITS)  # another gzip member
+                continue
+            data = stream.unconsumed_tail
+            if not data:
+                raise ModelFileError(f"{path}: the gzip data is truncated or damaged")
+    except zlib.error:
+        raise ModelFileError(f"{path}: the gzip data is truncated or damaged") from None
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"number {text[:20]} is not finite")
+    return value
+
+
+def _bounded_int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise ValueError(f"integer with more than {MAX_INT_DIGITS} digits")
+    return int(text)
+
+
+def _json_depth(doc: Any) -> int:
+    """Nesting depth of parsed JSON (iterative)."""
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(doc, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, dict):
+            deepest = max(deepest, depth)
+            stack.extend((v, depth + 1) for v in value.values())
+        elif isinstance(value, list):
+            deepest = max(deepest, depth)
+            stack.extend((v, depth + 1) for v in value)
+    return deepest
+
+
 def read_model_file(path: str | Path) -> dict[str, Any]:
-    """The verified payload of a model file; ModelFileError with the reason otherwise."""
+    """The verified payload of a model file; ModelFileError with the reason otherwise.
+
+    Bounded: at most ``MAX_MODEL_BYTES`` read or inflated, JSON nested at most
+    ``MAX_JSON_DEPTH``, only finite numbers, class names in the label alphabet.
+    """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        with open(path, "rb") as stream:
+            raw = stream.read(MAX_MODEL_BYTES + 1)
     except FileNotFoundError:
         raise ModelFileError(f"{path}: no such model file") from None
+    except IsADirectoryError:
+        raise ModelFileError(f"{path}: is a folder, not a model file") from None
     except OSError as exc:
         raise ModelFileError(f"{path}: cannot read it ({exc.strerror})") from None
+    if len(raw) > MAX_MODEL_BYTES:
+        raise ModelFileError(f"{path}: larger than {MAX_MODEL_BYTES >> 20} MB: not a model file")
     if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (EOFError, OSError, gzip.BadGzipFile):
-            raise ModelFileError(f"{path}: the gzip data is truncated or damaged") from None
+        raw = _inflate(raw, path)
     try:
-        doc = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise ModelFileError(f"{path}: not a poseapp model file (truncated or not JSON: {exc})") \
+        doc = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant,
+                         parse_float=_finite_float, parse_int=_bounded_int)
+    except RecursionError:
+        raise ModelFileError(f"{path}: not a poseapp model file (JSON nested too deeply)") \
             from None
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ModelFileError(
+            f"{path}: not a poseapp model file (truncated or not JSON: {safe(exc)[:120]})"
+        ) from None
+    if _json_depth(doc) > MAX_JSON_DEPTH:
+        raise ModelFileError(f"{path}: not a poseapp model file (JSON nested more than "
+                             f"{MAX_JSON_DEPTH} deep)")
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ModelFileError(f"{path}: not a poseapp model file (no \"format\": \"{FORMAT}\")")
     version = doc.get("version")
@@ -262,6 +343,12 @@ def read_model_file(path: str | Path) -> dict[str, Any]:
     if doc.get("sha256") != canonical_digest(payload):
         raise ModelFileError(
             f"{path}: checksum mismatch: the model file was edited or damaged after it was saved")
+    classes = payload.get("classes")
+    if isinstance(classes, list):
+        for name in classes:
+            problem = label_problem(name)
+            if problem is not None:
+                raise ModelFileError(f"{path}: class {problem}")
     return payload
 
 
