@@ -48,6 +48,11 @@ def register(convert_sub: argparse._SubParsersAction) -> None:
         "--topic", metavar="NAME",
         help="the topic to read (default: the first Skeleton topic, else /tf)",
     )
+    bag.add_argument(
+        "--tf-names", choices=("swapped", "nite"), default="swapped",
+        help="/tf joint names: swapped (openni_tracker's release: NITE's LEFT_* published as "
+        "right_*, the default) or nite (early releases that kept NITE's names)",
+    )
     bag.add_argument("--label", help="label for every frame")
     bag.add_argument("--force", action="store_true", help="overwrite OUTPUT if it exists")
     bag.set_defaults(func=_convert_rosbag)
@@ -119,7 +124,7 @@ def _convert_rosbag(args: argparse.Namespace) -> int:
 
     _check_label(args.label)
     suffix = _check_output(args.output, args.force)
-    result = read_rosbag(args.input, topic=args.topic)
+    result = read_rosbag(args.input, topic=args.topic, tf_names=args.tf_names)
     count = _write(args.output, suffix, result.meta, result.frames, args.label)
     print(f"wrote {count} frames of {len(result.users)} user(s) from {result.topic} "
           f"({result.kind}) to {args.output}")

@@ -101,7 +101,7 @@ def skeleton_msgs(store, ros2: bool, msgtype: str = "pi_tracker/msg/Skeleton", u
         )
 
 
-def tf_msgs(store, ros2: bool, users=(1, 2)):
+def tf_msgs(store, ros2: bool, users=(1, 2), names=None):
     """openni_tracker: one TFMessage per joint transform, plus unrelated transforms."""
     Vector3 = store.types["geometry_msgs/msg/Vector3"]
     Quaternion = store.types["geometry_msgs/msg/Quaternion"]
@@ -118,7 +118,7 @@ def tf_msgs(store, ros2: bool, users=(1, 2)):
                 o, qo = OPENNI_R.apply(p), rot.as_quat()
                 transforms = [Stamped(
                     header=header(store, ros2, t, "/openni_depth_frame"),
-                    child_frame_id=f"{TF_NAME[n]}_{user}",
+                    child_frame_id=f"{(names or TF_NAME)[n]}_{user}",
                     transform=Transform(translation=Vector3(x=o[0], y=o[1], z=o[2]),
                                         rotation=Quaternion(x=qo[0], y=qo[1], z=qo[2], w=qo[3])),
                 )]
@@ -198,6 +198,20 @@ def test_openni_tracker_tf_gives_the_same_skeletons(tmp_path, capsys, ros2):
             pos, quat = expected(f)
             assert np.allclose(mine.pos[f], pos + (0, 0, dz), atol=1e-4), JOINTS
             assert same_rotation(mine.orient[f], quat)
+
+
+def test_tf_names_of_early_openni_tracker_releases(tmp_path):
+    """Early releases published NITE's names unchanged: --tf-names nite reads them."""
+    bag = tmp_path / "early.bag"
+    write_bag(bag, "/tf", "tf2_msgs/msg/TFMessage",
+              lambda store, ros2: tf_msgs(store, ros2, names=PI_NAME), False)
+    assert convert(bag, tmp_path / "a.jsonl", "--tf-names", "nite") == 0
+    assert convert(bag, tmp_path / "b.jsonl") == 0
+    right, _ = read_batch(tmp_path / "a.jsonl")
+    wrong, _ = read_batch(tmp_path / "b.jsonl")
+    pos, _ = expected(0)
+    assert np.allclose(right.select(right.user == 1).pos[0], pos, atol=1e-4)
+    assert not np.allclose(wrong.select(wrong.user == 1).pos[0], pos, atol=1e-2)
 
 
 def test_incomplete_tf_skeletons_are_counted_not_fatal(tmp_path, capsys):
