@@ -38,46 +38,51 @@ def pin(core: int) -> None:
 
 
 def decode(path: Path, limit: int | None = None) -> tuple[list, float, float]:
-    """(pictures, seconds to decode them, the file's frame rate)."""
+    """(pictures, CPU seconds to decode them, the file's frame rate)."""
     import cv2
 
     cap = cv2.VideoCapture(str(path))
     rate = cap.get(cv2.CAP_PROP_FPS) or 30.0
     pictures = []
-    start = time.perf_counter()
+    start = time.process_time()
     while limit is None or len(pictures) < limit:
         ok, image = cap.read()
         if not ok:
             break
         pictures.append(image)
-    seconds = time.perf_counter() - start
+    seconds = time.process_time() - start
     cap.release()
     return pictures, seconds, rate
 
 
-def estimate_all(pictures: list, still: bool = False) -> tuple[list[float], int]:
-    """(seconds per picture, pictures with a person) for one estimator over all pictures."""
+def estimate_all(pictures: list, still: bool = False) -> tuple[list[float], list[float], int]:
+    """(wall seconds per picture, CPU seconds per picture, pictures with a person).
+
+    CPU time is the whole process's (MediaPipe's own threads included), all on one core.
+    """
     from poseapp.sources.camera import PoseEstimator, to_joints
 
-    times = []
+    times, cpu = [], []
     found = 0
     with PoseEstimator(still=still) as estimator:
         for image in pictures:
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             marks = estimator.estimate(image)
             if marks is not None:
                 to_joints(marks)
                 found += 1
             times.append(time.perf_counter() - start)
-    return times, found
+            cpu.append(time.process_time() - start_cpu)
+    return times, cpu, found
 
 
-def summary(times: list[float], found: int, n: int) -> dict:
-    median = statistics.median(times)
+def summary(times: list[float], cpu: list[float], found: int, n: int) -> dict:
     return {
-        "median_ms": round(1000 * median, 1),
-        "p95_ms": round(1000 * sorted(times)[int(0.95 * (len(times) - 1))], 1),
-        "frames_per_s": round(len(times) / sum(times), 1),
+        "wall_median_ms": round(1000 * statistics.median(times), 1),
+        "wall_p95_ms": round(1000 * sorted(times)[int(0.95 * (len(times) - 1))], 1),
+        "wall_frames_per_s": round(len(times) / sum(times), 1),
+        "cpu_median_ms": round(1000 * statistics.median(cpu), 1),
+        "frames_per_cpu_s": round(len(cpu) / sum(cpu), 1),
         "found": f"{found}/{n}",
     }
 
@@ -85,12 +90,13 @@ def summary(times: list[float], found: int, n: int) -> dict:
 def video_source(path: Path) -> dict:
     from poseapp.sources.camera import VideoSource
 
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     source = VideoSource(path)
     frames = list(source)
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - start_cpu
     return {"frames": len(frames), "found": source.stats.found,
-            "frames_per_s": round(len(frames) / seconds, 1)}
+            "wall_frames_per_s": round(len(frames) / seconds, 1),
+            "frames_per_cpu_s": round(len(frames) / cpu, 1)}
 
 
 def newest_wins(path: Path, pace: float) -> dict:
@@ -173,7 +179,7 @@ def main() -> int:
     results = {
         "video": str(path), "pictures": n, "size": f"{width}x{height}", "core": args.core,
         "load_1min": round(os.getloadavg()[0], 2),
-        "decode_frames_per_s": round(n / args.repeat / decode_s, 1),
+        "decode_frames_per_cpu_s": round(n / args.repeat / decode_s, 1),
         "estimate_full_size": summary(*estimate_all(pictures), n),
         "estimate_half_size": summary(*estimate_all(half), n),
         "estimate_static_mode (alternative)": summary(*estimate_all(pictures, still=True), n),
