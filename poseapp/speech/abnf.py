@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from itertools import product
 
 from poseapp.errors import InputError
+from poseapp.text import label_problem, normalize_label, safe
 
 #: An expansion that grows past this many phrases or sequences is refused (it would not be a
 #: usable recognizer grammar anyway). The shipped grammars stay below 600.
@@ -53,11 +54,13 @@ class GrammarError(InputError):
         col: int | None = None,
         source: str | None = "<grammar>",
     ) -> None:
+        message = safe(message)  # quotes of the grammar's text: no terminal control
         self.message = message
         self.line = line
         self.col = col
         self.source = source
-        where = source if line is None else f"{source}:{line}:{col}"
+        shown_source = None if source is None else safe(source)
+        where = shown_source if line is None else f"{shown_source}:{line}:{col}"
         super().__init__(f"{where}: {message}" if where else message)
 
 
@@ -183,6 +186,8 @@ _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _SLOT_TAG = re.compile(r"\s*<@\s*(?P<slot>[A-Za-z_][A-Za-z0-9_]*)\s+(?P<value>\$value|[A-Za-z_][A-Za-z0-9_]*)\s*>\s*")
 _SYMBOLS = "=|()[];:"
+#: Control and bidi characters, refused inside phrases (they would reach Vosk and terminals).
+_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f\u200e\u200f\u2028\u2029\u202a-\u202e\u2066-\u2069\ufeff]")
 
 
 class _Scanner:
@@ -270,6 +275,11 @@ class _Scanner:
                 raise GrammarSyntaxError(
                     "a closing '\"' on the same line", "end of line", line, col, self.source
                 )
+            bad = _CONTROL.search(text, pos + 1, end)
+            if bad is not None:
+                raise GrammarSyntaxError("a phrase of printable characters",
+                                         repr(bad.group()), line, col + bad.start() - pos,
+                                         self.source)
             self._advance(end + 1 - pos)
             return _Token("STRING", text[pos + 1 : end], line, col)
         if ch in "{<":
@@ -314,6 +324,14 @@ class _Parser:
         self.source = source
         self._rule = ""
         self._depth = 0
+
+    def _label(self, text: str, token: _Token) -> str:
+        """A semantic value is a label: normalised, in the label alphabet (docs/labels.md)."""
+        value = normalize_label(text)
+        problem = label_problem(value)
+        if problem is not None:
+            raise GrammarError(f"semantic value: {problem}", token.line, token.col, self.source)
+        return value
 
     def expect_sym(self, sym: str, context: str) -> _Token:
         token = self.scan.next()
@@ -449,7 +467,7 @@ class _Parser:
             match = _SLOT_TAG.fullmatch(tag.text)
             if match is None:
                 raise self.scan.error("a slot tag such as {<@POSITION $value>}", tag)
-            value = None if match["value"] == "$value" else match["value"]
+            value = None if match["value"] == "$value" else self._label(match["value"], tag)
             node = Tagged(node, match["slot"], value, tag.line, tag.col)
         return node
 
@@ -465,7 +483,7 @@ class _Parser:
                 tag = self.scan.next()
                 if tag.kind != "WORD" or _NAME.fullmatch(tag.text) is None:
                     raise self.scan.error("a semantic value after ':' (such as STAND)", tag)
-                value = tag.text
+                value = self._label(tag.text, tag)
             return Terminal(words, value, token.line, token.col)
         if token.kind == "RULE":
             if token.text == "GARBAGE":
