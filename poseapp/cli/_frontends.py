@@ -244,6 +244,8 @@ class DemoPrinter:
                 line = f"{'':9} -> {r.kind}"
         elif isinstance(r, records.Rejected):
             line = f"{'':9} -> not understood: {r.reason}"
+        elif isinstance(r, records.SegmentDropped):
+            line = f"{'':9} -> {r.label} taken back ({r.why}): its frames are not used"
         elif isinstance(r, records.Notice):
             line = f"note: {r.message}"
         elif isinstance(r, records.Warning):

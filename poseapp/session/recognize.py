@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from poseapp import records
@@ -15,6 +16,31 @@ from poseapp.events import PoseEvent
 from poseapp.skeleton import Frame
 
 Emit = Callable[[dict[str, Any]], None]
+
+
+@dataclass(frozen=True)
+class UserView:
+    """One person as the screen shows them: the announced pose (None before any, or
+    UNKNOWN) and its confidence, and the sentence said for it."""
+
+    user: int
+    label: str | None
+    confidence: float
+    sentence: str
+    lost: bool = False
+
+
+@dataclass(frozen=True)
+class RecognizeSnapshot:
+    """What a screen shows of a recognition session (:meth:`RecognizeSession.snapshot`):
+    ``now`` (the last frame's time), ``frames_seen``, the model's ``labels``, one
+    :class:`UserView` per person seen, and ``finished``."""
+
+    now: float = 0.0
+    frames_seen: int = 0
+    labels: tuple[str, ...] = ()
+    users: tuple[UserView, ...] = ()
+    finished: bool = False
 
 
 class RecognizeSession:
@@ -39,6 +65,9 @@ class RecognizeSession:
             emit(records.Notice(message=notice).to_json())
         self.events: list[dict[str, Any]] = []
         self.frames_seen = 0
+        self.now = 0.0
+        self.finished = False
+        self._users: dict[int, UserView] = {}
         self.checked = False
         #: Frame-level agreement with ground-truth labels, when the frames carry them.
         self.scored = Counter()
@@ -49,6 +78,8 @@ class RecognizeSession:
 
             self.checked = bool(check_stream(self.model, frame))
         self.frames_seen += 1
+        self.now = max(self.now, float(frame.t))
+        self._users.setdefault(int(frame.user), UserView(int(frame.user), None, 0.0, ""))
         records = [self._announce(event) for event in self.tracker.update(frame)]
         if frame.label is not None:
             current = self.tracker.users.get(frame.user)
@@ -56,8 +87,15 @@ class RecognizeSession:
             self.scored["agree"] += int(current == frame.label)
         return records
 
+    def snapshot(self) -> RecognizeSnapshot:
+        """A consistent, immutable view for a screen (cheap: call it every refresh)."""
+        labels = tuple(str(c) for c in getattr(self.model, "classes_", ()))
+        users = tuple(self._users[u] for u in sorted(self._users))
+        return RecognizeSnapshot(self.now, self.frames_seen, labels, users, self.finished)
+
     def finish(self, now: float) -> None:
         """End of the stream: let the teller say what is pending, then stop it."""
+        self.finished = True
         if self.teller is not None:
             self.teller.close()
 
@@ -81,6 +119,9 @@ class RecognizeSession:
             sentence=text,
             spoken=spoken is not None,
         ).to_json()
+        self._users[int(event.user)] = UserView(
+            int(event.user), event.label, round(float(event.confidence), 3), text,
+            lost=event.label is None)
         self.events.append(record)
         if self._emit is not None:
             self._emit(record)

@@ -222,6 +222,8 @@ class SessionDriver:
         self.records: queue.SimpleQueue[dict[str, Any]] = queue.SimpleQueue()
         self.latest: dict[int, Frame] = {}
         self.snapshot = Snapshot()
+        #: The session's typed snapshot (TeachSnapshot / RecognizeSnapshot), or None yet.
+        self.session_snapshot: Any = None
         self.session: Any = None
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="poseapp-session")
         self._last: Future | None = None
@@ -332,17 +334,17 @@ class SessionDriver:
         """The frame source ran out."""
 
     def _publish(self) -> None:
+        """Publish the session's own typed ``snapshot()`` (TeachSnapshot: counts, the open
+        segment, pose cards...) as ``session_snapshot``, and the screen's ``snapshot``."""
         session = self.session
         if session is None:
             return
-        trainer = getattr(session, "trainer", None)
-        self.snapshot = Snapshot(
-            now=float(getattr(session, "now", self.clock.now())),
-            frames_seen=int(getattr(session, "frames_seen", 0)),
-            counts=dict(getattr(trainer, "counts", {})),
-            waiting=int(getattr(trainer, "pending", 0)),
-            finished=bool(getattr(session, "finished", False)),
-        )
+        snap = session.snapshot()
+        self.session_snapshot = snap
+        self.snapshot = Snapshot(now=snap.now, frames_seen=snap.frames_seen,
+                                 counts=dict(getattr(snap, "counts", {})),
+                                 waiting=int(getattr(snap, "waiting", 0)),
+                                 finished=snap.finished)
 
 
 SpeechFactory = Callable[[], Any]
@@ -391,6 +393,23 @@ class TeachDriver(SessionDriver):
         utterance = typed_utterance(text, self.clock.now())
         self._submit(self._say, utterance)
         return utterance
+
+    def undo(self) -> None:
+        """Drop the last taught pose run (as the spoken UNDO), in the session thread."""
+        self._submit(self._call, "undo")
+
+    def delete_pose(self, label: str) -> None:
+        """Stop using every frame taught as ``label`` (its frames stay on disk)."""
+        self._submit(self._call, "delete_pose", label)
+
+    def rerecord(self, label: str) -> None:
+        """Forget ``label``'s frames so it can be taught again."""
+        self._submit(self._call, "rerecord", label)
+
+    def _call(self, name: str, *args: Any) -> None:
+        if not self.session.finished:
+            getattr(self.session, name)(*args)
+        self._after()
 
     def _say(self, utterance: Utterance) -> None:
         self.session.on_speech(utterance)
@@ -484,6 +503,9 @@ class RecognizeDriver(SessionDriver):
             self.session.finish(self.clock.now())
 
     def _publish(self) -> None:
-        self.snapshot = Snapshot(now=self.clock.now(),
-                                 frames_seen=int(getattr(self.session, "frames_seen", 0)),
+        if self.session is None:
+            self.snapshot = Snapshot(now=self.clock.now(), finished=self._finished)
+            return
+        snap = self.session_snapshot = self.session.snapshot()
+        self.snapshot = Snapshot(now=self.clock.now(), frames_seen=snap.frames_seen,
                                  finished=self._finished)
