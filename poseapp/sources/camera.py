@@ -49,6 +49,10 @@ from poseapp.errors import DeviceUnavailable, InputError
 from poseapp.skeleton import JOINTS, N_JOINTS, Frame
 from poseapp.sources.base import POLL_SECONDS, FrameSource, LiveSource, SourceStats
 
+# FFmpeg inside OpenCV logs to file descriptor 2 ("moov atom not found", decoding hiccups);
+# quiet unless the user asked for its log. Read when OpenCV first opens a file or camera.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+
 INSTALL_HINT = "camera and video input need the camera extra: pip install 'poseapp[camera]'"
 ONE_PERSON_NOTICE = "MediaPipe pose tracks one person: the most prominent one in view"
 
@@ -305,9 +309,20 @@ class CameraStats(SourceStats):
 
 
 def _open_capture(target: int | str, what: str, error: type[Exception]) -> Any:
+    """An opened ``cv2.VideoCapture``, or ``error(what)``.
+
+    OpenCV's own log is silenced while it tries its backends: a missing camera would
+    otherwise print a dozen warning lines before poseapp's one-line message.
+    """
     import cv2
 
-    cap = cv2.VideoCapture(target)
+    log = cv2.utils.logging
+    level = log.getLogLevel()
+    log.setLogLevel(log.LOG_LEVEL_SILENT)
+    try:
+        cap = cv2.VideoCapture(target)
+    finally:
+        log.setLogLevel(level)
     if not cap.isOpened():
         cap.release()
         raise error(what)

@@ -162,7 +162,7 @@ def test_convert_video_writes_the_skeletons(camera, tmp_path, capsys):
     assert f"frames:    {VIDEO_FRAMES}" in capsys.readouterr().out
 
 
-def test_convert_video_refuses_bad_input_in_one_line(camera, tmp_path, capsys):
+def test_convert_video_refuses_bad_input_in_one_line(camera, tmp_path, capfd):
     junk = tmp_path / "junk.mp4"
     junk.write_bytes(b"not a video at all" * 100)
     for argv, words in (
@@ -172,7 +172,7 @@ def test_convert_video_refuses_bad_input_in_one_line(camera, tmp_path, capsys):
         (["convert", "video", str(VIDEO), "-o", str(tmp_path / "c.txt")], "must end in .jsonl"),
     ):
         assert main(argv) == 2
-        err = capsys.readouterr().err
+        err = capfd.readouterr().err
         assert err.startswith("poseapp: ") and err.count("\n") == 1 and words in err, err
 
 
@@ -242,10 +242,11 @@ def test_recognize_a_video_with_a_model_taught_on_the_simulator(camera, tmp_path
     assert summary["event"] == "summary" and summary["frames"] == VIDEO_FRAMES
 
 
-def test_teach_with_a_missing_camera_says_so_in_one_line(camera, tmp_path, capsys):
+def test_teach_with_a_missing_camera_says_so_in_one_line(camera, tmp_path, capfd):
+    # capfd: OpenCV writes to file descriptor 2 directly; nothing of it may show.
     code = main(["teach", "--headless", "--camera", "97", "--transcript", str(tmp_path / "t"),
                  "-o", str(tmp_path / "s")])
-    err = capsys.readouterr().err
+    err = capfd.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "cannot open camera 97" in err, err
 
 
