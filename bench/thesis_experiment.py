@@ -9,7 +9,14 @@ labels (TURNED_FORWARD and LOOKING_FORWARD are one body pose: they are scored as
 sit against stand on the real CAD-60 recordings (train on two standing + two sitting
 recordings, test on the other two; every such split).
 
-Run: python bench/thesis_experiment.py [--trainers 3] [--no-weka]
+"Taught on sensor A, tested on sensor B" (``--only sensors``): the 18 labels taught in front
+of the simulator's own sensor (1 m high, level, NITE orientations) and tested on the same
+twelve people seen by other sensors: 0.5 m lower or higher, tilted 15 degrees down or up,
+1 m further back, 0.5 m aside, reporting in another orientation convention or none at all.
+Each test stream is taken raw, and after what a source does when it starts (the convention
+check converting to NITE's, and levelling by the estimated up direction).
+
+Run: python bench/thesis_experiment.py [--trainers 3] [--no-weka] [--only 3|18|cad60|sensors]
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ from poseapp.events import ALL_LABELS  # noqa: E402
 from poseapp.learning.arff import write_arff  # noqa: E402
 from poseapp.learning.features import compute_features, feature_names  # noqa: E402
 from poseapp.learning.tree import PoseModel  # noqa: E402
+from poseapp.sim.sensor import Sensor  # noqa: E402
 from poseapp.sim.simulator import random_people, simulate_batch  # noqa: E402
 
 TURNED = ("STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "STAND_TURNED_RIGHT")
@@ -132,6 +140,57 @@ def eighteen_poses(trainers: list, test) -> None:
     print()
 
 
+SENSORS: tuple[tuple[str, Sensor], ...] = (
+    ("A: the teaching sensor", Sensor()),
+    ("0.5 m lower", Sensor(height=0.5)),
+    ("0.5 m higher", Sensor(height=1.5)),
+    ("tilted 15 deg down", Sensor(tilt_deg=15.0)),
+    ("tilted 15 deg up", Sensor(tilt_deg=-15.0)),
+    ("1.5 m high, 15 deg down", Sensor(height=1.5, tilt_deg=15.0)),
+    ("0.5 m high, 15 deg up", Sensor(height=0.5, tilt_deg=-15.0)),
+    ("1 m further, 0.5 m aside", Sensor(distance=1.0, offset=0.5)),
+    ("NITE mirrored", Sensor(convention="nite-mirrored")),
+    ("Kinect SDK convention", Sensor(convention="kinect-sdk")),
+    ("facing = 180 deg yaw", Sensor(convention="facing-180")),
+    ("no orientations", Sensor(orientations=False)),
+)
+
+
+def at_start(batch):
+    """What a source does when it starts: the convention check, then levelling."""
+    from poseapp.learning.conventions import normalise
+    from poseapp.learning.placement import estimate_up, level
+
+    fixed, verdict = normalise(batch)
+    up, how = estimate_up(fixed)
+    return level(fixed, up), verdict.convention, how
+
+
+def sensors(trainers: list, seconds: float = 5.0) -> None:
+    print("== Taught on sensor A, tested on sensor B: 18 labels (FORWARDs scored as one) ==")
+    models = []
+    for k, person in enumerate(trainers):
+        train = labelled(simulate_batch([person], ALL_LABELS, 20.0, wander=True, seed=20 + k))
+        bare = train.select(slice(None))
+        bare.orient = np.full_like(bare.orient, np.nan)
+        models.append((PoseModel().fit(train), PoseModel().fit(bare)))
+    print(f"{len(trainers)} trainers; test: 12 simulated people, {seconds:.0f} s a pose, "
+          "moving about")
+    print(f"{'test sensor':28} {'raw':>7} {'at start':>9} {'min':>7}  {'taught w/o orient':>17}"
+          "  check")
+    for name, sensor in SENSORS:
+        test = labelled(simulate_batch(12, ALL_LABELS, seconds, wander=True, seed=200,
+                                       sensor=sensor))
+        fixed, convention, how = at_start(test)
+        raw = [accuracy(m, test, merge=True) for m, _ in models]
+        start = [accuracy(m, fixed, merge=True) for m, _ in models]
+        bare = [accuracy(b, fixed, merge=True) for _, b in models]
+        print(f"{name:28} {100 * np.mean(raw):5.1f} % {100 * np.mean(start):7.1f} % "
+              f"{100 * np.min(start):5.1f} %  {100 * np.mean(bare):15.1f} %  "
+              f"{convention or '-'}, up from {how}")
+    print()
+
+
 def cad60() -> None:
     print("== Real Kinect data (CAD-60 subject 1): SIT against STAND ==")
     if not CAD60.is_dir():
@@ -166,7 +225,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trainers", type=int, default=3, help="how many trainers to try")
     parser.add_argument("--no-weka", action="store_true", help="do not run Weka's J48")
-    parser.add_argument("--only", choices=("3", "18", "cad60"), help="run one part only")
+    parser.add_argument("--only", choices=("3", "18", "cad60", "sensors"),
+                        help="run one part only")
     args = parser.parse_args()
     trainers = random_people(args.trainers, seed=100)
     started = time.perf_counter()
@@ -179,6 +239,8 @@ def main() -> None:
             eighteen_poses(trainers, test)
         if args.only in (None, "cad60"):
             cad60()
+        if args.only in (None, "sensors"):
+            sensors(trainers)
     print(f"total {time.perf_counter() - started:.0f} s")
 
 

@@ -75,6 +75,8 @@ the trainer's personal details), so they are left out.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from poseapp.skeleton import (
@@ -351,7 +353,9 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         # so it is the same in any convention that differs by a world rotation (Kinect SDK
         # axes, a 180-degree facing yaw); mirrored conventions are fixed on input
         # (poseapp.conventions). Sign-free: q and -q give the same value.
-        q = np.where(lost[:, [TORSO, _HEAD], None], np.nan, orient[:, [TORSO, _HEAD]])
+        # (an unsure joint's position may be inferred; its orientation is not used)
+        unsure = conf[:, [TORSO, _HEAD]] <= 0.0
+        q = np.where(unsure[:, :, None], np.nan, orient[:, [TORSO, _HEAD]])
         rel = _quat_mul_conj(q[:, 1], q[:, 0])
         sign = np.where(rel[:, 3] < 0, -1.0, 1.0)
         # (a turn to the person's left is a negative rotation about up: R_y(-yaw))
@@ -378,6 +382,105 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
     return out
 
 
+_NAN = float("nan")
+_DEG = 180.0 / math.pi
+_LIMB_PAIRS = tuple(zip(_LIMB_START.tolist(), _LIMB_END.tolist(), strict=True))
+_L_ARM, _R_ARM = _LEFT_ARM.tolist(), _RIGHT_ARM.tolist()
+
+
+def _div(a: float, b: float) -> float:
+    return a / b if b else _NAN
+
+
+def _atan2_deg(a: float, b: float) -> float:
+    return math.atan2(a, b) * _DEG if a == a and b == b else _NAN
+
+
+def _nanmax(a: float, b: float) -> float:
+    return b if a != a else (a if b != b else max(a, b))
+
+
+def _nanmin(a: float, b: float) -> float:
+    return b if a != a else (a if b != b else min(a, b))
+
+
+def _norm(v: tuple[float, float, float]) -> float:
+    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+def _sub(a: tuple, b: tuple) -> tuple[float, float, float]:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
 def _body_frame(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
-    """``_body`` for one frame."""
-    return _body_block(pos[None], orient[None], conf[None])[0]
+    """``_body`` for one frame in plain Python floats (numpy's per-call cost dominates there:
+    about 20x faster than the batch code on one frame); the same numbers to float32."""
+    nan3 = (_NAN, _NAN, _NAN)
+    cf = conf.tolist()
+    raw = [tuple(v) for v in pos.tolist()]
+    if cf[TORSO] <= 0.0:
+        return np.full(len(_NAMES["body"]), np.nan, dtype=np.float32)
+    lost = [c <= 0.0 for c in cf]
+    if any(lost):
+        lh, rh, nk = raw[_LHIP], raw[_RHIP], raw[_NECK]
+        mid = (0.5 * (lh[0] + rh[0]), 0.5 * (lh[1] + rh[1]), 0.5 * (lh[2] + rh[2]))
+        scale0 = _norm(_sub(nk, mid))
+        if not 0.2 < scale0 < 1.0:
+            scale0 = _NAN
+        dropped = [False] * N_JOINTS
+        for joint, parent in _BONES:
+            if lost[joint]:
+                length = _div(_norm(_sub(raw[joint], raw[parent])), scale0)
+                plausible = _BONE_RANGE[0] <= length <= _BONE_RANGE[1]
+                dropped[joint] = dropped[parent] or not plausible
+        p = [nan3 if d else v for v, d in zip(raw, dropped, strict=True)]
+    else:
+        p = raw
+    tx, _, tz = p[TORSO]
+    lsh, rsh, lhp, rhp = p[_LSH], p[_RSH], p[_LHIP], p[_RHIP]
+    lat_x = (rsh[0] - lsh[0]) + (rhp[0] - lhp[0])
+    lat_z = (rsh[2] - lsh[2]) + (rhp[2] - lhp[2])
+    norm = math.hypot(lat_x, lat_z)
+    rx, rz = _div(lat_x, norm), _div(lat_z, norm)  # right = (rx, 0, rz); forward = (-rz, 0, rx)
+    mid = (0.5 * (lhp[0] + rhp[0]), 0.5 * (lhp[1] + rhp[1]), 0.5 * (lhp[2] + rhp[2]))
+    spine = _sub(p[_NECK], mid)
+    scale = _norm(spine)
+    sh, hp = _sub(rsh, lsh), _sub(rhp, lhp)
+    twist = _atan2_deg(hp[2] * sh[0] - hp[0] * sh[2], hp[0] * sh[0] + hp[1] * sh[1] + hp[2] * sh[2])
+    hand_l = _div(p[_LHAND][1] - lsh[1], scale)
+    hand_r = _div(p[_RHAND][1] - rsh[1], scale)
+    if hand_l > hand_r + _TIE or (hand_r != hand_r and hand_l == hand_l):
+        p = list(p)
+        for a, b in zip(_L_ARM, _R_ARM, strict=True):
+            p[a], p[b] = p[b], p[a]
+    limbs = []
+    for a, b in _LIMB_PAIRS:
+        d = _sub(p[b], p[a])
+        length = _norm(d)
+        dx, dy, dz = _div(d[0], length), _div(d[1], length), _div(d[2], length)
+        limbs.append((dx * rx + dz * rz, dy, dz * rx - dx * rz))
+    torso_yaw = _atan2_deg(-(tx * rx + tz * rz), -(tz * rx - tx * rz))
+    head_rel = _NAN
+    if cf[_HEAD] > 0.0:  # (an unsure joint's orientation is not used)
+        ax, ay, az, aw = orient[_HEAD].tolist()
+        bx, by, bz, bw = orient[TORSO].tolist()
+        bx, by, bz = -bx, -by, -bz
+        rel_y = aw * by - ax * bz + ay * bw + az * bx
+        rel_w = aw * bw - ax * bx - ay * by - az * bz
+        sign = -1.0 if rel_w < 0 else 1.0
+        head_rel = -2.0 * _atan2_deg(sign * rel_y, abs(rel_w))
+    pitch = _atan2_deg(spine[2] * rx - spine[0] * rz, spine[1])
+    arm_r, arm_u, arm_f = limbs[_RAISED_ARM]
+    arm_yaw = _atan2_deg(-arm_r, arm_f)
+    arm_el = math.asin(min(max(arm_u, -1.0), 1.0)) * _DEG if arm_u == arm_u else _NAN
+    reach = _div(_norm(_sub(p[_RHAND], p[_RSH])), scale)
+    thigh_h = _NAN
+    for k in _THIGHS:
+        up = limbs[k][1]
+        if up == up:
+            thigh_h = _nanmax(thigh_h, math.sqrt(min(max(1.0 - up * up, 0.0), 1.0)))
+    values = [torso_yaw, twist, head_rel, pitch, _nanmax(hand_l, hand_r),
+              _nanmin(hand_l, hand_r), arm_yaw, arm_el, reach, thigh_h]
+    for limb in limbs:
+        values += limb
+    return np.array(values, dtype=np.float32)

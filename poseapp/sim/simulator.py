@@ -53,6 +53,7 @@ from poseapp.defaults import FRAME_RATE, USER_AREA_X, USER_AREA_Z
 from poseapp.events import ALL_LABELS, split_label
 from poseapp.sim.body import ANGLES, NO_ORIENTATION, BodyDims, matrix_to_quat, pose_skeleton
 from poseapp.sim.body import rotvec_to_matrix as _rotvec_to_matrix
+from poseapp.sim.sensor import Sensor, observe
 from poseapp.skeleton import JOINT_INDEX, N_JOINTS, Frame, FrameBatch
 
 DEG = math.pi / 180.0
@@ -711,8 +712,19 @@ def simulate_batches(
     first_user: int = 1,
     gap_seconds: float = 2.0,
     t0: float = 0.0,
+    sensor: Sensor | None = None,
 ) -> Iterator[FrameBatch]:
-    """The recording of :func:`simulate_frames` as consecutive batches (one per move/pose)."""
+    """The recording of :func:`simulate_frames` as consecutive batches (one per move/pose),
+    as ``sensor`` (placement, convention, orientations or not) reports it."""
+    if sensor is not None and not sensor.is_reference:
+        for batch in simulate_batches(
+            people, labels, seconds_per_pose, wander, seed, rate=rate, together=together,
+            shuffle=shuffle, area=area, place=place, glitch_rate=glitch_rate, noise=noise,
+            sign_flip_rate=sign_flip_rate, first_user=first_user, gap_seconds=gap_seconds,
+            t0=t0,
+        ):
+            yield observe(batch, sensor)
+        return
     if seconds_per_pose <= 0:
         raise ValueError("seconds_per_pose must be positive")
     if rate <= 0:
@@ -826,7 +838,9 @@ def simulate_frames(
     lanes of the area with ``together=True``. ``wander=False`` is the thesis's D2 (everyone
     stays near the centre of the area, or ``place``); ``wander=True`` is D1 (people walk to
     random spots between and, when standing, during poses). Options: ``rate`` (Hz), ``area``,
-    ``glitch_rate`` (tracking losses per minute), ``noise`` (measurement noise scale), ``t0``.
+    ``glitch_rate`` (tracking losses per minute), ``noise`` (measurement noise scale), ``t0``,
+    ``sensor`` (``poseapp.sim.sensor.Sensor``: another placement, convention or no
+    orientations).
     """
     for batch in simulate_batches(people, labels, seconds_per_pose, wander, seed, **options):
         yield from batch

@@ -60,6 +60,7 @@ def test_frame_path_equals_batch_path(name):
     batch.conf[::4, [5, 11, 13]] = 0.0  # lost hand, foot, knee: NaN in both paths
     batch.pos[::4, [5, 11, 13]] = 0.0
     batch.conf[3, 8] = 0.0
+    batch.conf[5:7, 0] = 0.0  # an unsure head: its position is used, not its orientation
     x = compute_features(name, batch)
     for i in range(len(batch)):
         np.testing.assert_allclose(compute_frame_features(name, batch.frame(i)), x[i],
