@@ -47,6 +47,14 @@ class SpeechStart:
 
 
 @dataclass(frozen=True, slots=True)
+class AudioStarted:
+    """The microphone delivered its first audio at ``t``: speech from here on is heard."""
+
+    t: float
+    device: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
 class Utterance:
     """One recognized stretch of speech: raw text with its start and end times."""
 

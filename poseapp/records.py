@@ -27,6 +27,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar, Union
 
+from poseapp.defaults import SETTLE_SECONDS
 from poseapp.errors import InputError
 
 #: Version of the record schema. Bumped when a field changes meaning or a required field
@@ -182,7 +183,7 @@ class Session(Record):
     KIND = "session"
     kind: str = "teach"
     grammar: str = "?"
-    settle: float = 0.5
+    settle: float = SETTLE_SECONDS
     features: str = "body"
     frames: str | None = None  # where the frames come from
     speech: str | None = None  # where the speech comes from

@@ -6,6 +6,7 @@ import argparse
 
 from poseapp.cli._common import FRAMES_HELP, add_camera_options, add_grammar_option
 from poseapp.cli._dispatch import run_front_end
+from poseapp.defaults import SETTLE_SECONDS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="SESSION_DIR",
         help="continue a session folder on disk (after its STOP, too) and retrain it",
     )
-    p.add_argument("--settle", type=float, default=0.5, help="seconds after a label (0.5)")
+    p.add_argument("--settle", type=float, default=SETTLE_SECONDS,
+                   help=f"seconds after a label before its frames count ({SETTLE_SECONDS})")
     p.add_argument(
         "--features",
         default="body",

@@ -18,10 +18,10 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any, Protocol, TextIO
 
-from poseapp.events import SpeechStart, Utterance
+from poseapp.events import AudioStarted, SpeechStart, Utterance
 from poseapp.skeleton import Frame
 
-SpeechEvent = SpeechStart | Utterance
+SpeechEvent = SpeechStart | Utterance | AudioStarted
 
 
 class SpeechFeed(Protocol):
@@ -105,6 +105,7 @@ class MicFeed:
         self.recognizer = recognizer
         self.mic = mic
         self._blocks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+        self.listening = False  # the first audio block arrived
         self._thread = threading.Thread(target=self._read, name="poseapp-mic", daemon=True)
         self._thread.start()
 
@@ -113,10 +114,18 @@ class MicFeed:
             self._blocks.put(block)
 
     def poll(self, now: float) -> list[SpeechEvent]:
+        """Decode the audio that arrived; the first block also gives an ``AudioStarted``
+        (the session's ``listening`` record: speech before it was not heard)."""
         events: list[SpeechEvent] = []
         with contextlib.suppress(queue.Empty):
             while True:
-                events += self.recognizer.feed(self._blocks.get_nowait())
+                block = self._blocks.get_nowait()
+                if not self.listening:
+                    self.listening = True
+                    device = getattr(self.mic, "device", None)
+                    events.append(AudioStarted(float(self.recognizer.time),
+                                               None if device is None else str(device)))
+                events += self.recognizer.feed(block)
         return events
 
     def finish(self) -> list[SpeechEvent]:
@@ -125,7 +134,9 @@ class MicFeed:
 
     def close(self) -> None:
         """Stop capturing (idempotent)."""
-        self.mic.close()
+        close = getattr(self.mic, "close", None)
+        if close is not None:
+            close()
         self._thread.join(timeout=2.0)
 
 

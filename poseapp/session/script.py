@@ -33,6 +33,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from poseapp.defaults import FRAME_RATE
 from poseapp.errors import InputError
 from poseapp.events import ALL_LABELS, Utterance
 
@@ -75,7 +76,7 @@ class SessionScript:
     grammar: str = "es"
     voice: str | None = None
     seed: int = 0
-    rate: float = 30.0
+    rate: float = FRAME_RATE
     people: dict[int, ScriptPerson] = field(default_factory=dict)
     steps: list[ScriptStep] = field(default_factory=list)
     source: str = "<script>"

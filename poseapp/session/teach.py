@@ -31,7 +31,7 @@ from typing import Any
 from poseapp import records
 from poseapp.defaults import FRAME_RATE, JOIN_WINDOW_SECONDS, SETTLE_SECONDS
 from poseapp.errors import OutputError
-from poseapp.events import Command, SpeechStart, Utterance
+from poseapp.events import AudioStarted, Command, SpeechStart, Utterance
 from poseapp.formats.jsonl import T_DECIMALS
 from poseapp.session import store
 from poseapp.skeleton import Frame
@@ -216,13 +216,16 @@ class TeachSession:
         self.trainer.add_frame(frame)
         self._tick(frame.t)
 
-    def on_speech(self, event: SpeechStart | Utterance) -> None:
+    def on_speech(self, event: SpeechStart | Utterance | AudioStarted) -> None:
         if self.finished:
             return
         if self.offset:
             event = _shifted(event, self.offset)
         if isinstance(event, SpeechStart):
             self.trainer.speech_started(event.t)
+            return
+        if isinstance(event, AudioStarted):
+            self._record(records.Listening(t=event.t, device=event.device))
             return
         commands = self.labeler.feed(event)
         reading = self.labeler.last_reading
@@ -467,9 +470,11 @@ class TeachSession:
             raise OutputError(message) from None
 
 
-def _shifted(event: SpeechStart | Utterance, offset: float) -> SpeechStart | Utterance:
+def _shifted(event: Any, offset: float) -> Any:
     if isinstance(event, SpeechStart):
         return SpeechStart(event.t + offset)
+    if isinstance(event, AudioStarted):
+        return AudioStarted(event.t + offset, event.device)
     words = tuple((w, s + offset, e + offset) for w, s, e in event.words)
     return Utterance(event.start + offset, event.end + offset, event.text, words)
 

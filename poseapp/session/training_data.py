@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from poseapp.defaults import FRAME_RATE
 from poseapp.errors import InputError
 
 
@@ -147,7 +148,7 @@ def _read_table(path: Path) -> tuple[str, Any]:
                 values = x.reshape(len(x), N_JOINTS, 8)
                 n = len(x)
                 batch = FrameBatch(
-                    t=np.arange(n) / 30.0, user=np.ones(n, dtype=np.int64),
+                    t=np.arange(n) / FRAME_RATE, user=np.ones(n, dtype=np.int64),
                     pos=np.nan_to_num(values[:, :, 0:3]),
                     orient=np.nan_to_num(values[:, :, 3:7]),
                     conf=np.nan_to_num(values[:, :, 7]), labels=labels)

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from poseapp import records
+from poseapp.defaults import FRAME_RATE
 from poseapp.events import ACTIONS, DIRECTIONS, Utterance, label_name, split_label
 from poseapp.session.recognize import frame_accuracy, recognition_scores
 from poseapp.session.runner import MicFeed, end_speech, feed_frames
@@ -103,7 +104,7 @@ class SimulatorSource:
 class ReplaySource:
     """Frames of a recording (any iterable of Frame in time order), released by the clock."""
 
-    def __init__(self, frames: Iterable[Frame], rate: float = 30.0) -> None:
+    def __init__(self, frames: Iterable[Frame], rate: float = FRAME_RATE) -> None:
         self._frames: Iterator[Frame] = iter(frames)
         self._next: Frame | None = None
         self.rate = rate

@@ -220,3 +220,30 @@ def test_korean_undo_by_voice_takes_the_pose_back_and_train_agrees(tmp_path, kor
 
     model = PoseModel.load(tmp_path / "m.json")
     assert set(model.classes_) == set(trained["frames_per_label"])
+
+
+def test_microphone_feed_reports_listening_before_what_it_hears(tmp_path, korean_model):
+    """A MicFeed over real audio blocks (a WAV read as the microphone would deliver it):
+    the session writes `listening` once audio arrives, before any utterance."""
+    from poseapp.session.runner import MicFeed, run_teach
+    from poseapp.session.teach import TeachSession
+    from poseapp.speech.asr import VoskRecognizer
+    from poseapp.speech.audio import WavSource
+    from poseapp.speech.grammar import Grammar
+    from poseapp.speech.synth import render_timeline, sequence_timeline, write_wav
+    from tests.conftest import require_program
+
+    require_program("espeak-ng")
+    ko = Grammar.load("ko")
+    samples, _ = render_timeline(sequence_timeline(["일어서 돌아서 왼쪽", "정지"], "ko"), "ko")
+    write_wav(tmp_path / "said.wav", samples)
+    script = load_script(DATA / "ko-teach.script")
+    feed = MicFeed(VoskRecognizer(korean_model, ko), WavSource(tmp_path / "said.wav"))
+    time.sleep(0.5)  # the reader thread queues the blocks
+    session = TeachSession(tmp_path / "s", ko)
+    run_teach(session, iter_script_frames(script), feed)
+    log = [json.loads(x) for x in (tmp_path / "s" / "events.jsonl").read_text().splitlines()]
+    kinds = [r["event"] for r in log]
+    assert "listening" in kinds and "utterance" in kinds
+    assert kinds.index("listening") < kinds.index("utterance")
+    assert log[kinds.index("listening")]["t"] == 0.0
