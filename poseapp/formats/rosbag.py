@@ -25,6 +25,8 @@ malformed messages and incomplete /tf skeletons are counted and skipped.
 
 from __future__ import annotations
 
+import struct
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cache
@@ -122,7 +124,8 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _normalised(quats: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(unit quaternions with w >= 0, bool valid); invalid ones become the identity."""
-    norm = np.linalg.norm(quats, axis=-1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        norm = np.linalg.norm(quats, axis=-1)
     valid = np.isfinite(norm) & (norm > 1e-6)
     out = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (len(quats), 1))
     out[valid] = quats[valid] / norm[valid, None]
@@ -260,12 +263,12 @@ def read_rosbag(
         with AnyReader([path], default_typestore=typestore(ros2=path.is_dir())) as reader:
             connections, kind = _choose(list(reader.connections), topic)
             frames, skipped, reason = _read(reader, connections, kind, tf_names)
-    except (AnyReaderError, OSError, ValueError, KeyError, AssertionError) as exc:
-        if isinstance(exc, InputError):
-            raise
+    except InputError:
+        raise
+    except (AnyReaderError, *_STORAGE_ERRORS) as exc:
         raise InputError(f"cannot read {path} as a ROS bag: {_reason(exc)}") from None
-    except Exception as exc:  # rosbags raises its own error classes from several modules
-        if type(exc).__module__.startswith("rosbags"):
+    except Exception as exc:  # the storage layers' own classes (rosbags, apsw / sqlite, yaml)
+        if type(exc).__module__.split(".")[0] in _STORAGE_MODULES:
             raise InputError(f"cannot read {path} as a ROS bag: {_reason(exc)}") from None
         raise
     users = {f.user for f in frames}
@@ -279,6 +282,12 @@ def read_rosbag(
         "stamp0": stamp0,
     }
     return BagSkeletons(frames, connections[0].topic, kind, meta, users, skipped, reason)
+
+
+#: What a damaged bag's container raises while it is opened or its chunks are read.
+_STORAGE_ERRORS = (OSError, ValueError, KeyError, IndexError, AssertionError, EOFError,
+                   struct.error, zlib.error)
+_STORAGE_MODULES = {"rosbags", "apsw", "sqlite3", "ruamel", "yaml", "lz4", "zstandard", "mcap"}
 
 
 def _reason(exc: BaseException) -> str:
@@ -315,7 +324,11 @@ def _read(reader: Any, connections: list[Any], kind: str,
 def _frames(reader: Any, connections: list[Any], kind: str, tf_names: TfNames,
             assembler: _TfAssembler) -> Iterator[Frame | None]:
     for connection, timestamp, raw in reader.messages(connections=connections):
-        msg = reader.deserialize(raw, connection.msgtype)
+        try:
+            msg = reader.deserialize(raw, connection.msgtype)
+        except Exception:  # noqa: BLE001 - a damaged message: counted as malformed, skipped
+            yield None
+            continue
         if kind == "skeleton":
             yield skeleton_frame(msg, _stamp(msg, timestamp))
             continue

@@ -10,6 +10,8 @@ larger X, as measured in the real CAD-60 recordings), left arm raised sideways.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -264,3 +266,42 @@ def test_bad_bags_give_one_line(tmp_path, capsys):
         assert err.startswith("poseapp: ") and err.count("\n") == 1, err
         assert words in err, err
         assert not (tmp_path / "x.jsonl").exists()
+
+
+@pytest.mark.parametrize("kind", ["ros1", "ros2"])
+def test_damaged_bags_are_read_or_refused_in_one_line(tmp_path, kind):
+    """Truncated and byte-flipped copies of a real bag: frames or an InputError, nothing else."""
+    from poseapp.errors import InputError
+    from poseapp.formats.rosbag import read_rosbag
+
+    ros2 = kind == "ros2"
+    bag = tmp_path / ("good" if ros2 else "good.bag")
+    write_bag(bag, "/skeleton", "pi_tracker/msg/Skeleton", skeleton_msgs, ros2)
+    target = next(bag.glob("*.db3")) if ros2 else bag
+    data = target.read_bytes()
+    rng = np.random.default_rng(11)
+    outcomes = {"read": 0, "refused": 0}
+    for case in range(int(os.environ.get("ROSBAG_FUZZ_CASES", "40"))):  # 400 passed too
+        damaged = bytearray(data)
+        if case % 2:
+            damaged = damaged[: int(rng.integers(0, len(data)))]
+        else:
+            for at in rng.integers(0, len(data), size=int(rng.integers(1, 20))):
+                damaged[at] = int(rng.integers(0, 256))
+        copy = tmp_path / f"case{case}"
+        if ros2:
+            copy.mkdir()
+            (copy / "metadata.yaml").write_bytes((bag / "metadata.yaml").read_bytes())
+            (copy / target.name).write_bytes(bytes(damaged))
+        else:
+            copy = copy.with_suffix(".bag")
+            copy.write_bytes(bytes(damaged))
+        try:
+            result = read_rosbag(copy)
+        except InputError as exc:
+            assert "\n" not in str(exc)
+            outcomes["refused"] += 1
+        else:
+            assert len(result.frames) <= N_FRAMES
+            outcomes["read"] += 1
+    assert outcomes["refused"] > 0
