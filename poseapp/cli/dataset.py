@@ -19,6 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--features", choices=("all", "orientation", "body"), default="all",
                    help="feature columns (default: all, the thesis's 120 attributes)")
     e.add_argument("--relation", default=None, help="ARFF @relation name")
+    e.add_argument("--force", action="store_true", help="overwrite the output if it exists")
     e.set_defaults(func=run_export)
 
 
@@ -33,6 +34,9 @@ def run_export(args: argparse.Namespace) -> int:
     lower = out.lower()
     if not lower.endswith((".arff", ".csv")):
         raise CliError(f"{out}: the output must end in .arff or .csv")
+    from poseapp.cli._output import check_output
+
+    check_output(out, args.force)
     data = load_training_data(args.inputs)
     x, labels = data.features(args.features)
     if len(labels) == 0:

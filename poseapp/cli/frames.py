@@ -111,16 +111,28 @@ def _cli_error(message: str) -> Exception:
     return CliError(message)
 
 
+def _first_skipped(skipped: list[tuple[int, str]]) -> str:
+    if not skipped:
+        return ""
+    line, reason = skipped[0]
+    return f" ({len(skipped)} lines skipped; first: line {line}: {reason})"
+
+
+def discard(path: Path) -> None:
+    from poseapp.cli._output import discard as _discard
+
+    _discard(path)
+
+
 def _is_csv(path: Path) -> bool:
     name = path.name.lower()
     return name.endswith(".csv") or name.endswith(".csv.gz")
 
 
 def _check_output(path: Path, force: bool) -> None:
-    if path.exists() and not force:
-        raise _cli_error(f"{path} exists; use --force to overwrite it")
-    if not path.parent.exists():
-        raise _cli_error(f"directory {path.parent} does not exist")
+    from poseapp.cli._output import check_output
+
+    check_output(path, force)
 
 
 def summarise(path: Path | str) -> dict[str, Any]:
@@ -277,21 +289,14 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _export_csv(args: argparse.Namespace) -> int:
+    from poseapp.cli._output import atomic_output
     from poseapp.formats.csv import write_csv
     from poseapp.sources.files import FileSource
 
     _check_output(args.output, args.force)
     reader = FileSource(args.file)
-    tmp = args.output.with_name(args.output.name + ".part")
-    try:
+    with atomic_output(args.output) as tmp:
         rows = write_csv(tmp, reader.batches())
-        os.replace(tmp, args.output)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise _cli_error(f"cannot write {args.output}: {exc.strerror or exc}") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     print(f"wrote {rows} frames to {args.output}")
     if reader.skipped:
         line, reason = reader.skipped[0]
@@ -330,12 +335,15 @@ def _convert(args: argparse.Namespace) -> int:
                 for batch in source.batches():
                     writer.write_batch(batch)
                 rows = writer.count
+        if rows == 0:
+            raise _cli_error(f"no valid frames in {args.file}: nothing written"
+                             + _first_skipped(source.skipped))
         os.replace(tmp, args.output)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
+        discard(tmp)
         raise _cli_error(f"cannot write {args.output}: {exc.strerror or exc}") from None
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        discard(tmp)
         raise
     size = args.output.stat().st_size
     print(f"wrote {rows} frames to {args.output} ({size / 1e6:.1f} MB)")
@@ -396,6 +404,7 @@ def convert_text_files(args: argparse.Namespace, read: Any, meta: dict[str, Any]
     t0 = 0.0
     total = 0
     report = []
+    all_skipped: list[tuple[int, str]] = []
     try:
         with FrameWriter(tmp, meta=meta) as writer:
             for path, label in zip(args.inputs, labels, strict=True):
@@ -419,12 +428,16 @@ def convert_text_files(args: argparse.Namespace, read: Any, meta: dict[str, Any]
                     report.append(f"  {path.name}: no frames ({len(skipped)} lines skipped)")
                 for line, reason in skipped[:3]:
                     report.append(f"    line {line}: {reason}")
+                all_skipped.extend(skipped)
+        if total == 0:
+            raise _cli_error(f"no valid frames in {' '.join(str(p) for p in args.inputs)}: "
+                             "nothing written" + _first_skipped(all_skipped))
         os.replace(tmp, args.output)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
+        discard(tmp)
         raise _cli_error(f"cannot write {args.output}: {exc.strerror or exc}") from None
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        discard(tmp)
         raise
     print(f"wrote {total} frames from {len(args.inputs)} files to {args.output}")
     print("\n".join(report))

@@ -15,14 +15,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("model", metavar="MODEL")
     s.add_argument("--dot", metavar="OUT.dot", help="also write the tree as Graphviz dot")
     s.add_argument("--json", action="store_true", help="print the training summary as JSON")
+    s.add_argument("--force", action="store_true", help="overwrite the --dot file if it exists")
     s.set_defaults(func=run_show)
 
 
 def run_show(args: argparse.Namespace) -> int:
     import json
 
-    from poseapp.cli import CliError
     from poseapp.cli._common import load_model
+    from poseapp.cli._output import atomic_output, check_output
+
+    if args.dot:
+        check_output(args.dot, args.force)
     model = load_model(args.model)
     summary = model.training_summary
     if args.json:
@@ -38,10 +42,7 @@ def run_show(args: argparse.Namespace) -> int:
         print()
         print(model.describe())
     if args.dot:
-        try:
-            with open(args.dot, "w", encoding="utf-8") as fh:
-                fh.write(model.to_dot())
-        except OSError as exc:
-            raise CliError(f"{args.dot}: cannot write it ({exc.strerror or exc})") from None
+        with atomic_output(args.dot) as tmp:
+            tmp.write_text(model.to_dot(), encoding="utf-8")
         print(f"Tree written to {args.dot} (render: dot -Tpng {args.dot} -o tree.png)")
     return 0

@@ -21,6 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("-o", "--out", required=True, metavar="DIR")
     r.add_argument("--audio", action="store_true", help="also synthesize audio.wav (espeak-ng)")
     r.add_argument("--voice", help="espeak-ng voice (default: the script's voice or grammar)")
+    r.add_argument("--force", action="store_true",
+                   help="overwrite frames.jsonl, transcript.tsv, audio.wav in DIR if there")
     r.add_argument(
         "--word-by-word",
         action="store_true",
@@ -40,10 +42,12 @@ def render(args: argparse.Namespace) -> int:
         script = load_script(args.script)
     except ScriptError as exc:
         raise CliError(str(exc)) from None
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    from poseapp.cli._output import atomic_output, check_output_dir, make_dir
+
+    out = check_output_dir(args.out, args.force, ("frames.jsonl", "transcript.tsv", "audio.wav"))
+    make_dir(out)
     frames = 0
-    with FrameWriter(out / "frames.jsonl") as writer:
+    with atomic_output(out / "frames.jsonl") as tmp, FrameWriter(tmp) as writer:
         for frame in iter_script_frames(script):
             writer.write(frame, flush=False)
             frames += 1
@@ -62,7 +66,8 @@ def render(args: argparse.Namespace) -> int:
             )
         except SynthError as exc:
             raise CliError(str(exc)) from None
-    write_transcript(out / "transcript.tsv", utterances)
+    with atomic_output(out / "transcript.tsv") as tmp:
+        write_transcript(tmp, utterances)
     extra = ", audio.wav" if args.audio else ""
     print(
         f"{out}: frames.jsonl ({frames} frames, {len(script.people)} people, "

@@ -53,13 +53,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="MODEL",
                    help="model file to write (.json or .json.gz)")
     p.add_argument("--show-tree", action="store_true", help="print the tree too")
+    p.add_argument("--force", action="store_true", help="overwrite the output if it exists")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from poseapp.cli import CliError
+    from poseapp.cli._output import check_output
     from poseapp.learning.tree import PoseModel
 
+    check_output(args.output, args.force)  # before any training
     data = load_training_data(args.inputs)
     for note in data.notes:
         print(note, file=sys.stderr)
