@@ -59,7 +59,7 @@ def test_export_then_train_on_the_arff(files, capsys):
     assert main(["dataset", "export", str(files / "train.jsonl"), "-o", str(body),
                  "--features", "body"]) == 0
     capsys.readouterr()
-    assert main(["train", str(body), "--features", "all", "-o", str(model)]) == 2
+    assert main(["train", str(body), "--features", "all", "-o", str(model), "--force"]) == 2
     assert "holds the 'body' features only" in capsys.readouterr().err
 
 
