@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from poseapp.sim.body import BONE_AXES, NO_ORIENTATION, matrix_to_quat, quat_to_matrix
-from poseapp.skeleton import JOINT_INDEX, N_JOINTS, FrameBatch
+from poseapp.skeleton import JOINT_INDEX, N_JOINTS, Frame, FrameBatch
 
 _J = JOINT_INDEX
 _S = np.diag([-1.0, 1.0, 1.0])
@@ -153,5 +153,37 @@ def normalise(batch: FrameBatch) -> tuple[FrameBatch, ConventionCheck]:
     return batch, verdict
 
 
-__all__ = ["CONVENTIONS", "ConventionCheck", "check_convention", "from_nite", "normalise",
-           "to_nite"]
+class ConventionGuard:
+    """A live source's convention check: frames pass through unchanged (NITE assumed) until
+    ``window`` tracked frames with orientations were seen; then the convention is decided
+    once, ``verdict`` is set (its ``message`` is the line to show) and every later frame is
+    converted to NITE's (or loses its orientations when no convention fits)."""
+
+    def __init__(self, window: int = 60) -> None:
+        self.window = window
+        self.verdict: ConventionCheck | None = None
+        self._seen: list[Frame] = []
+
+    @property
+    def worth_saying(self) -> bool:
+        """True once the verdict is something other than "NITE" or "positions only"."""
+        v = self.verdict
+        return v is not None and (v.needs_fix or (v.convention is None and bool(v.agreement)))
+
+    def __call__(self, frame: Frame) -> Frame:
+        if self.verdict is None:
+            if frame.orient is not None and frame.tracked:
+                self._seen.append(frame)
+                if len(self._seen) >= self.window:
+                    self.verdict = check_convention(FrameBatch.from_frames(self._seen))
+                    self._seen = []
+            return frame
+        if frame.orient is None or self.verdict.convention == "nite":
+            return frame
+        if self.verdict.convention is None:
+            return Frame(frame.t, frame.user, frame.pos, None, frame.conf, frame.label)
+        return to_nite(FrameBatch.from_frames([frame]), self.verdict.convention).frame(0)
+
+
+__all__ = ["CONVENTIONS", "ConventionCheck", "ConventionGuard", "check_convention", "from_nite",
+           "normalise", "to_nite"]

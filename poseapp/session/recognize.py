@@ -69,10 +69,21 @@ class RecognizeSession:
         self.finished = False
         self._users: dict[int, UserView] = {}
         self.checked = False
+        from poseapp.learning.conventions import ConventionGuard
+
+        self._convention = ConventionGuard()
+        self._convention_said = False
         #: Frame-level agreement with ground-truth labels, when the frames carry them.
         self.scored = Counter()
 
     def on_frame(self, frame: Frame) -> list[dict[str, Any]]:
+        frame = self._convention(frame)  # another orientation convention: converted, said once
+        if self._convention.worth_saying and not self._convention_said:
+            self._convention_said = True
+            if self._emit is not None:
+                from poseapp.records import Notice
+
+                self._emit(Notice(message=self._convention.verdict.message).to_json())
         if not self.checked:
             from poseapp.live.tracker import check_stream
 
