@@ -56,7 +56,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(func(args) or 0)
     except PoseappError as exc:
-        print(f"poseapp: {exc}", file=sys.stderr)
+        from poseapp.text import safe  # the message may quote file names and contents
+
+        print(f"poseapp: {safe(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

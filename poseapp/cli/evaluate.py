@@ -36,5 +36,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
     else:
-        print(report.to_text())
+        from poseapp.text import safe
+
+        print(safe(report.to_text(), keep_newlines=True))
     return 0

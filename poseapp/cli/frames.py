@@ -111,6 +111,13 @@ def _cli_error(message: str) -> Exception:
     return CliError(message)
 
 
+def _safe(text: str) -> str:
+    """Terminal-safe text from user data (control sequences escaped, newlines kept)."""
+    from poseapp.text import safe
+
+    return safe(text, keep_newlines=True)
+
+
 def _first_skipped(skipped: list[tuple[int, str]]) -> str:
     if not skipped:
         return ""
@@ -284,7 +291,7 @@ def _info(args: argparse.Namespace) -> int:
             f"source:    {counts['received']} received, {counts['malformed']} malformed, "
             f"{counts['oversized']} oversized, {counts['dropped']} dropped"
         )
-    print("\n".join(out))
+    print(_safe("\n".join(out)))
     return 0
 
 
@@ -302,7 +309,7 @@ def _export_csv(args: argparse.Namespace) -> int:
         line, reason = reader.skipped[0]
         print(
             f"poseapp: skipped {len(reader.skipped)} malformed lines of {args.file} "
-            f"(first: line {line}: {reason})",
+            f"(first: line {line}: {_safe(reason)})",
             file=sys.stderr,
         )
     return 0
@@ -351,7 +358,7 @@ def _convert(args: argparse.Namespace) -> int:
         line, reason = source.skipped[0]
         print(
             f"poseapp: skipped {len(source.skipped)} malformed lines of {args.file} "
-            f"(first: line {line}: {reason})",
+            f"(first: line {line}: {_safe(reason)})",
             file=sys.stderr,
         )
     return 0
@@ -440,5 +447,5 @@ def convert_text_files(args: argparse.Namespace, read: Any, meta: dict[str, Any]
         discard(tmp)
         raise
     print(f"wrote {total} frames from {len(args.inputs)} files to {args.output}")
-    print("\n".join(report))
+    print(_safe("\n".join(report)))
     return 0

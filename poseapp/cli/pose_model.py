@@ -34,13 +34,14 @@ def run_show(args: argparse.Namespace) -> int:
                           "language": model.language, "training": summary}, indent=2))
     else:
         from poseapp.cli.train import format_summary
+        from poseapp.text import safe
 
-        print(f"Model {args.model}: {len(model.classes_)} poses, feature set "
-              f"{model.feature_set!r}, language {model.language!r}")
+        print(safe(f"Model {args.model}: {len(model.classes_)} poses, feature set "
+                   f"{model.feature_set!r}, language {model.language!r}"))
         if summary.get("frames_per_label") and summary.get("tree"):
-            print(format_summary(summary))
+            print(safe(format_summary(summary), keep_newlines=True))
         print()
-        print(model.describe())
+        print(safe(model.describe(), keep_newlines=True))
     if args.dot:
         with atomic_output(args.dot) as tmp:
             tmp.write_text(model.to_dot(), encoding="utf-8")

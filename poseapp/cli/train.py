@@ -61,11 +61,12 @@ def run(args: argparse.Namespace) -> int:
     from poseapp.cli import CliError
     from poseapp.cli._output import check_output
     from poseapp.learning.tree import PoseModel
+    from poseapp.text import safe
 
     check_output(args.output, args.force)  # before any training
     data = load_training_data(args.inputs)
     for note in data.notes:
-        print(note, file=sys.stderr)
+        print(safe(note), file=sys.stderr)
     model = PoseModel(feature_set=args.features, language=args.language)
     try:
         if data.table_set is not None:
@@ -81,9 +82,9 @@ def run(args: argparse.Namespace) -> int:
         model.save(args.output)
     except OSError as exc:
         raise CliError(f"{args.output}: cannot write the model ({exc.strerror or exc})") from None
-    print(format_summary(model.training_summary))
+    print(safe(format_summary(model.training_summary), keep_newlines=True))
     if args.show_tree:
         print()
-        print(model.describe())
+        print(safe(model.describe(), keep_newlines=True))
     print(f"Model saved to {args.output}")
     return 0

@@ -138,8 +138,11 @@ def _read_table(path: Path) -> tuple[str, Any]:
     for i, a in enumerate(data.attributes):
         if a.name.lower() in ("class", "label", "pose"):
             class_index = i
-    labels = np.array([None if v is None else str(v) for v in data.columns[class_index]],
-                      dtype=object)
+    from poseapp.text import check_label
+
+    where = f"{path}: class value"
+    labels = np.array([None if v is None else check_label(str(v), where)
+                       for v in data.columns[class_index]], dtype=object)
     columns = [n for i, n in enumerate(names) if i != class_index]
     for name in FEATURE_SETS:
         if columns == feature_names(name):
