@@ -488,8 +488,30 @@ def read_records(lines: Iterable[str | bytes]) -> RecordsRead:
     return out
 
 
+#: Longest event-log line read (bytes); longer lines are skipped as malformed.
+MAX_LINE_BYTES = 1 << 20
+
+
+def _bounded_lines(file: Any, limit: int) -> Iterable[bytes]:
+    """Lines of a binary file, each at most ``limit`` bytes (a longer one comes out as
+    ``b"\xff"``, which reads as malformed) so one huge line never fills the memory."""
+    while True:
+        line = file.readline(limit + 1)
+        if not line:
+            return
+        if len(line) > limit and not line.endswith(b"\n"):
+            while True:  # skip the rest of the long line
+                rest = file.readline(limit)
+                if not rest or rest.endswith(b"\n"):
+                    break
+            yield b"\xff"
+            continue
+        yield line
+
+
 def read_records_file(path: Any) -> RecordsRead:
     """:func:`read_records` over a file, read as bytes (a torn multi-byte character at the
-    end of a killed session's log spoils only that line)."""
+    end of a killed session's log spoils only that line; lines over ``MAX_LINE_BYTES``
+    are skipped)."""
     with open(path, "rb") as file:
-        return read_records(file)
+        return read_records(_bounded_lines(file, MAX_LINE_BYTES))

@@ -104,3 +104,12 @@ def test_old_logs_without_a_version_still_read():
 def test_from_json_refuses_a_record_of_another_kind():
     with pytest.raises(records.RecordError):
         records.Pose.from_json(records.Lost(user=1).to_json())
+
+
+def test_a_huge_line_is_skipped_without_reading_it_whole(tmp_path, monkeypatch):
+    monkeypatch.setattr(records, "MAX_LINE_BYTES", 1000)
+    path = tmp_path / "events.jsonl"
+    good = records.Transition(t=1.0).dumps() + "\n"
+    path.write_text(good + '{"event": "warning", "message": "' + "x" * 5000 + '"}\n' + good)
+    got = records.read_records_file(path)
+    assert len(got.records) == 2 and [n for n, _ in got.malformed] == [2]
