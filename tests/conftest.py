@@ -90,3 +90,7 @@ def pose_model():
     from builders import taught_pose_model
 
     return taught_pose_model()
+
+
+# The real PulseAudio server fixture (``audio_server``) lives in tests/audio_server.py.
+from audio_server import audio_server  # noqa: E402,F401

@@ -10,15 +10,13 @@ import time
 
 import numpy as np
 import pytest
+from conftest import require
 from scipy.io import wavfile
 
 from poseapp.speech.audio import (
     TARGET_RATE,
-    AudioUnavailable,
-    MicSource,
     WavError,
     WavSource,
-    input_devices,
     read_wav,
     to_int16_mono,
 )
@@ -119,22 +117,27 @@ def test_bad_wav_files_give_one_line(tmp_path):
     assert "not a readable WAV file" in str(error.value) and "\n" not in str(error.value)
 
 
-def test_microphone_opens_or_says_clearly_why_not():
-    """On this build machine there is no sound card: the message path is the real one."""
-    try:
-        devices = input_devices()
-    except AudioUnavailable:
-        devices = []
-    if devices:  # a machine with a microphone: it must deliver audio
-        with MicSource(chunk=0.05) as mic:
-            block = next(iter(mic))
-        assert len(block) > 0 and len(block) % 2 == 0
-        return
-    with pytest.raises(AudioUnavailable) as error:
-        MicSource().open()
-    message = str(error.value)
-    assert message.startswith("no audio input device") and "\n" not in message
-    assert "WAV file" in message
+def test_no_sound_server_and_no_card_is_one_clear_line(tmp_path):
+    """No sound card here: without a sound server PortAudio has no input device, and the
+    microphone says so in one line (the working path: tests/system/test_audio_devices.py)."""
+    script = textwrap.dedent(
+        """
+        from poseapp.speech.audio import AudioUnavailable, MicSource
+        try:
+            MicSource().open().close()
+            print("opened")
+        except AudioUnavailable as exc:
+            print(exc)
+        """
+    )
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "PULSE_RUNTIME_PATH": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          env=env, timeout=60)
+    require(done.stdout.strip() != "opened", "this machine has a sound card")
+    assert done.stderr == ""  # no ALSA lines
+    lines = done.stdout.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("no audio input device")
+    assert "WAV file" in lines[0]
 
 
 def test_missing_portaudio_is_one_line(tmp_path):
