@@ -366,6 +366,20 @@ class Pose(Record):
 
 
 @_frozen
+class Spoken(Record):
+    """A sentence the voice really played on a sound device (never for text or WAV files).
+
+    ``t``: the time of its pose event; ``seconds``: how long synthesis and playback took.
+    """
+
+    KIND = "spoken"
+    user: int
+    label: str | None = None
+    sentence: str = ""
+    seconds: float = 0.0
+
+
+@_frozen
 class Lost(Record):
     """A user left (or tracking failed) after something was announced for them."""
 

@@ -163,6 +163,7 @@ def teach_headless(args: argparse.Namespace) -> int:
 
 
 def recognize_headless(args: argparse.Namespace) -> int:
+    from poseapp.live.teller import spoken_record
     from poseapp.live.tracker import IncompatibleStream
     from poseapp.session.recognize import RecognizeSession, build_teller
     from poseapp.session.runner import json_printer, run_recognize
@@ -174,9 +175,6 @@ def recognize_headless(args: argparse.Namespace) -> int:
 
         sink = open_events_out(args.events_out)  # a bad value fails before anything starts
     frames, reader, _ = frames_from_args(args)
-    # --no-voice: the JSON lines carry the sentences; faster than real time, a busy
-    # speaker would drop announcements: keep them all
-    teller = build_teller(model, voice_choice(args), args.voice_out, keep_all=not args.realtime)
     emit = printer = json_printer()
     if sink is not None:
         events_out = sink
@@ -185,6 +183,14 @@ def recognize_headless(args: argparse.Namespace) -> int:
             events_out.send(record)  # queued first: never waits on stdout
             printer(record)
 
+    # --no-voice: the JSON lines carry the sentences; faster than real time, a busy
+    # speaker would drop announcements: keep them all. The notice is the first record;
+    # "spoken" records come only for audio really played.
+    teller = build_teller(
+        model, voice_choice(args), args.voice_out, keep_all=not args.realtime,
+        on_notice=lambda message: printer(records.Notice(message=message).to_json()),
+        on_spoken=lambda said: emit(spoken_record(said)) if said.played else None,
+    )
     session = RecognizeSession(model, teller=teller, emit=emit)
 
     def warn(message: str) -> None:
@@ -211,7 +217,7 @@ def recognize_headless(args: argparse.Namespace) -> int:
     poses = [r for r in map(records.from_json, session.events) if isinstance(r, records.Pose)]
     spoken = wavs = notice_text = None
     if teller is not None:
-        spoken = tuple(s.text for s in teller.spoken)
+        spoken = tuple(s.text for s in teller.played)  # really played, nothing else
         wavs = tuple(str(s.path) for s in teller.spoken if s.path is not None) or None
         notice_text = teller.notice or None
     from poseapp.sources import source_stats

@@ -19,14 +19,17 @@ once. While the backend is busy, only the newest pending announcement per user i
 user only after that user left it: an event equal to what was last said (or is being said)
 for the user cancels that user's pending announcement instead of queueing a repeat.
 
-Backends: :class:`SpeakBackend` (pyttsx3 + espeak-ng, played through aplay; a failed
-playback, e.g. no sound card, switches the teller to text with one notice),
-:class:`WavBackend` (pyttsx3 ``save_to_file``, one WAV per announcement named by sequence,
-time and user), :class:`PrintBackend` (text only). pyttsx3 rules followed: one engine, used
-from the worker thread only, one utterance per ``runAndWait()`` (it keeps only the last
-queued utterance, and re-runs stale text), calls serialised process-wide because espeak-ng
-is a process-wide library. Without espeak-ng or a voice for the language the teller prints
-one notice and falls back to text (``notice``), it never crashes.
+Backends: :class:`SpeakBackend` (espeak-ng synthesises, aplay plays on the default sound
+device; a missing device is found when the teller starts, a failed playback later switches
+the teller to text; either way with one notice), :class:`WavBackend` (one WAV per
+announcement named by sequence, time and user), :class:`PrintBackend` (text only). Without
+espeak-ng or a voice for the language the teller falls back to text with one notice
+(``notice``, also given to ``on_notice``), it never crashes.
+
+What was really said: each rendered announcement is a :class:`Spoken` in ``spoken``, with
+``played=True`` only when its audio went to a sound device and the playback finished
+(``played``); ``on_spoken`` is called with each one (in the worker thread), so a front end
+can report "spoken" only when it was.
 """
 
 from __future__ import annotations
@@ -36,9 +39,9 @@ import io
 import shutil
 import subprocess
 import sys
-import tempfile
 import threading
 import time
+import wave
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -147,129 +150,134 @@ class PrintBackend:
         pass
 
 
-# espeak-ng is one process-wide library and pyttsx3 keeps one engine per process: every
-# use of it goes through this lock.
-_ENGINE_LOCK = threading.Lock()
+def parse_voices(listing: str) -> list[tuple[str, str]]:
+    """(language, voice file) pairs from ``espeak-ng --voices[=LANG]`` output."""
+    voices = []
+    for line in listing.splitlines()[1:]:
+        parts = line.split()
+        if len(parts) >= 5:
+            # Pty Language Age/Gender VoiceName File [Other languages]: the name has no spaces
+            voices.append((parts[1].lower(), parts[4]))
+    return voices
 
 
-def find_voice(voices, language: str) -> str | None:
-    """Id of the espeak-ng voice for ``language`` ("es" -> "roa/es"), or None."""
+def find_voice(listing: str, language: str) -> str | None:
+    """The espeak-ng voice file for ``language`` ("es" -> "roa/es") from a voice listing.
+
+    An exact language first, then a regional variant ("en" -> "gmw/en" for en-gb); MBROLA
+    voices (``mb/...``) are skipped: they need the separate mbrola program and data.
+    """
     lang = language.lower()
-    best: tuple[int, str] | None = None
-    for v in voices:
-        langs = [str(x).lower() for x in (getattr(v, "languages", None) or [])]
-        vid = str(v.id)
-        rank = None
-        if lang in langs:
-            rank = 0
-        elif vid.lower().rsplit("/", 1)[-1] == lang:
-            rank = 1
-        elif any(x.startswith(lang + "-") for x in langs):
-            rank = 2
-        if rank is not None and (best is None or rank < best[0]):
-            best = (rank, vid)
-    return None if best is None else best[1]
+    voices = [(code, file) for code, file in parse_voices(listing) if not file.startswith("mb/")]
+    for code, file in voices:
+        if code == lang:
+            return file
+    for code, file in voices:
+        if code.startswith(lang + "-"):
+            return file
+    return None
 
 
-class _Pyttsx3Chatter(io.TextIOBase):
-    """sys.stdout stand-in that drops pyttsx3's "Audio saved to ..." line (its espeak driver
-    prints it on every save_to_file, from espeak's callback thread) and forwards the rest."""
-
-    PREFIX = "Audio saved to "
-
-    def __init__(self, target: TextIO) -> None:
-        self.target = target
-        self._drop_newline = False
-
-    def write(self, s: str) -> int:
-        if s.startswith(self.PREFIX):
-            self._drop_newline = not s.endswith("\n")
-            return len(s)
-        if self._drop_newline and s == "\n":
-            self._drop_newline = False
-            return len(s)
-        self._drop_newline = False
-        return self.target.write(s)
-
-    def flush(self) -> None:
-        self.target.flush()
-
-
-@contextlib.contextmanager
-def _quiet_pyttsx3():
-    original = sys.stdout
-    quiet = _Pyttsx3Chatter(original)
-    sys.stdout = quiet
-    try:
-        yield
-    finally:
-        if sys.stdout is quiet:
-            sys.stdout = original
+def _last_line(text: str | bytes, fallback: str) -> str:
+    if isinstance(text, bytes):
+        text = text.decode(errors="replace")
+    lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
+    return lines[-1] if lines else fallback
 
 
 @dataclass
-class _Pyttsx3Backend:
+class _EspeakBackend:
+    """Synthesis by the espeak-ng program: one process per sentence, its output captured.
+
+    Not pyttsx3: its espeak driver (2.99) finishes ``runAndWait`` before its synthesis
+    callback has written the file when the machine is busy (measured here: the first
+    sentence of a run under load came out with no WAV, then a late callback printed
+    "Audio saved to None" on stdout and could play audio through ``os.system('aplay')``
+    with ALSA's messages on our stderr). The espeak-ng command is the same synthesizer,
+    synchronous, in its own process (no process-wide engine, no lock), 10-30 ms a sentence.
+    """
+
     language: str = "es"
-    voice: str | None = None  # espeak-ng voice id; None: found from the language
-    rate: int | None = None  # words per minute; None: pyttsx3's default
+    voice: str | None = None  # espeak-ng voice (file) name; None: found from the language
+    rate: int | None = None  # words per minute; None: espeak-ng's default (175)
 
     def open(self) -> None:
-        try:
-            import pyttsx3
-
-            with _ENGINE_LOCK:
-                self._engine = pyttsx3.init("espeak")
-                voices = self._engine.getProperty("voices")
-        except Exception as exc:  # pyttsx3 raises RuntimeError/OSError/ImportError variants
-            raise BackendUnavailable(f"espeak-ng speech is unavailable ({exc})") from exc
+        self._espeak = shutil.which("espeak-ng")
+        if self._espeak is None:
+            raise BackendUnavailable("espeak-ng is not installed (Debian package espeak-ng)")
         if self.voice is None:
-            self.voice = find_voice(voices, _language(self.language))
+            code = _language(self.language)
+            listing = self._run([self._espeak, f"--voices={code}"], "list its voices").stdout
+            self.voice = find_voice(listing.decode(errors="replace"), code)
             if self.voice is None:
                 raise BackendUnavailable(f"espeak-ng has no voice for language {self.language!r}")
 
-    def _run(self, queue_utterance: Callable[[object], None]) -> None:
-        engine = self._engine
-        with _ENGINE_LOCK:
-            engine.setProperty("voice", self.voice)
-            if self.rate is not None:
-                engine.setProperty("rate", self.rate)
-            driver = getattr(getattr(engine, "proxy", None), "_driver", None)
-            queue_utterance(engine)
-            with _quiet_pyttsx3():
-                engine.runAndWait()  # exactly one utterance per loop
-            if driver is not None and hasattr(driver, "_save_file"):
-                driver._save_file = None  # pyttsx3 2.99 would save the next say() too
+    def _run(self, command: list[str], what: str, data: bytes | None = None,
+             timeout: float = 60) -> subprocess.CompletedProcess:
+        try:
+            done = subprocess.run(command, input=data, capture_output=True, timeout=timeout,
+                                  check=False)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise BackendUnavailable(f"{Path(command[0]).name} cannot {what} ({exc})") from None
+        if done.returncode != 0:
+            reason = _last_line(done.stderr, f"exit status {done.returncode}")
+            raise BackendUnavailable(f"{Path(command[0]).name} cannot {what} ({reason})")
+        return done
+
+    def _synth_command(self, text: str) -> list[str]:
+        command = [self._espeak or "espeak-ng", "-v", self.voice or self.language]
+        if self.rate is not None:
+            command += ["-s", str(self.rate)]
+        return command
 
     def close(self) -> None:
-        self._engine = None
+        pass
 
 
-class SpeakBackend(_Pyttsx3Backend):
-    """Speak aloud: pyttsx3's espeak-ng driver synthesises (``save_to_file`` to a temporary
-    WAV) and ``aplay`` plays it, as pyttsx3's own ``say()`` does on Linux, but with aplay's
-    errors captured (no ALSA noise over the TUI) and reported: a failed playback (no sound
-    card) raises :class:`BackendUnavailable` and the teller falls back to text."""
+#: 50 ms of silence (16 kHz mono WAV) played when the speaker opens: a missing or broken
+#: sound device is found before the first announcement, so its notice comes first.
+def _silence_wav(seconds: float = 0.05, rate: int = 16000) -> bytes:
+    out = io.BytesIO()
+    with wave.open(out, "wb") as wav:
+        wav.setnchannels(1)
+        wav.setsampwidth(2)
+        wav.setframerate(rate)
+        wav.writeframes(b"\0\0" * int(rate * seconds))
+    return out.getvalue()
+
+
+class SpeakBackend(_EspeakBackend):
+    """Speak aloud: espeak-ng synthesises the sentence (WAV on its stdout) and ``aplay``
+    plays it on the default sound device (ALSA: a sound card, or PulseAudio through its
+    ALSA plugin). ``open()`` first plays 50 ms of silence, so a missing device is reported
+    before anything is announced. aplay's messages (ALSA's included) are captured, never
+    printed; a failed playback raises :class:`BackendUnavailable` (the teller falls back
+    to text). A render that returns normally was really played: aplay drains the audio
+    before it exits 0."""
+
+    plays = True
 
     def open(self) -> None:
+        super().open()
         self._aplay = shutil.which("aplay")
         if self._aplay is None:
             raise BackendUnavailable("aplay is not installed (Debian package alsa-utils)")
-        super().open()
+        self._play(_silence_wav())
+
+    def _play(self, wav: bytes) -> None:
+        try:
+            self._run([self._aplay, "-q", "-"], "play sound", data=wav)
+        except BackendUnavailable as exc:
+            raise BackendUnavailable(f"no sound output: {exc}") from None
 
     def render(self, text: str, seq: int, t: float, user: int) -> Path | None:
-        with tempfile.TemporaryDirectory(prefix="poseapp-say-") as tmp:
-            path = Path(tmp) / "say.wav"
-            self._run(lambda engine: engine.save_to_file(text, str(path)))
-            played = subprocess.run([self._aplay, "-q", str(path)], capture_output=True,
-                                    text=True, check=False)
-        if played.returncode != 0:
-            lines = (played.stderr or "").strip().splitlines()
-            raise BackendUnavailable(f"aplay cannot play ({lines[-1] if lines else played.returncode})")
+        wav = self._run([*self._synth_command(text), "--stdout", "--", text], "speak").stdout
+        self._play(wav)
         return None
 
 
 @dataclass
-class WavBackend(_Pyttsx3Backend):
+class WavBackend(_EspeakBackend):
     """Write each announcement to ``directory/NNNN_tSSSS.SSS_uU.wav`` (22.05 kHz mono)."""
 
     directory: Path = Path(".")
@@ -284,7 +292,7 @@ class WavBackend(_Pyttsx3Backend):
 
     def render(self, text: str, seq: int, t: float, user: int) -> Path | None:
         path = self.directory / f"{seq:04d}_t{t:08.3f}_u{user}.wav"
-        self._run(lambda engine: engine.save_to_file(text, str(path)))
+        self._run([*self._synth_command(text), "-w", str(path), "--", text], "write a WAV")
         if not path.is_file():
             raise RuntimeError(f"espeak-ng wrote no WAV for {text!r}")
         return path
@@ -304,10 +312,29 @@ def make_backend(no_voice: bool = False, voice_out: Path | str | None = None,
 
 
 class Spoken(NamedTuple):
+    """One rendered announcement: ``t`` and ``user`` of its pose event, what was said.
+
+    ``played``: its audio went to a sound device and the playback ended (False for text
+    and WAV files); ``started`` / ``ended``: ``time.monotonic()`` around the rendering.
+    """
+
     t: float
     user: int
     text: str
     path: Path | None
+    played: bool = False
+    started: float = 0.0
+    ended: float = 0.0
+    label: str | None = None
+
+
+def spoken_record(said: Spoken) -> dict:
+    """The ``spoken`` record (``poseapp.records.Spoken``) of an announcement really played."""
+    from poseapp import records
+
+    return records.Spoken(t=round(said.t, 3), user=said.user, label=said.label,
+                          sentence=said.text,
+                          seconds=round(said.ended - said.started, 3)).to_json()
 
 
 @dataclass
@@ -331,6 +358,10 @@ class Teller:
     order instead of keeping only the newest pending one per user; the repeat rule holds.
     ``fallback_stream`` is where the text fallback writes (default stdout); a front end that
     already shows every sentence passes ``os.devnull`` opened for writing.
+    ``on_notice(message)`` replaces writing the notice to ``notice_stream`` (a front end
+    that prints JSON records makes it a record); ``on_spoken(Spoken)`` is called after each
+    rendering. Both run in the worker thread, except a notice raised while the backend
+    opens, which is delivered before the constructor returns (so it comes first).
     """
 
     def __init__(self, backend: Backend | None = None, language: str = "es",
@@ -338,9 +369,13 @@ class Teller:
                  echo: Callable[[str], None] | None = None,
                  notice_stream: TextIO | None = None, open_timeout: float = 10.0,
                  keep_all: bool = False, fallback_stream: TextIO | None = None,
-                 phrases: dict[str, str] | None = None) -> None:
+                 phrases: dict[str, str] | None = None,
+                 on_notice: Callable[[str], None] | None = None,
+                 on_spoken: Callable[[Spoken], None] | None = None) -> None:
         self.language = _language(language)
         self.phrases = dict(phrases or {})  # label -> words, for labels outside the 18
+        self.on_notice = on_notice
+        self.on_spoken = on_spoken
         self._fallback_stream = fallback_stream
         self.keep_all = keep_all
         self._last_queued: dict[int, str] = {}
@@ -432,6 +467,12 @@ class Teller:
     # control ------------------------------------------------------------------------------
 
     @property
+    def played(self) -> list[Spoken]:
+        """The announcements whose audio was really played on a sound device."""
+        with self._cond:
+            return [s for s in self.spoken if s.played]
+
+    @property
     def busy(self) -> bool:
         with self._cond:
             return self._busy or bool(self._pending)
@@ -448,11 +489,19 @@ class Teller:
         return True
 
     def close(self, timeout: float | None = 30.0) -> None:
-        """Render everything pending (all WAVs written), then stop the worker thread."""
+        """Render everything pending (all WAVs written), then stop the worker thread.
+
+        ``timeout``: seconds to wait without progress (a sentence finished resets it), so a
+        long queue of sentences is said to the end but a hung device does not hang us.
+        """
         with self._cond:
             self._closing = True
             self._cond.notify_all()
-        self._thread.join(timeout)
+        while True:
+            done = len(self.spoken)
+            self._thread.join(timeout)
+            if not self._thread.is_alive() or timeout is None or len(self.spoken) == done:
+                return
 
     def __enter__(self) -> Teller:
         return self
@@ -464,7 +513,13 @@ class Teller:
 
     def _fall_back(self, reason: str) -> None:
         self.notice = f"voice output unavailable, showing text instead: {reason}"
-        (self._notice_stream or sys.stderr).write(self.notice + "\n")
+        if self.on_notice is not None:
+            with contextlib.suppress(Exception):
+                self.on_notice(self.notice)
+        else:
+            stream = self._notice_stream or sys.stderr
+            stream.write(self.notice + "\n")
+            stream.flush()
         self.backend = PrintBackend(self._fallback_stream)
 
     def _worker(self) -> None:
@@ -484,10 +539,11 @@ class Teller:
                 self._busy = True
                 if item.label is not None:
                     self._said[item.user] = item.label
-            path = None
+            path, played, started = None, False, time.monotonic()
             try:
                 try:
                     path = self.backend.render(item.text, item.seq, item.t, item.user)
+                    played = bool(getattr(self.backend, "plays", False))
                 except BackendUnavailable as exc:  # e.g. no sound card: text from now on
                     self._fall_back(str(exc))
                     path = self.backend.render(item.text, item.seq, item.t, item.user)
@@ -495,8 +551,15 @@ class Teller:
                     self.echo(item.text)
             except Exception as exc:
                 self.errors.append(f"{type(exc).__name__}: {exc}")
+            done = Spoken(item.t, item.user, item.text, path, played, started, time.monotonic(),
+                          item.label)
+            if self.on_spoken is not None:
+                try:
+                    self.on_spoken(done)
+                except Exception as exc:
+                    self.errors.append(f"{type(exc).__name__}: {exc}")
             with self._cond:
-                self.spoken.append(Spoken(item.t, item.user, item.text, path))
+                self.spoken.append(done)
                 self._busy = False
                 self._cond.notify_all()
         with contextlib.suppress(Exception):

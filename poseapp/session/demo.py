@@ -179,11 +179,23 @@ def run_demo(
     result.tree_text = model.describe()
     if on_trained is not None:
         on_trained(model)
+    from poseapp.live.teller import spoken_record
     from poseapp.session.recognize import build_teller
 
-    teller = build_teller(model, voice, voice_out or out / "voice", keep_all=True)
-    if teller is not None and teller.notice:
-        result.notices.append(teller.notice)
+    def on_notice(message: str) -> None:
+        # Reported at once (before the first announcement), as a record when there is an
+        # emit; otherwise kept for the caller to show.
+        if emit is not None:
+            emit(records.Notice(message=message).to_json())
+        else:
+            result.notices.append(message)
+
+    def on_spoken(said: Any) -> None:
+        if emit is not None and said.played:
+            emit(spoken_record(said))
+
+    teller = build_teller(model, voice, voice_out or out / "voice", keep_all=True,
+                          on_notice=on_notice, on_spoken=on_spoken)
     events, result.frame_accuracy, result.stable_accuracy = run_recognize_phase(
         model, teller, emit
     )

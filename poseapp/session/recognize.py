@@ -128,7 +128,9 @@ class RecognizeSession:
             label=event.label,
             confidence=round(float(event.confidence), 3),
             sentence=text,
-            spoken=spoken is not None,
+            # Nothing is spoken yet when the pose changes: a "spoken" record follows once
+            # the voice really played the sentence (live/teller.py: spoken_record).
+            spoken=False,
         ).to_json()
         self._users[int(event.user)] = UserView(
             int(event.user), event.label, round(float(event.confidence), 3), text,
@@ -140,14 +142,18 @@ class RecognizeSession:
 
 
 def build_teller(model: Any, voice: str = "speak", voice_out: Any = None,
-                 keep_all: bool = False, quiet: bool = True) -> Any:
+                 keep_all: bool = False, quiet: bool = True,
+                 on_notice: Callable[[str], None] | None = None,
+                 on_spoken: Callable[[Any], None] | None = None) -> Any:
     """The one place a Teller is built for a recognition session.
 
     ``voice``: ``speak`` (the sound device), ``wav`` (files in ``voice_out``) or ``none``
     (no Teller: the records carry the sentences). ``keep_all``: say every announcement
     (replay faster than real time). ``quiet``: the voice-unavailable notice and the
     fallback text go nowhere (the caller shows ``teller.notice`` and the records' sentences
-    itself: JSON lines, the screen).
+    itself: JSON lines, the screen). ``on_notice(message)``: the notice as soon as it is
+    known (before the first announcement when the device is missing); ``on_spoken(Spoken)``:
+    after each rendering (``.played``: the audio really went to a sound device).
     """
     if voice == "none":
         return None
@@ -160,11 +166,12 @@ def build_teller(model: Any, voice: str = "speak", voice_out: Any = None,
     backend = make_backend(voice_out=voice_out if voice == "wav" else None, language=language)
     phrases = label_phrases(model)
     if not quiet:
-        return Teller(backend, language=language, keep_all=keep_all, phrases=phrases)
+        return Teller(backend, language=language, keep_all=keep_all, phrases=phrases,
+                      on_notice=on_notice, on_spoken=on_spoken)
     return Teller(
         backend, language=language, keep_all=keep_all, notice_stream=io.StringIO(),
         fallback_stream=open(os.devnull, "w"),  # noqa: SIM115 - closed with the process
-        phrases=phrases,
+        phrases=phrases, on_notice=on_notice, on_spoken=on_spoken,
     )
 
 

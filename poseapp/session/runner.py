@@ -141,12 +141,18 @@ class MicFeed:
 
 
 def json_printer(stream: TextIO | None = None) -> Callable[[dict[str, Any]], None]:
-    """An ``emit`` callback that prints each event as one JSON line, flushed."""
+    """An ``emit`` callback that prints each event as one JSON line, flushed.
+
+    Thread-safe: the teller reports what it said from its own thread.
+    """
     out = stream or sys.stdout
+    lock = threading.Lock()
 
     def emit(record: dict[str, Any]) -> None:
-        out.write(json.dumps(record, ensure_ascii=False, default=str) + "\n")
-        out.flush()
+        line = json.dumps(record, ensure_ascii=False, default=str) + "\n"
+        with lock:
+            out.write(line)
+            out.flush()
 
     return emit
 

@@ -81,7 +81,7 @@ def test_simulated_stream_is_announced_exactly_once_per_change(pose_model):  # n
                 # frames come faster than real time here: let the speaker keep up, as it
                 # does live (the busy-speaker rule is tested below)
                 assert teller.wait_idle(5)
-    said = [text for _, _, text, _ in teller.spoken]
+    said = [s.text for s in teller.spoken]
     assert said == [
         "Estás de pie y girado a la izquierda",
         "La persona 2 está de pie y señalando a la derecha",
@@ -105,7 +105,7 @@ def test_same_pose_is_said_again_only_after_it_was_left():
     assert teller.announce(ev(4.0, 1, None)) is None  # lost: silent by default
     assert teller.announce(ev(5.0, 1, "SIT_TURNED_LEFT")) is not None  # came back
     teller.close()
-    assert [t for t, *_ in teller.spoken] == [0.0, 2.0, 3.0, 5.0]
+    assert [s.t for s in teller.spoken] == [0.0, 2.0, 3.0, 5.0]
 
 
 class GatedWavBackend(WavBackend):
@@ -140,10 +140,11 @@ def test_busy_speaker_keeps_only_the_newest_per_user(espeak, tmp_path):
     assert time.perf_counter() - t0 < 0.5  # the frame path never waited for the speaker
     backend.gate.set()
     teller.close()
-    assert [(t, u) for t, u, _, _ in teller.spoken] == [(0.0, 1), (1.5, 1), (1.7, 2), (2.0, 3)]
+    assert [(s.t, s.user) for s in teller.spoken] == [(0.0, 1), (1.5, 1), (1.7, 2), (2.0, 3)]
     assert [(t, u) for t, u, _ in teller.dropped] == [(0.5, 1), (0.7, 2), (1.8, 3), (1.9, 3)]
-    for _, _, text, path in teller.spoken:
-        assert path is not None and path.stat().st_size > 1000, text
+    for said in teller.spoken:
+        assert said.path is not None and said.path.stat().st_size > 1000, said.text
+        assert not said.played  # written to a file, not played
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "0001_t0000.000_u1.wav", "0004_t0001.500_u1.wav", "0005_t0001.700_u2.wav",
         "0008_t0002.000_u3.wav"]
@@ -158,7 +159,7 @@ def test_returning_to_the_pose_being_said_cancels_the_pending_change(espeak, tmp
     assert teller.announce(ev(0.9, 1, "STAND_TURNED_LEFT")) is None
     backend.gate.set()
     teller.close()
-    assert [t for t, *_ in teller.spoken] == [0.0]
+    assert [s.t for s in teller.spoken] == [0.0]
     assert [t for t, *_ in teller.dropped] == [0.5]
 
 
@@ -176,12 +177,12 @@ def test_keep_all_renders_every_change_in_order(espeak, tmp_path):
     teller.announce(ev(1.1, 2, "STAND_LOOKING_RIGHT"))  # came back: said again
     backend.gate.set()
     teller.close()
-    assert [(t, u) for t, u, _, _ in teller.spoken] == [(0.0, 1), (0.5, 1), (0.7, 2), (0.9, 1),
+    assert [(s.t, s.user) for s in teller.spoken] == [(0.0, 1), (0.5, 1), (0.7, 2), (0.9, 1),
                                                         (1.1, 2)]
     assert not teller.dropped and len(list(tmp_path.glob("*.wav"))) == 5
 
 
-# --- real espeak-ng through pyttsx3 -------------------------------------------------------
+# --- real espeak-ng -------------------------------------------------------
 
 
 def test_wav_output_is_real_espeak_speech(espeak, tmp_path):
@@ -200,12 +201,16 @@ def test_wav_output_is_real_espeak_speech(espeak, tmp_path):
 
 
 def test_spanish_and_korean_voices_are_found(espeak):
-    import pyttsx3
+    import subprocess
 
-    voices = pyttsx3.init("espeak").getProperty("voices")
-    assert find_voice(voices, "es") == "roa/es"
-    assert find_voice(voices, "ko") is not None
-    assert find_voice(voices, "en") is not None
+    def listing(lang: str) -> str:
+        return subprocess.run([espeak, f"--voices={lang}"], capture_output=True, text=True,
+                              check=True).stdout
+
+    assert find_voice(listing("es"), "es") == "roa/es"  # not the MBROLA voices listed first
+    assert find_voice(listing("ko"), "ko") == "ko"
+    assert find_voice(listing("en"), "en") is not None  # en-gb / en-us: a regional variant
+    assert find_voice(listing("xx"), "xx") is None
 
 
 def test_korean_wav(espeak, tmp_path):
@@ -215,25 +220,19 @@ def test_korean_wav(espeak, tmp_path):
     assert wav_info(spoken.path)[1] > 0.5
 
 
-def test_speak_backend_plays_or_degrades_with_one_notice(espeak):
-    """Speaking aloud goes through aplay: with a sound card both sentences play; without one
-    (CI containers) aplay fails and the teller says so once and shows the text instead."""
+def test_speak_backend_plays_on_the_sound_server(espeak, audio_server):
+    """Speaking aloud goes through aplay into the sound server: both sentences are played,
+    with no notice (no device: tests/system/test_voice_device.py)."""
     require_program("aplay")
-    notices, out = io.StringIO(), io.StringIO()
+    notices = io.StringIO()
     with Teller(SpeakBackend(language="es"), language="es", notice_stream=notices) as teller:
         teller.announce(ev(0.0, 1, "SIT_LOOKING_RIGHT"))
-        assert teller.wait_idle(20)
-        if teller.notice is not None:
-            teller.backend.stream = out
+        assert teller.wait_idle(30)
         teller.announce(ev(1.0, 1, "STAND_TURNED_LEFT"))
-    assert [s.text for s in teller.spoken] == ["Estás sentado y mirando a la derecha",
-                                                "Estás de pie y girado a la izquierda"]
+    assert [s.text for s in teller.played] == ["Estás sentado y mirando a la derecha",
+                                               "Estás de pie y girado a la izquierda"]
     assert all(s.path is None for s in teller.spoken) and not teller.errors
-    if teller.notice is not None:
-        assert "aplay" in teller.notice and notices.getvalue().count("\n") == 1
-        assert "Estás de pie y girado a la izquierda" in out.getvalue()
-    else:
-        assert notices.getvalue() == ""
+    assert teller.notice is None and notices.getvalue() == ""
 
 
 def test_unusable_voice_output_degrades_to_text(tmp_path):
