@@ -12,17 +12,28 @@ the exact start and end from Vosk's word times.
 
 Vosk's C-level log goes straight to file descriptor 2; ``silence_vosk_logs()`` runs
 before any model is created so it never reaches the terminal or the TUI.
+
+Endpointing (when Vosk decides an utterance is over) is a setting, ``EndpointDelays``:
+vosk 0.3.45 has no ``SetEndpointerDelays``; Kaldi's endpoint rules are read from the
+model's ``conf/model.conf``. ``SpeechModel.load`` therefore loads a *tuned view* of the
+model: a folder in the user's cache whose entries link to the installed model's, except
+``conf/model.conf``, which is a copy with the chosen ``--endpoint.ruleN.min-trailing-
+silence`` values. The installed model is never modified.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from poseapp import defaults
 from poseapp.errors import PoseappError
 from poseapp.events import SpeechStart, Utterance
 
@@ -80,6 +91,103 @@ def supports_grammar(path: str | Path) -> bool:
     return (graph / "HCLr.fst").is_file() and (graph / "Gr.fst").is_file()
 
 
+@dataclass(frozen=True)
+class EndpointDelays:
+    """Seconds of trailing silence after which Kaldi's endpoint rules end an utterance.
+
+    ``rule2``: the decoder is confident it reached the end of a phrase (relative cost < 2);
+    ``rule3``: fairly confident (relative cost < 8); ``rule4``: in any case. Vosk's models
+    ship 0.5 / 1.0 / 2.0; poseapp's default (``defaults.ENDPOINT_DELAYS``) is shorter:
+    measured in bench/asr_latency.py (BENCHMARKS.md).
+    """
+
+    rule2: float = defaults.ENDPOINT_DELAYS[0]
+    rule3: float = defaults.ENDPOINT_DELAYS[1]
+    rule4: float = defaults.ENDPOINT_DELAYS[2]
+
+    def __post_init__(self) -> None:
+        values = (self.rule2, self.rule3, self.rule4)
+        if not all(0.0 < v <= 10.0 for v in values) or list(values) != sorted(values):
+            raise ValueError(
+                "endpoint delays must be increasing seconds in (0, 10]: "
+                + "/".join(f"{v:g}" for v in values)
+            )
+
+    @classmethod
+    def parse(cls, text: str) -> EndpointDelays:
+        """``"0.2,0.7,1.2"`` -> EndpointDelays; ValueError with a one-line reason."""
+        try:
+            values = [float(v) for v in text.replace("/", ",").split(",")]
+        except ValueError:
+            raise ValueError(f"endpoint delays must be three numbers like 0.2,0.7,1.2: {text!r}") from None
+        if len(values) != 3:
+            raise ValueError(f"endpoint delays must be three numbers like 0.2,0.7,1.2: {text!r}")
+        return cls(*values)
+
+    def options(self) -> dict[str, str]:
+        return {
+            f"--endpoint.rule{n}.min-trailing-silence": f"{v:g}"
+            for n, v in ((2, self.rule2), (3, self.rule3), (4, self.rule4))
+        }
+
+
+def model_conf_with(conf_text: str, delays: EndpointDelays) -> str:
+    """``conf/model.conf`` text with the endpoint rules' trailing silences replaced (or added)."""
+    wanted = delays.options()
+    lines = []
+    for line in conf_text.splitlines():
+        key = line.split("=", 1)[0].strip()
+        if key not in wanted:
+            lines.append(line)
+    lines += [f"{key}={value}" for key, value in wanted.items()]
+    return "\n".join(lines) + "\n"
+
+
+def tuned_cache_dir() -> Path:
+    """Where tuned model views live: ``$XDG_CACHE_HOME/poseapp/vosk`` (~/.cache/...)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "poseapp" / "vosk"
+
+
+def tuned_model_dir(path: str | Path, delays: EndpointDelays) -> Path:
+    """A folder that is the model at ``path`` with ``delays`` in its conf/model.conf.
+
+    Every other entry is a symbolic link to the installed model (nothing large is copied).
+    Made once per model and delays (atomically: a temporary folder renamed), in the cache,
+    or in a temporary folder when the cache is not writable.
+    """
+    root = Path(path).resolve()
+    conf = (root / "conf" / "model.conf").read_text(encoding="utf-8")
+    text = model_conf_with(conf, delays)
+    key = hashlib.sha256(f"{root}\n{text}".encode()).hexdigest()[:16]
+    for base in (tuned_cache_dir(), Path(tempfile.gettempdir()) / f"poseapp-vosk-{os.getuid()}"):
+        target = base / f"{root.name}-{key}"
+        if (target / "conf" / "model.conf").is_file():
+            return target
+        try:
+            base.mkdir(parents=True, exist_ok=True)
+            staging = Path(tempfile.mkdtemp(prefix=".tuning-", dir=base))
+            for entry in root.iterdir():
+                if entry.name != "conf":
+                    (staging / entry.name).symlink_to(entry)
+            (staging / "conf").mkdir()
+            for entry in (root / "conf").iterdir():
+                if entry.name != "model.conf":
+                    (staging / "conf" / entry.name).symlink_to(entry)
+            (staging / "conf" / "model.conf").write_text(text, encoding="utf-8")
+            try:
+                staging.rename(target)
+            except OSError:  # made meanwhile by another process: use theirs
+                import shutil
+
+                shutil.rmtree(staging, ignore_errors=True)
+            if (target / "conf" / "model.conf").is_file():
+                return target
+        except OSError:
+            continue
+    raise AsrError(f"cannot prepare the speech model {root} with endpoint delays {delays}")
+
+
 @dataclass
 class SpeechModel:
     """A loaded Vosk model and where it came from. Load once: it is large (Korean: 250 MB)."""
@@ -88,12 +196,15 @@ class SpeechModel:
     vosk_model: Any
     load_seconds: float = 0.0
     grammar_capable: bool = True
+    endpoint: EndpointDelays | None = None
 
     @classmethod
-    def load(cls, path: str | Path, require_grammar: bool = True) -> SpeechModel:
+    def load(cls, path: str | Path, require_grammar: bool = True,
+             endpoint: EndpointDelays | None = EndpointDelays()) -> SpeechModel:
         """Check the directory, then load it quietly. Raises ``AsrError`` with one line.
 
         ``require_grammar``: refuse a static-graph model before spending time loading it.
+        ``endpoint``: the endpoint delays (default: poseapp's); None keeps the model's own.
         """
         root = Path(path).expanduser()
         problems = model_problems(root)
@@ -105,11 +216,17 @@ class SpeechModel:
         import vosk
 
         started = time.perf_counter()
+        folder = root
+        if endpoint is not None and (root / "conf" / "model.conf").is_file():
+            try:
+                folder = tuned_model_dir(root, endpoint)
+            except OSError as exc:
+                raise AsrError(f"cannot read {root}/conf/model.conf ({exc})") from None
         try:
-            model = vosk.Model(str(root))
+            model = vosk.Model(str(folder))
         except Exception as exc:  # vosk raises a bare Exception("Failed to create a model")
             raise AsrError(f"Vosk could not load the model at {root} ({exc})") from None
-        return cls(root, model, time.perf_counter() - started, supports_grammar(root))
+        return cls(root, model, time.perf_counter() - started, supports_grammar(root), endpoint)
 
     def has_word(self, word: str) -> bool:
         """Whether the model's vocabulary contains ``word``."""
@@ -184,8 +301,15 @@ class VoskRecognizer:
         *,
         strict: bool = False,
         t0: float = 0.0,
+        track_partials: bool = False,
     ) -> None:
         self.model = _as_speech_model(model)
+        #: Keep ``partial`` (Vosk's current hypothesis) and ``partial_since`` (audio time it
+        #: last changed) up to date after every piece; otherwise partials are read only
+        #: until speech starts (each read costs a traceback in Vosk).
+        self.track_partials = track_partials
+        self.partial = ""
+        self.partial_since = 0.0
         if not self.model.grammar_capable:
             raise GrammarNotSupported(_static_graph_message(self.model.path))
         phrases = _phrases_of(grammar)
@@ -245,14 +369,18 @@ class VoskRecognizer:
     def _accept(self, chunk: bytes) -> list[SpeechEvent]:
         self._samples += len(chunk) // BYTES_PER_SAMPLE
         if self._recognizer.AcceptWaveform(chunk):
+            self.partial = ""
             return self._final(self._recognizer.Result())
-        if self._in_speech:
+        if self._in_speech and not self.track_partials:
             return []  # already announced: no need for Vosk to trace back a partial
         return self._partial(self._recognizer.PartialResult())
 
     def _partial(self, raw: str) -> list[SpeechEvent]:
         """SpeechStart at the audio time the first partial word shows up (once per utterance)."""
-        if not json.loads(raw).get("partial", "").strip():
+        text = " ".join(json.loads(raw).get("partial", "").split())
+        if text != self.partial:
+            self.partial, self.partial_since = text, self.time
+        if not text or self._in_speech:
             return []
         self._in_speech, self._speech_start = True, self.time
         return [SpeechStart(self._speech_start)]

@@ -1,0 +1,38 @@
+"""The endpoint delays setting reaches Vosk: the same commands end sooner with shorter rules."""
+
+from __future__ import annotations
+
+import numpy as np
+from conftest import require_program
+
+from poseapp.events import Utterance
+from poseapp.speech.asr import SpeechModel, VoskRecognizer
+from poseapp.speech.grammar import Grammar
+from poseapp.speech.synth import render_timeline, sequence_timeline
+
+TEXTS = ["일어서 돌아서 왼쪽", "변경", "앉아 가리켜 전방", "정지"]
+
+
+def finals(model: SpeechModel, pcm: bytes) -> list[tuple[float, str]]:
+    """(audio time fed when each final result came, its text)."""
+    recognizer = VoskRecognizer(model, Grammar.load("ko"))
+    step, out = 1600, []
+    for offset in range(0, len(pcm), step):
+        for event in recognizer.feed(pcm[offset : offset + step]):
+            if isinstance(event, Utterance) and event.text:
+                out.append((recognizer.time, event.text))
+    return out
+
+
+def test_shorter_endpoint_delays_end_the_utterances_sooner(korean_model, korean_speech_model):
+    require_program("espeak-ng")
+    samples, truth = render_timeline(sequence_timeline(TEXTS, "ko", pause=1.5), "ko")
+    pcm = samples.tobytes()
+    slow = finals(SpeechModel.load(korean_model, endpoint=None), pcm)  # the model's 0.5/1/2
+    fast = finals(korean_speech_model, pcm)  # poseapp's default delays
+    assert [text for _, text in slow] == [text for _, text in fast] == TEXTS
+    ends = np.array([u.end for u in truth])
+    slow_lag = np.array([t for t, _ in slow]) - ends
+    fast_lag = np.array([t for t, _ in fast]) - ends
+    assert np.all(fast_lag > 0) and np.all(fast_lag <= slow_lag)
+    assert np.median(slow_lag) - np.median(fast_lag) >= 0.2, (slow_lag, fast_lag)
