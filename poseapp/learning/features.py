@@ -61,13 +61,17 @@ Sitting
 
 Arms by role
     The arm whose hand is higher (along up) in a frame is the ``raised`` arm (the pointing
-    one), the other the ``lower`` arm: ``raised_hand_height_rel_shoulder``,
-    ``raised_arm_dir_right``, ``raised_arm_yaw_rel_torso``... So a trainer pointing with
-    the right hand teaches a tree that also reads left-handed people, and pointing across
-    the body. Legs keep their sides.
+    one): ``raised_hand_height_rel_shoulder``, ``raised_arm_dir_right``,
+    ``raised_arm_yaw_rel_torso``... So a trainer pointing with the right hand teaches a tree
+    that also reads left-handed people, and pointing across the body. The other ("lower")
+    arm is not a feature: it is where a person rests the free arm, personal and part of no
+    pose; with it, trees taught on CAD-60 told sitting from standing by the teacher's resting
+    forearm (within CAD-60, holding out "talking on couch": 65.5 %; without: 99.5 %). Legs
+    keep their sides.
 
-What ``body`` holds: 11 named angles and ratios and the unit directions of 10 limbs in the
-body frame (see ``feature_names("body")``). Earlier we also tried torso-relative joint
+What ``body`` holds: 9 named angles and ratios and the unit directions of 7 limbs (the
+raised arm's upper arm, forearm and whole arm; both thighs and shins) in the body frame,
+30 values (see ``feature_names("body")``). Earlier we also tried torso-relative joint
 positions, sign-free joint quaternions and confidences: with one trainer and other people
 testing they lowered the 18-pose accuracy from 85-87 % to 70-77 % (the tree latches on to
 the trainer's personal details), so they are left out.
@@ -121,9 +125,6 @@ LIMBS: tuple[tuple[str, str, str], ...] = (
     ("raised_upper_arm", "raised_shoulder", "raised_elbow"),
     ("raised_forearm", "raised_elbow", "raised_hand"),
     ("raised_arm", "raised_shoulder", "raised_hand"),
-    ("lower_upper_arm", "lower_shoulder", "lower_elbow"),
-    ("lower_forearm", "lower_elbow", "lower_hand"),
-    ("lower_arm", "lower_shoulder", "lower_hand"),
     ("left_thigh", "left_hip", "left_knee"),
     ("left_shin", "left_knee", "left_foot"),
     ("right_thigh", "right_hip", "right_knee"),
@@ -143,7 +144,6 @@ _SCALARS: tuple[str, ...] = (
     "head_yaw_rel_torso",
     "torso_pitch",
     "raised_hand_height_rel_shoulder",
-    "lower_hand_height_rel_shoulder",
     "raised_arm_yaw_rel_torso",
     "raised_arm_elevation",
     "raised_arm_reach",
@@ -362,7 +362,7 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         head_rel = np.degrees(-2.0 * np.arctan2(sign * _dot(rel[:, :3], up), np.abs(rel[:, 3])))
 
         pitch = np.degrees(np.arctan2(_dot(spine, fwd), _dot(spine, up)))
-        raised_hand, lower_hand = np.fmax(hand_l, hand_r), np.fmin(hand_l, hand_r)
+        raised_hand = np.fmax(hand_l, hand_r)
         arm_r, arm_u, arm_f = limb_b[:, _RAISED_ARM].T
         arm_yaw = np.degrees(np.arctan2(-arm_r, arm_f))
         arm_elevation = np.degrees(np.arcsin(np.clip(arm_u, -1.0, 1.0)))
@@ -373,7 +373,7 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         thigh_h = np.fmax(*np.sqrt(np.clip(1.0 - limb_b[:, _THIGHS, 1] ** 2, 0.0, 1.0)).T)
 
         col = 0
-        for v in (torso_yaw, twist, head_rel, pitch, raised_hand, lower_hand, arm_yaw, arm_elevation, arm_reach,
+        for v in (torso_yaw, twist, head_rel, pitch, raised_hand, arm_yaw, arm_elevation, arm_reach,
                   thigh_h):
             out[:, col] = v
             col += 1
@@ -479,8 +479,8 @@ def _body_frame(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         up = limbs[k][1]
         if up == up:
             thigh_h = _nanmax(thigh_h, math.sqrt(min(max(1.0 - up * up, 0.0), 1.0)))
-    values = [torso_yaw, twist, head_rel, pitch, _nanmax(hand_l, hand_r),
-              _nanmin(hand_l, hand_r), arm_yaw, arm_el, reach, thigh_h]
+    values = [torso_yaw, twist, head_rel, pitch, _nanmax(hand_l, hand_r), arm_yaw, arm_el,
+              reach, thigh_h]
     for limb in limbs:
         values += limb
     return np.array(values, dtype=np.float32)

@@ -131,10 +131,10 @@ def test_lost_joints_and_identity_quaternions_do_not_break_it():
     batch.orient[8] = (0, 0, 0, 1)
     with np.errstate(all="raise"):
         x = compute_features("body", batch)
-    col = feature_names("body").index("lower_hand_height_rel_shoulder")
+    col = feature_names("body").index("raised_hand_height_rel_shoulder")
     assert np.isfinite(x[8:, col]).all()
-    # with the left hand lost, the right arm is the raised one and the lower arm is missing
-    assert np.isnan(x[:5, feature_names("body").index("lower_arm_dir_up")]).all()
+    # with the left hand lost, the right arm is the raised one: its features are there
+    assert np.isfinite(x[:5, feature_names("body").index("raised_arm_dir_up")]).all()
     assert np.isfinite(x[8]).all() and np.isnan(x[5:8]).all()
     assert np.isfinite(compute_features("all", batch)).all()
 
