@@ -149,6 +149,16 @@ class StreamingTrainer:
         self._segments = segments(self._commands, self.settle, self._drops)
         self._recount()
 
+    def labelled(self, label: str) -> int:
+        """Frames of ``label`` so far: committed, plus pending ones the rules already give it
+        (the count a screen shows; it can still drop if speech starts over them)."""
+        n = self.counts.get(label, 0)
+        if self._pending:
+            frames = [f for f in self._pending if f.conf[TORSO] > TRACKING_LOST_CONF]
+            times = np.fromiter((f.t for f in frames), dtype=np.float64, count=len(frames))
+            n += int(np.sum(self._segments.label_times(times) == label))
+        return n
+
     @property
     def segments(self) -> Segments:
         """The labelled intervals as the commands and drops so far define them."""

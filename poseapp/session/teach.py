@@ -281,7 +281,7 @@ class TeachSession:
     def _records(self, recs: list[records.Record]) -> None:
         for rec in sorted(recs, key=lambda r: r.t):
             if isinstance(rec, records.SegmentClose):
-                rec = dataclasses.replace(rec, frames=self.trainer.counts.get(rec.label, 0))
+                rec = dataclasses.replace(rec, frames=self.trainer.labelled(rec.label))
             self._record(rec)
         if any(isinstance(r, (records.SegmentClose, records.SegmentDropped)) for r in recs):
             self._write_summary(final=False)

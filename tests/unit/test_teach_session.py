@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from poseapp import records
 from poseapp.cli import main
@@ -154,3 +156,37 @@ def test_resume_needs_a_session_folder(tmp_path):
 def test_settings_are_checked_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="settle"):
         TeachSettings(settle=-1)
+
+
+PHRASES = ["de pie girado al frente", "girado a la izquierda", "sentado y señalando a la derecha",
+           "cambio", "borra eso", "girado", "mirando", "hola"]
+
+
+@pytest.fixture(scope="module")
+def quick_frames():
+    return quick()[0]
+
+
+@settings(max_examples=15, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.tuples(st.floats(0.1, 2.5), st.sampled_from(PHRASES)), min_size=1, max_size=7))
+def test_a_real_session_records_what_it_trains_on(tmp_path_factory, quick_frames, said):
+    """Random teachers (labels, CHANGE, UNDO, rejected words) through the real labeler and
+    session: its segment records, its live counts and the folder's re-fusion agree."""
+    utterances, t = [], 0.0
+    for gap, text in said:
+        start = t + gap
+        utterances.append(Utterance(start, start + 0.3 * len(text.split()), text))
+        t = utterances[-1].end
+    folder = tmp_path_factory.mktemp("prop") / "s"
+    session = TeachSession(folder, ES, TeachSettings(min_frames_per_label=10_000))  # no training
+    result = run_teach(session, quick_frames, TranscriptFeed(utterances))
+    agree(folder, result.counts)
+
+
+def test_segment_close_counts_the_frames_of_its_label(tmp_path):
+    frames, said = quick()
+    session = TeachSession(tmp_path / "s", ES)
+    result = run_teach(session, frames, TranscriptFeed(said))
+    closes = store.read_events(tmp_path / "s" / store.EVENTS).of(records.SegmentClose)
+    assert {c.label: c.frames for c in closes} == dict(result.counts)
