@@ -12,7 +12,9 @@ thread). Measures, on the same decoded pictures:
 - a live camera stood in for by the video played at PACE pictures/s through ``CameraSource``
   (newest picture wins, the others dropped) against a first-in-first-out queue of the same
   pictures (each decoded as it arrives, all estimated in order): frames delivered per
-  second, pictures dropped, and the latency from a picture's arrival to its frame.
+  second, pictures dropped, and the latency from a picture's arrival to its frame;
+- at a webcam's 30 pictures/s, the latency from a picture's arrival to its frame, to its
+  classification by a RecognizeSession and to the pose events it announces.
 """
 
 from __future__ import annotations
@@ -123,6 +125,45 @@ def newest_wins(path: Path, pace: float) -> dict:
     }
 
 
+def to_pose_events(path: Path, pace: float) -> dict:
+    """Arrival of a picture -> its frame -> the RecognizeSession's pose event, on one clock."""
+    from poseapp.clock import SessionClock
+    from poseapp.learning.tree import PoseModel
+    from poseapp.session.recognize import RecognizeSession
+    from poseapp.sim.simulator import Person, simulate_batch
+    from poseapp.sources.camera import CameraSource
+
+    labels = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "SIT_LOOKING_RIGHT"]
+    model = PoseModel(feature_set="body", ccp_alpha=0.0).fit(
+        simulate_batch([Person(1.72, seed=1)], labels, seconds_per_pose=4, seed=1))
+    session = RecognizeSession(model)
+    clock = SessionClock()
+    source = CameraSource(str(path), pace=pace, clock=clock)
+    to_frame, to_session, to_event = [], [], []
+    for frame in source:
+        got = clock.now()
+        events = session.on_frame(frame)
+        done = clock.now()
+        to_frame.append(got - frame.t)
+        to_session.append(done - frame.t)
+        if events:
+            to_event.append(done - frame.t)
+    source.close()
+
+    def ms(values: list[float]) -> str:
+        """median / max, milliseconds."""
+        if not values:
+            return "-"
+        return f"{1000 * statistics.median(values):.1f} / {1000 * max(values):.1f}"
+
+    return {
+        "frames": len(to_frame), "dropped": source.stats.dropped, "pose_events": len(to_event),
+        "arrival_to_frame_median_max_ms": ms(to_frame),
+        "arrival_to_classified_median_max_ms": ms(to_session),
+        "arrival_to_pose_event_median_max_ms": ms(to_event),
+    }
+
+
 def queued(path: Path, pace: float) -> dict:
     """The alternative: every picture decoded, queued and estimated in order (none dropped)."""
     import cv2
@@ -186,6 +227,7 @@ def main() -> int:
         "video_source_path": video_source(path),
         f"live_newest_wins_at_{pace:g}_per_s": newest_wins(path, pace),
         f"live_fifo_queue_at_{pace:g}_per_s (alternative)": queued(path, pace),
+        "webcam_30_per_s_to_pose_events": to_pose_events(path, 30.0),
     }
     if args.json:
         print(json.dumps(results, indent=2))
