@@ -14,18 +14,26 @@ import os
 
 import numpy as np
 import pytest
+from conftest import require
 from scipy.spatial.transform import Rotation
 
-pytest.importorskip("rosbags", reason="the rosbag extra is not installed")
+from poseapp.cli import main
+from poseapp.formats.jsonl import read_batch
+from poseapp.formats.rosbag import typestore
+from poseapp.skeleton import JOINT_INDEX as J
+from poseapp.skeleton import JOINTS
 
-from rosbags.rosbag1 import Writer as Writer1  # noqa: E402
-from rosbags.rosbag2 import Writer as Writer2  # noqa: E402
+try:
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag2 import Writer as Writer2
+except ImportError:  # the rosbag extra is missing: skipped (failed under POSEAPP_REQUIRE_ALL)
+    Writer1 = Writer2 = None
 
-from poseapp.cli import main  # noqa: E402
-from poseapp.formats.jsonl import read_batch  # noqa: E402
-from poseapp.formats.rosbag import typestore  # noqa: E402
-from poseapp.skeleton import JOINT_INDEX as J  # noqa: E402
-from poseapp.skeleton import JOINTS  # noqa: E402
+
+@pytest.fixture(autouse=True)
+def _rosbags_installed():
+    require(Writer1 is not None, "rosbags is not installed (pip install -e '.[rosbag]')")
+
 
 #: NITE joint -> raw position in millimetres (mirrored mode: the person's right at larger X).
 NITE_MM = {
