@@ -63,6 +63,8 @@ T_DECIMALS = 4
 #: Longest line read (a frame line is about 1.5 KB): a longer one is skipped unread, so a
 #: small compressed file holding one huge line never takes more memory than this.
 MAX_LINE_BYTES = 1 << 16
+#: A line longer than this stops the reading (time stays bounded too): the rest is not read.
+MAX_SKIP_BYTES = 64 << 20
 #: Longest header line.
 MAX_HEADER_BYTES = 1 << 16
 
@@ -114,11 +116,19 @@ def _read_line(stream: IO[bytes]) -> bytes:
     it is read and dropped in bounded pieces, so memory stays bounded whatever the line."""
     raw = stream.readline(MAX_LINE_BYTES + 1)
     if len(raw) > MAX_LINE_BYTES and not raw.endswith(b"\n"):
+        dropped = 0
         while True:
-            rest = stream.readline(1 << 16)
+            rest = stream.readline(1 << 20)
+            dropped += len(rest)
             if not rest or rest.endswith(b"\n"):
                 break
+            if dropped > MAX_SKIP_BYTES:
+                raise _Overlong
     return raw
+
+
+class _Overlong(Exception):
+    """A line so long that the file is not a frame file from there on."""
 
 
 def _check_header(line: bytes, path: Path) -> dict[str, Any]:
@@ -381,6 +391,10 @@ class FrameReader:
             while True:
                 try:
                     raw = _read_line(stream)
+                except _Overlong:
+                    notice = (number + 1, f"line longer than {MAX_SKIP_BYTES >> 20} MB: not a "
+                              "frame file from here on, the rest was not read")
+                    raw = b""
                 except EOFError:
                     notice = (number + 1, "compressed stream is truncated (writer killed?): "
                               "the frames before this line were read")

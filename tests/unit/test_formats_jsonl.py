@@ -493,7 +493,7 @@ def test_a_huge_compressed_line_is_skipped_in_bounded_memory(tmp_path: Path) -> 
     with gzip.open(path, "wb") as stream:
         stream.write(header_line().encode() + b"\n" + good)
         chunk = b" " * (1 << 20)
-        for _ in range(96):  # one 96 MB line (the file itself is ~100 KB)
+        for _ in range(48):  # one 48 MB line (the file itself is ~50 KB)
             stream.write(chunk)
         stream.write(b"\n" + good)
     assert path.stat().st_size < 1 << 20
@@ -518,3 +518,18 @@ def test_writer_refuses_what_the_reader_would_skip(tmp_path: Path) -> None:
     batch.pos[1, 0, 0] = 1e9
     with pytest.raises(ValueError, match="beyond"):
         write_frames(tmp_path / "x.jsonl", batch)
+
+
+def test_a_gigantic_line_stops_the_reading_with_a_notice(tmp_path: Path) -> None:
+    from poseapp.formats.jsonl import MAX_SKIP_BYTES
+
+    path = tmp_path / "huge.jsonl.gz"
+    good = json.dumps(frame_obj(0.0)).encode() + b"\n"
+    with gzip.open(path, "wb", compresslevel=1) as stream:
+        stream.write(header_line().encode() + b"\n" + good)
+        for _ in range((MAX_SKIP_BYTES >> 20) + 4):
+            stream.write(b" " * (1 << 20))
+        stream.write(b"\n" + good)
+    reader = FrameReader(path)
+    assert len(list(reader)) == 1
+    assert reader.skipped[-1][0] == 3 and "the rest was not read" in reader.skipped[-1][1]
