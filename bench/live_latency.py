@@ -7,7 +7,8 @@ from a .jsonl.gz recording) and of ``PoseTracker.update_batch`` over it.
 
     python bench/live_latency.py [--model MODEL.json] [--seconds 60] [--frames 200000]
 
-Targets (DESIGN.md): p99 under 1 ms per frame; at least 200,000 frames/s in batch.
+Targets (DESIGN.md): p99 under 1 ms per frame; at least 200,000 frames/s in batch;
+update_batch's tracking (smoothing + events, given probabilities) >= 1,000,000 frames/s.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np  # noqa: E402
 
 P99_TARGET_MS = 1.0
 BATCH_TARGET = 200_000
+TRACK_TARGET = 1_000_000  # update_batch from probabilities (issue 14)
 
 
 def pin_one_core() -> str:
@@ -159,6 +161,11 @@ def main() -> None:
     n = len(batch)
     predict_s = best_of(lambda: model.predict_proba(batch))
     tracker_s = best_of(lambda: PoseTracker(model).update_batch(batch), repeats=1)
+    probs = np.zeros((n, len(model.classes_)))
+    probs[batch.tracked] = model.predict_proba(batch.select(batch.tracked))
+    vector_s = best_of(lambda: PoseTracker(model).update_batch(batch, probs), repeats=3)
+    loop_s = best_of(lambda: PoseTracker(model)._update_loop(
+        batch.t, batch.user, batch.tracked, probs), repeats=1)
     print(f"batch classification of a recording: {n} frames, 6 users ({size / 1e6:.1f} MB .jsonl.gz)")
     print(f"{'step':<48} {'seconds':>8} {'frames/s':>11}  target")
     rate = n / predict_s
@@ -168,6 +175,12 @@ def main() -> None:
           f"  >= {BATCH_TARGET:,}: {ok}")
     print(f"{'PoseTracker.update_batch (+ smoothing, events)':<48} {tracker_s:>8.3f} "
           f"{n / tracker_s:>11,.0f}")
+    ok = "ok" if n / vector_s >= TRACK_TARGET else "MISSED"
+    print(f"{'  of which tracking (given probabilities)':<48} {vector_s:>8.3f} "
+          f"{n / vector_s:>11,.0f}  >= {TRACK_TARGET:,}: {ok}")
+    print(f"{'  the same, per-frame loop (the reference)':<48} {loop_s:>8.3f} "
+          f"{n / loop_s:>11,.0f}  (x{loop_s / vector_s:.1f} slower)")
+    print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":

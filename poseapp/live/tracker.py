@@ -212,15 +212,39 @@ class PoseTracker:
             events.append(event)
         return events
 
-    def update_batch(self, batch: FrameBatch) -> list[PoseEvent]:
-        """Events of a whole batch (in frame order), the same as ``update`` frame by frame."""
-        tracked = batch.tracked
-        probs = np.zeros((len(batch), len(self.classes)))
-        if tracked.any():
-            probs[tracked] = self.model.predict_proba(batch.select(tracked))
+    def update_batch(self, batch: FrameBatch, probs: np.ndarray | None = None
+                     ) -> list[PoseEvent]:
+        """Events of a whole batch (in frame order), the same as ``update`` frame by frame.
+
+        ``probs`` (n, k) are the model's probabilities if the caller has them (untracked
+        rows are ignored). Frames in time order take the vectorised path (smoothing as a
+        blocked scan, the hysteresis per run of frames rather than per frame); frames out of
+        time order take the per-frame loop.
+        """
+        tracked = np.asarray(batch.tracked, dtype=bool)
+        if probs is None:
+            probs = np.zeros((len(batch), len(self.classes)))
+            if tracked.any():
+                probs[tracked] = self.model.predict_proba(batch.select(tracked))
+        probs = np.asarray(probs, dtype=np.float64)
+        times = np.asarray(batch.t, dtype=np.float64)
+        users = np.asarray(batch.user)
+        if len(times) == 0:
+            return []
+        in_order = bool((np.diff(times) >= 0).all())
+        if in_order and self._users:
+            in_order = times[0] >= max(s.last_t for s in self._users.values())
+        if not in_order:
+            return self._update_loop(times, users, tracked, probs)
+        from poseapp.live._batch import track_batch
+
+        return track_batch(self, times, users, tracked, probs)
+
+    def _update_loop(self, times: np.ndarray, users: np.ndarray, tracked: np.ndarray,
+                     probs: np.ndarray) -> list[PoseEvent]:
+        """The per-frame path over a batch (reference semantics; any time order)."""
         events: list[PoseEvent] = []
-        times, users = batch.t.tolist(), batch.user.tolist()
-        for i, (t, user) in enumerate(zip(times, users, strict=True)):
+        for i, (t, user) in enumerate(zip(times.tolist(), users.tolist(), strict=True)):
             events += self.expire(t, keep=user)
             if not tracked[i]:
                 events += self.lost(user, t)

@@ -1,0 +1,251 @@
+"""The vectorised ``PoseTracker.update_batch`` for frames in time order.
+
+Same events as the per-frame path (``update``): the exponential smoothing is a blocked
+scan in the log domain (frame by frame it is s_i = q_i s_{i-1} + (1 - q_i) p_i, q_i =
+exp(-dt_i / smoothing)), and the hysteresis runs once per *run* of frames with the same
+verdict (not confident / confident without a lead / confident lead of class c) instead of
+once per frame. Expiry is found by binary search on the (sorted) frame times. The floats
+may differ from the per-frame path in the last bits (sums in another order).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from poseapp.events import UNKNOWN, PoseEvent
+
+_BLOCK = 64  # frames per block of the smoothing scan
+_MAX_STEP = 10.0  # -log q above which a frame starts a new scan (keeps exp() in range)
+
+
+def track_batch(tracker: Any, t: np.ndarray, users: np.ndarray, tracked: np.ndarray,
+                probs: np.ndarray) -> list[PoseEvent]:
+    """Events of frames with non-decreasing times ``t`` (at or after every user's last)."""
+    from poseapp.live.tracker import _UserState
+
+    cfg = tracker.settings
+    n = len(t)
+    keyed: list[tuple[int, int, tuple[int, int], PoseEvent]] = []  # (frame, phase, order, ev)
+    order = {u: (-1, i) for i, u in enumerate(tracker._users)}
+    states: dict[int, _UserState] = dict(tracker._users)
+
+    def first_after(index: int, last: float) -> int:
+        """First frame after ``index`` whose time is more than lost_timeout past ``last``."""
+        j = int(np.searchsorted(t, last + cfg.lost_timeout, side="right"))
+        j = max(j, index + 1)
+        while j > index + 1 and t[j - 1] - last > cfg.lost_timeout:
+            j -= 1
+        while j < n and not t[j] - last > cfg.lost_timeout:
+            j += 1
+        return j
+
+    def forget(user: int, frame: int, phase: int) -> None:
+        state = states.pop(user)
+        if state.current is not None:
+            keyed.append((frame, phase, order.get(user, (frame, 0)),
+                          PoseEvent(t=float(t[frame]), user=user, label=None, confidence=0.0)))
+
+    all_users = np.unique(users)
+    for user in set(states) - set(all_users.tolist()):  # not in this batch: may expire
+        j = first_after(-1, states[user].last_t)
+        if j < n:
+            forget(user, j, 0)
+    sort = np.argsort(users, kind="stable")
+    bounds = np.searchsorted(users[sort], all_users, side="left").tolist() + [n]
+    for pos, user in enumerate(all_users.tolist()):
+        rows = sort[bounds[pos]:bounds[pos + 1]]  # this user's frames, in order
+        if user in states:
+            j = first_after(-1, states[user].last_t)
+            if j < rows[0]:
+                forget(user, j, 0)
+        flags = tracked[rows]
+        edges = [0, *(np.flatnonzero(flags[1:] != flags[:-1]) + 1).tolist(), len(rows)]
+        for r0, r1 in zip(edges[:-1], edges[1:], strict=True):
+            if not flags[r0]:  # lost frames: the first one forgets the user
+                if user in states:
+                    forget(user, int(rows[r0]), 1)
+                continue
+            following = int(rows[r1]) if r1 < len(rows) else n
+            run = rows[r0:r1]
+            # lives: split where another user's frame comes lost_timeout after this one's
+            gaps = np.flatnonzero(np.diff(t[run]) > cfg.lost_timeout).tolist()
+            begin = 0
+            for g in [*gaps, len(run) - 1]:
+                nxt = int(run[g + 1]) if g + 1 < len(run) else following
+                j = first_after(int(run[g]), float(t[run[g]]))
+                if j >= nxt and g != len(run) - 1:
+                    continue
+                life = run[begin:g + 1]
+                if user not in states:
+                    order[user] = (int(life[0]), 0)
+                _run_life(tracker, states, user, life, t, probs, keyed, order[user])
+                if j < nxt:
+                    forget(user, j, 0)
+                begin = g + 1
+    keyed.sort(key=lambda item: (item[0], item[1], item[2]))
+    tracker._users = dict(sorted(states.items(), key=lambda item: order[item[0]]))
+    tracker._expired_at = float("nan")
+    return [item[3] for item in keyed]
+
+
+def _smooth(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float,
+            tau: float) -> np.ndarray:
+    """Smoothed probabilities of consecutive frames of one user (prev: state before)."""
+    m = len(t)
+    if prev is None:  # a new state starts at the first frame's probabilities
+        prev, p = p[0], p
+        dt = np.concatenate(([0.0], np.diff(t)))
+    else:
+        dt = np.diff(np.concatenate(([last_t], t)))
+    if tau == 0:
+        out = p.copy()
+        if (dt <= 0).any():  # no update at a repeated time: carry the last value
+            keep = np.where(dt > 0, np.arange(m), -1)
+            keep = np.maximum.accumulate(keep)
+            out = np.where((keep >= 0)[:, None], p[np.maximum(keep, 0)], prev[None, :])
+        return out
+    lq = np.where(dt > 0, -dt / tau, 0.0)
+    a = np.where(dt > 0, -np.expm1(lq), 0.0)
+    out = np.empty_like(p)
+    starts = [0] + (np.flatnonzero(lq < -_MAX_STEP)).tolist() + [m]
+    state = np.asarray(prev, dtype=np.float64)
+    for s0, s1 in zip(starts[:-1], starts[1:], strict=True):
+        if s0 == s1:
+            continue
+        if lq[s0] < -_MAX_STEP:  # a long pause: this frame alone, then the scan
+            state = state + a[s0] * (p[s0] - state)
+            out[s0] = state
+            s0 += 1
+            if s0 == s1:
+                continue
+        state = _scan(state, lq[s0:s1], a[s0:s1], p[s0:s1], out[s0:s1])
+    return out
+
+
+def _scan(state: np.ndarray, lq: np.ndarray, a: np.ndarray, p: np.ndarray,
+          out: np.ndarray) -> np.ndarray:
+    """s_i = exp(lq_i) s_{i-1} + a_i p_i in blocks (within a block a closed form, the
+    blocks chained by their last values); writes ``out``, returns the last state."""
+    m, k = p.shape
+    nb = -(-m // _BLOCK)
+    lq_b = np.zeros(nb * _BLOCK)
+    lq_b[:m] = lq
+    cum = np.cumsum(lq_b.reshape(nb, _BLOCK), axis=1)  # in [-_BLOCK * _MAX_STEP, 0]
+    decay = np.exp(cum)
+    weight = np.zeros(nb * _BLOCK)
+    weight[:m] = a
+    weight = weight.reshape(nb, _BLOCK) / decay
+    z = np.zeros((nb * _BLOCK, k))
+    z[:m] = p
+    z = z.reshape(nb, _BLOCK, k)
+    z *= weight[:, :, None]
+    np.cumsum(z, axis=1, out=z)
+    z *= decay[:, :, None]
+    starts = np.empty((nb, k))
+    for b in range(nb):
+        starts[b] = state
+        state = decay[b, -1] * state + z[b, -1]
+    full = decay[:, :, None] * starts[:, None, :] + z
+    out[:] = full.reshape(nb * _BLOCK, k)[:m]
+    return out[-1].copy()
+
+
+_NEAR = 1e-9  # verdicts this close to a threshold are recomputed with per-frame arithmetic
+
+
+def _ranked(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per row: the best class, its value and the runner-up's value (ties: equal)."""
+    k = s.shape[1]
+    top = np.argmax(s, axis=1)
+    top_p = s[np.arange(len(s)), top]
+    if k < 2:
+        return top, top_p, np.zeros(len(s))
+    rest = s.copy()
+    rest[np.arange(len(s)), top] = -np.inf
+    return top, top_p, rest.max(axis=1)
+
+
+def _smooth_exact(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float,
+                  tau: float) -> np.ndarray:
+    """The smoothing exactly as ``PoseTracker._step`` computes it, frame by frame."""
+    out = np.empty_like(p)
+    if prev is None:
+        state, last, first = np.array(p[0], dtype=np.float64), float(t[0]), 1
+        out[0] = state
+    else:
+        state, last, first = np.array(prev, dtype=np.float64), last_t, 0
+    for i in range(first, len(t)):
+        dt = float(t[i]) - last
+        if dt > 0:
+            alpha = 1.0 if tau == 0 else -math.expm1(-dt / tau)
+            state += alpha * (p[i] - state)
+            last = float(t[i])
+        out[i] = state
+    return out
+
+
+def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np.ndarray,
+              probs: np.ndarray, keyed: list, key: tuple[int, int]) -> None:
+    """Smoothing and hysteresis over one user's consecutive tracked frames (no expiry)."""
+    from poseapp.live.tracker import _UserState
+
+    cfg = tracker.settings
+    t = t_all[rows]
+    state = states.get(user)
+    fresh = state is None
+    if state is None:
+        s = _smooth(None, t, probs[rows], 0.0, cfg.smoothing)
+        state = _UserState(smoothed=probs[rows[0]].copy(), last_t=float(t[0]))
+        states[user] = state
+    else:
+        s = _smooth(state.smoothed, t, probs[rows], state.last_t, cfg.smoothing)
+    top, top_p, second = _ranked(s)
+    near = ((np.abs(top_p - cfg.min_confidence) < _NEAR)
+            | (np.abs(top_p - second - cfg.margin) < _NEAR) | (top_p - second < _NEAR))
+    if near.any():  # a verdict could turn on the last bits: the per-frame arithmetic
+        s = _smooth_exact(state.smoothed if fresh is False else None, t, probs[rows],
+                          state.last_t, cfg.smoothing)
+        top, top_p, second = _ranked(s)
+    confident = top_p >= cfg.min_confidence
+    lead = (top_p - second) >= cfg.margin
+    code = np.where(confident, np.where(lead, top, -1), -2)
+    change = np.flatnonzero(code[1:] != code[:-1]) + 1
+    starts = [0, *change.tolist(), len(code)]
+    classes = tracker.classes
+
+    def emit(i: int, label: str) -> None:
+        row = s[i]
+        keyed.append((int(rows[i]), 1, key, PoseEvent(
+            t=float(t[i]), user=user, label=label, confidence=float(top_p[i]),
+            probabilities={c: float(v) for c, v in zip(classes, row, strict=True)})))
+
+    for r0, r1 in zip(starts[:-1], starts[1:], strict=True):
+        c = int(code[r0])
+        if c == -2:  # not confident
+            state.candidate = -1
+            if state.unconfident_since is None:
+                state.unconfident_since = float(t[r0])
+            if state.current != UNKNOWN:
+                hit = np.flatnonzero(t[r0:r1] - state.unconfident_since >= cfg.unknown_after)
+                if len(hit):
+                    state.current, state.current_index = UNKNOWN, -1
+                    emit(r0 + int(hit[0]), UNKNOWN)
+            continue
+        state.unconfident_since = None
+        if c == -1 or c == state.current_index:
+            state.candidate = -1
+            continue
+        if state.candidate != c:
+            state.candidate, state.candidate_since = c, float(t[r0])
+        hit = np.flatnonzero(t[r0:r1] - state.candidate_since >= cfg.dwell)
+        if len(hit):
+            state.current, state.current_index = classes[c], c
+            state.candidate = -1
+            emit(r0 + int(hit[0]), state.current)
+    state.smoothed = s[-1].copy()
+    state.last_t = max(state.last_t, float(t[-1]))
+    if math.isnan(state.last_t):  # pragma: no cover - times are finite
+        state.last_t = float(t[-1])

@@ -1,0 +1,81 @@
+"""The vectorised ``update_batch`` gives the per-frame path's events (property test)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from poseapp.live.tracker import PoseTracker, TrackerSettings
+from poseapp.skeleton import N_JOINTS, FrameBatch
+
+
+class _Classes:
+    classes_ = ("A", "B", "C")
+    feature_set = "body"
+
+
+def _batch(t, user, tracked) -> FrameBatch:
+    n = len(t)
+    conf = np.where(np.asarray(tracked)[:, None], 1.0, 0.0) * np.ones((n, N_JOINTS))
+    orient = np.zeros((n, N_JOINTS, 4))
+    orient[..., 3] = 1.0
+    return FrameBatch(t=np.asarray(t, dtype=float), user=np.asarray(user, dtype=np.int64),
+                      pos=np.zeros((n, N_JOINTS, 3)), orient=orient, conf=conf,
+                      labels=np.full(n, None, dtype=object))
+
+
+@st.composite
+def streams(draw):
+    n = draw(st.integers(1, 160))
+    steps = draw(st.lists(st.sampled_from([0.0, 1 / 30, 1 / 30, 1 / 30, 0.1, 0.7, 3.0]),
+                          min_size=n, max_size=n))
+    t = np.cumsum(steps) + draw(st.sampled_from([0.0, 5.0]))
+    user = draw(st.lists(st.sampled_from([1, 2, 3]), min_size=n, max_size=n))
+    tracked = draw(st.lists(st.booleans().map(lambda b: b or True) | st.just(False),
+                            min_size=n, max_size=n))
+    levels = [0.0, 0.1, 0.2, 0.25, 0.4, 0.5, 0.6, 0.75, 0.9, 1.0]
+    raw = np.array(draw(st.lists(st.lists(st.sampled_from(levels), min_size=3, max_size=3),
+                                 min_size=n, max_size=n))) + 1e-3
+    probs = raw / raw.sum(axis=1, keepdims=True)
+    sticky = draw(st.integers(0, 4))  # poses held for several frames, as a tree gives them
+    if sticky:
+        probs = probs[(np.arange(n) // sticky) * sticky]
+    cfg = TrackerSettings(smoothing=draw(st.sampled_from([0.0, 0.1, 0.25])),
+                          dwell=draw(st.sampled_from([0.0, 0.1, 0.4])),
+                          unknown_after=draw(st.sampled_from([0.0, 0.5, 1.0])),
+                          min_confidence=draw(st.sampled_from([0.4, 0.6])))
+    split = draw(st.integers(0, n))
+    return t, np.array(user), np.array(tracked), probs, cfg, split
+
+
+def _key(events):
+    return [(e.t, e.user, e.label) for e in events]
+
+
+@settings(max_examples=120, deadline=None)
+@given(streams())
+def test_batch_events_equal_frame_by_frame_events(stream):
+    t, user, tracked, probs, cfg, split = stream
+    one = PoseTracker(_Classes(), cfg)
+    expected = one._update_loop(t, user, tracked, probs)
+    many = PoseTracker(_Classes(), cfg)
+    got = []
+    for part in (slice(0, split), slice(split, len(t))):
+        if part.start < part.stop:
+            got += many.update_batch(_batch(t[part], user[part], tracked[part]), probs[part])
+    assert _key(got) == _key(expected)
+    for a, b in zip(got, expected, strict=True):
+        assert a.confidence == pytest.approx(b.confidence, abs=1e-9)
+    assert many.users == one.users
+
+
+def test_out_of_order_times_take_the_per_frame_path():
+    t = np.array([0.0, 1.0, 0.5, 2.0])
+    probs = np.tile([0.9, 0.05, 0.05], (4, 1))
+    cfg = TrackerSettings(dwell=0.0)
+    got = PoseTracker(_Classes(), cfg).update_batch(_batch(t, [1] * 4, [True] * 4), probs)
+    expected = PoseTracker(_Classes(), cfg)._update_loop(t, np.ones(4, int), np.ones(4, bool),
+                                                         probs)
+    assert _key(got) == _key(expected) and _key(got)[0] == (0.0, 1, "A")
