@@ -1,15 +1,23 @@
-"""Frame file speed: JSON Lines (plain and gzip) write/read, CSV export/import, CAD-60 import.
+"""Frame file speed: JSON Lines (plain and gzip) write/read, CSV export/import, CAD-60 import,
+and the columnar archives (Parquet, .npz) against JSON Lines with and without orjson.
 
     python bench/frames_io.py [--frames 100000] [--cad60 ../shared/data/cad60-subject1]
+    python bench/frames_io.py --archives [--people 6 --minutes 60]
 
 The frames are a smooth synthetic 30 frames/s recording (a skeleton drifting and turning
-slowly, with sensor noise), so file sizes are like those of a real session. Target: a
-100k-frame file reads in a few seconds.
+slowly, with sensor noise), so file sizes are like those of a real session. Targets: a
+100k-frame file reads in a few seconds; an hour of 6 people (648,000 frames) is read by any
+command in <= 3 s (issue 14): ``--archives`` times, side by side in one run, reading the
+same frames as .jsonl, .jsonl.gz (orjson on and off), .parquet and .npz, in process
+(``read_frames`` -> one FrameBatch) and as a whole ``poseapp frames info`` process.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -50,7 +58,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=100_000)
     parser.add_argument("--cad60", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "data" / "cad60-subject1")
+    parser.add_argument("--archives", action="store_true",
+                        help="compare JSON Lines (orjson on/off), Parquet and .npz instead")
+    parser.add_argument("--people", type=int, default=6)
+    parser.add_argument("--minutes", type=float, default=60.0)
+    parser.add_argument("--tmp", type=Path, default=None, help="folder for the files (/tmp)")
     args = parser.parse_args()
+    if args.archives:
+        archives(args.people, args.minutes, args.tmp)
+        return
 
     from poseapp.formats.cad60 import read_cad60
     from poseapp.formats.csv import read_csv, write_csv
@@ -96,6 +112,89 @@ def main() -> None:
     print(f"{'operation':<40} {'frames':>8} {'wall s':>7} {'cpu s':>7} {'frames/s cpu':>13}  note")
     for name, count, (wall, cpu), note in rows:
         print(f"{name:<40} {count:>8} {wall:>7.2f} {cpu:>7.2f} {count / cpu:>13,.0f}  {note}")
+
+
+def several_people(people: int, minutes: float):
+    """``people`` users side by side for ``minutes`` at 30 frames/s (interleaved in time)."""
+    n = int(people * minutes * 60 * 30)
+    batch = synthetic_batch(n)
+    rng = np.random.default_rng(1)
+    batch.user = (np.arange(n) % people).astype(np.int64) + 1
+    batch.t = (np.arange(n) // people) / 30.0
+    batch.pos += rng.uniform(-0.8, 0.8, size=(people, 1, 3))[np.arange(n) % people] * [1, 0, 1]
+    return batch
+
+
+def _orjson(on: bool) -> None:
+    import poseapp.formats.jsonl as jsonl
+
+    if on:
+        from orjson import loads
+    else:
+        loads = json.loads
+    jsonl._fast_loads = loads
+
+
+def _process(path: Path, orjson: bool = True) -> tuple[float, float]:
+    """(wall, CPU) seconds of a whole `poseapp frames info PATH --json` process."""
+    import resource
+
+    code = ("import sys, poseapp.formats.jsonl as j, json; "
+            + ("" if orjson else "j._fast_loads = json.loads; ")
+            + "from poseapp.cli import main; sys.exit(main(['frames', 'info', sys.argv[1], '--json']))")
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True)
+    seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        raise SystemExit(done.stderr.decode())
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return seconds, cpu
+
+
+def archives(people: int, minutes: float, tmp_root: Path | None) -> None:
+    from poseapp.formats.columnar import write_archive
+    from poseapp.formats.jsonl import write_frames
+    from poseapp.sources.files import read_frames
+
+    batch = several_people(people, minutes)
+    n = len(batch)
+    print(f"{people} people x {minutes:g} min at 30 frames/s = {n:,} frames")
+    rows: list[tuple[str, float, float, tuple[float, float], str]] = []
+    with tempfile.TemporaryDirectory(dir=tmp_root) as tmp:
+        files = {name: Path(tmp) / f"hour.{name}" for name in ("jsonl", "jsonl.gz", "parquet", "npz")}
+        for name in ("jsonl", "jsonl.gz"):
+            _, (wall, cpu) = timed(lambda name=name: write_frames(files[name], batch))
+            print(f"  wrote {name} in {wall:.1f} s")
+        reference = None
+        for name in ("jsonl", "jsonl.gz"):
+            for orjson in (True, False):
+                _orjson(orjson)
+                (got, skipped), (wall, cpu) = timed(lambda name=name: read_frames(files[name]))
+                assert len(got) == n and not skipped
+                reference = got
+                proc = _process(files[name], orjson)
+                rows.append((f"{name}, orjson {'on' if orjson else 'off'}", wall, cpu, proc,
+                             f"{files[name].stat().st_size / n:.0f} B/frame"))
+                print("  ", rows[-1])
+        _orjson(True)
+        for name in ("parquet", "npz"):
+            _, (wall, cpu) = timed(lambda name=name: write_archive(files[name], reference))
+            print(f"  wrote {name} in {wall:.1f} s (cpu {cpu:.1f} s)")
+            (got, skipped), (wall, cpu) = timed(lambda name=name: read_frames(files[name]))
+            assert len(got) == n and not skipped
+            assert np.abs(got.pos - reference.pos).max() < 1e-6
+            assert list(got.labels[:1000]) == list(reference.labels[:1000])
+            rows.append((name, wall, cpu, _process(files[name]),
+                         f"{files[name].stat().st_size / n:.0f} B/frame"))
+            print("  ", rows[-1])
+    base = next(r for r in rows if r[0] == "jsonl.gz, orjson on")[2]
+    print(f"\n{'format':<22} {'read wall s':>11} {'read cpu s':>10} {'frames/s cpu':>13} "
+          f"{'x gz':>6} {'info wall s':>11} {'info cpu s':>10}  size")
+    for name, wall, cpu, (pwall, pcpu), note in rows:
+        print(f"{name:<22} {wall:>11.2f} {cpu:>10.2f} {n / cpu:>13,.0f} {base / cpu:>6.1f} "
+              f"{pwall:>11.2f} {pcpu:>10.2f}  {note}")
 
 
 if __name__ == "__main__":

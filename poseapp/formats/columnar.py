@@ -101,25 +101,55 @@ def _batches_of(frames: FrameBatch | Iterable[FrameBatch]) -> Iterator[FrameBatc
 # -- validation shared by both readers -----------------------------------------------------
 
 
-def _valid_rows(batch: FrameBatch, first_row: int, skipped: list[tuple[int, str]]) -> FrameBatch:
-    """The batch without rows the JSON Lines reader would refuse; reasons go to ``skipped``
-    as ``(row number from 1, reason)``."""
-    checks = (
-        (np.isfinite(batch.t), "'t' is not a finite number"),
-        (batch.user >= 0, "'user' is not a non-negative integer"),
-        (np.isfinite(batch.pos).all(axis=(1, 2)), "'pos' has NaN or infinite values"),
-        (np.isfinite(batch.conf).all(axis=1), "'conf' has NaN or infinite values"),
-        (((batch.conf >= 0) & (batch.conf <= 1)).all(axis=1), "'conf' has values outside [0, 1]"),
-    )
-    ok = np.ones(len(batch), dtype=bool)
-    for good, reason in checks:
-        for i in np.flatnonzero(ok & ~good):
-            skipped.append((first_row + int(i), reason))
-        ok &= good
-    if ok.all():
+def _valid_rows(
+    batch: FrameBatch, first_row: int, skipped: list[tuple[int, str]],
+    bad_label: np.ndarray | None = None,
+) -> FrameBatch:
+    """The batch without rows the JSON Lines reader would refuse (``poseapp.formats.checks``),
+    quaternions normalised as it does; reasons go to ``skipped`` as ``(row from 1, reason)``.
+    ``bad_label``: per row, why its label is refused (None: fine), or None when none is.
+
+    A cheap vectorised screen (one min/max per row and field: NaN fails every comparison)
+    finds the suspicious rows; only those go through the readers' full checks for a reason.
+    """
+    from poseapp.formats import checks
+
+    n = len(batch)
+    if n == 0:
         return batch
-    skipped.sort()
-    return batch.select(ok)
+    with np.errstate(invalid="ignore"):
+        squares = np.einsum("ijk,ijk->ij", batch.orient, batch.orient)  # NaN: position-only
+        oriented = ~np.isnan(squares).all(axis=1)
+        lo, hi = squares.min(axis=1), squares.max(axis=1)
+        ok = (
+            (np.abs(batch.t) <= checks.MAX_ABS_TIME)
+            & (batch.user >= 0) & (batch.user <= checks.MAX_USER)
+            & (np.abs(batch.pos).max(axis=(1, 2)) <= checks.MAX_ABS_POSITION)
+            & (batch.conf.min(axis=1) >= 0.0) & (batch.conf.max(axis=1) <= 1.0)
+            & (~oriented | ((lo >= checks.MIN_QUAT_NORM**2) & (hi <= checks.MAX_QUAT_NORM**2)))
+        )
+    if bad_label is not None:
+        ok &= np.equal(bad_label, None)
+    if not ok.all():
+        rows = np.flatnonzero(~ok)
+        sub = batch.select(rows)
+        problems = checks.frame_problems(
+            sub.t, sub.user, sub.pos, sub.orient, sub.conf, oriented=oriented[rows]
+        )
+        for row, problem in zip(rows.tolist(), problems, strict=True):
+            reason = problem or (bad_label[row] if bad_label is not None else None)
+            if reason is None:
+                ok[row] = True  # the screen was stricter than the checks
+            else:
+                skipped.append((first_row + row, reason))
+        skipped.sort()
+        batch = batch.select(ok)
+        squares = squares[ok]
+    with np.errstate(invalid="ignore"):
+        off = np.abs(np.sqrt(squares) - 1.0) > checks.QUAT_NORM_TOLERANCE
+    if off.any():
+        checks.normalize_quats(batch.orient)
+    return batch
 
 
 # -- Parquet ---------------------------------------------------------------------------------
@@ -140,7 +170,12 @@ def write_parquet(
     fields.append(pa.field("label", pa.dictionary(pa.int32(), pa.string())))
     schema = pa.schema(fields, metadata={_META_KEY: header})
     rows = 0
-    with pq.ParquetWriter(str(path), schema, compression=compression) as writer:
+    # Dictionary encoding only for the label; byte-stream-split floats compress ~15 % smaller
+    # and decode ~2x faster than the default (measured in bench/frames_io.py's first run).
+    with pq.ParquetWriter(
+        str(path), schema, compression=compression, use_dictionary=["label"],
+        use_byte_stream_split=names,
+    ) as writer:
         for batch in _batches_of(frames):
             if not len(batch):
                 continue
@@ -152,6 +187,21 @@ def write_parquet(
             writer.write_table(pa.Table.from_arrays(arrays, schema=schema))
             rows += len(batch)
     return rows
+
+
+def _decode_labels(names: list[Any], codes: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Labels from dictionary ``names`` and ``codes`` (-1: none): the (n,) object array and,
+    when the label alphabet refuses some names, the (n,) reasons (None for a good row)."""
+    from poseapp.formats.checks import label_or_reason
+
+    table = np.empty(len(names) + 1, dtype=object)
+    reasons = np.empty(len(names) + 1, dtype=object)
+    for i, name in enumerate(names):
+        table[i], reasons[i] = label_or_reason(name)
+    table[-1] = reasons[-1] = None  # code -1: no label
+    if all(reason is None for reason in reasons):
+        return table[codes], None
+    return table[codes], reasons[codes]
 
 
 class ParquetReader:
@@ -179,32 +229,68 @@ class ParquetReader:
         self._has_label = "label" in columns
         self.rows = self._file.metadata.num_rows
 
+    def _batch(self, table: Any) -> tuple[FrameBatch, np.ndarray | None]:
+        """Columns -> FrameBatch, filling float64 arrays in place (one copy per column)."""
+        pa, _ = _pyarrow()
+        n = table.num_rows
+        pos = np.empty((n, N_JOINTS, 3))
+        orient = np.empty((n, N_JOINTS, 4))
+        conf = np.empty((n, N_JOINTS))
+        targets = [(pos, 0), (pos, 1), (pos, 2), (orient, 0), (orient, 1), (orient, 2),
+                   (orient, 3), (conf, None)]
+        for k, name in enumerate(_columns()):
+            array, axis = targets[k % len(_PER_JOINT)]
+            joint = k // len(_PER_JOINT)
+            if axis is None:
+                array[:, joint] = _numpy(table.column(name))
+            else:
+                array[:, joint, axis] = _numpy(table.column(name))
+        labels, bad = np.full(n, None, dtype=object), None
+        if self._has_label:
+            column = table.column("label")
+            if isinstance(column, pa.ChunkedArray):
+                column = column.combine_chunks()
+            if not pa.types.is_dictionary(column.type):
+                column = column.cast(pa.string()).dictionary_encode()
+            codes = column.indices.fill_null(-1).to_numpy(zero_copy_only=False)
+            labels, bad = _decode_labels(column.dictionary.to_pylist(), codes.astype(np.int64))
+        batch = FrameBatch(
+            t=_numpy(table.column("t")).astype(np.float64, copy=False),
+            user=_numpy(table.column("user")).astype(np.int64),
+            pos=pos, orient=orient, conf=conf, labels=labels,
+        )
+        return batch, bad
+
     def batches(self) -> Iterator[FrameBatch]:
         self.skipped = []
-        names = _columns()
         first = 1
         for record in self._file.iter_batches(batch_size=self.batch_rows):
-            n = record.num_rows
-            block = np.empty((n, len(names)), dtype=np.float32)
-            for k, name in enumerate(names):
-                block[:, k] = record.column(name).to_numpy(zero_copy_only=False)
-            pos, orient, conf = _split_block(block.reshape(n, N_JOINTS, len(_PER_JOINT)))
-            labels = np.full(n, None, dtype=object)
-            if self._has_label:
-                labels[:] = record.column("label").to_pylist()
-            batch = FrameBatch(
-                t=record.column("t").to_numpy(zero_copy_only=False).astype(np.float64),
-                user=record.column("user").to_numpy(zero_copy_only=False).astype(np.int64),
-                pos=pos, orient=orient, conf=conf, labels=labels,
-            )
-            batch = _valid_rows(batch, first, self.skipped)
+            batch, bad = self._batch(record)
+            n = len(batch)
+            batch = _valid_rows(batch, first, self.skipped, bad)
             first += n
             if len(batch):
                 yield batch
 
+    def read_all(self) -> FrameBatch:
+        """Every frame as one batch, read at once (multi-threaded decoding, no concatenation)."""
+        self.skipped = []
+        try:
+            table = self._file.read()
+        except Exception as exc:  # a damaged column chunk
+            raise FrameFileError(f"{self.path}: not a readable Parquet file ({exc})") from None
+        batch, bad = self._batch(table)
+        return _valid_rows(batch, 1, self.skipped, bad)
+
     def __iter__(self):
         for batch in self.batches():
             yield from batch
+
+
+def _numpy(column: Any) -> np.ndarray:
+    """A pyarrow (chunked) array as numpy (nulls as NaN)."""
+    return column.to_numpy() if hasattr(column, "chunks") else column.to_numpy(
+        zero_copy_only=False)
 
 
 # -- npz -------------------------------------------------------------------------------------
@@ -269,26 +355,35 @@ class NpzReader:
                 )
         return arrays
 
+    def _slice(self, s: slice) -> tuple[FrameBatch, np.ndarray | None]:
+        a = self._arrays
+        codes = a["label"][s].astype(np.int64)
+        if len(codes) and (codes.max() >= len(a["labels"]) or codes.min() < -1):
+            raise FrameFileError(f"{self.path}: .npz label codes out of range")
+        labels, bad = _decode_labels(a["labels"].tolist(), codes)
+        batch = FrameBatch(
+            t=a["t"][s].astype(np.float64),
+            user=a["user"][s].astype(np.int64),
+            pos=a["pos"][s].astype(np.float64),
+            orient=a["orient"][s].astype(np.float64),
+            conf=a["conf"][s].astype(np.float64),
+            labels=labels,
+        )
+        return batch, bad
+
     def batches(self) -> Iterator[FrameBatch]:
         self.skipped = []
-        a = self._arrays
-        names = np.array([*a["labels"].tolist(), None], dtype=object)  # code -1 -> None
-        codes = a["label"].astype(np.int64)
-        if len(codes) and (codes.max(initial=-1) >= len(names) - 1 or codes.min(initial=0) < -1):
-            raise FrameFileError(f"{self.path}: .npz label codes out of range")
         for start in range(0, self.rows, self.batch_rows):
-            s = slice(start, start + self.batch_rows)
-            batch = FrameBatch(
-                t=a["t"][s].astype(np.float64),
-                user=a["user"][s].astype(np.int64),
-                pos=a["pos"][s].astype(np.float64),
-                orient=a["orient"][s].astype(np.float64),
-                conf=a["conf"][s].astype(np.float64),
-                labels=names[codes[s]],
-            )
-            batch = _valid_rows(batch, start + 1, self.skipped)
+            batch, bad = self._slice(slice(start, start + self.batch_rows))
+            batch = _valid_rows(batch, start + 1, self.skipped, bad)
             if len(batch):
                 yield batch
+
+    def read_all(self) -> FrameBatch:
+        """Every frame as one batch (one conversion per array, no concatenation)."""
+        self.skipped = []
+        batch, bad = self._slice(slice(None))
+        return _valid_rows(batch, 1, self.skipped, bad)
 
     def __iter__(self):
         for batch in self.batches():

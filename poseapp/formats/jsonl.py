@@ -32,6 +32,11 @@ from typing import IO, Any
 
 import numpy as np
 
+# orjson (a declared dependency) parses frame lines 1.3-1.6x faster than json (CPU, measured
+# side by side in bench/frames_io.py --archives); the stdlib still decides on lines orjson
+# refuses (it accepts NaN/Infinity, refused later with a reason).
+from orjson import loads as _fast_loads
+
 from poseapp.errors import InputError
 from poseapp.formats.checks import (
     MAX_ABS_TIME,
@@ -44,11 +49,6 @@ from poseapp.formats.checks import (
 )
 from poseapp.skeleton import JOINTS, N_JOINTS, Frame, FrameBatch
 from poseapp.text import safe
-
-try:  # orjson parses about 1.5x faster; it is optional and json gives the same results
-    from orjson import loads as _fast_loads
-except ImportError:  # pragma: no cover - depends on the environment
-    _fast_loads = json.loads
 
 FORMAT_NAME = "poseapp-frames"
 FORMAT_VERSION = 1

@@ -66,7 +66,13 @@ class FileSource(FrameSource):
 
     def read_all(self) -> tuple[FrameBatch, list[tuple[int, str]]]:
         """Every frame as one batch, with the skipped ``(line or row, reason)`` list."""
-        batch = FrameBatch.concat(list(self.batches()))
+        if hasattr(self._reader, "read_all"):  # columnar: read at once, no concatenation
+            batch = self._reader.read_all()
+            self.skipped = self._reader.skipped
+            self.stats.received += len(batch)
+            self.stats.malformed = len(self.skipped)
+        else:
+            batch = FrameBatch.concat(list(self.batches()))
         return batch, list(self.skipped)
 
 

@@ -319,3 +319,18 @@ def test_gzip_stdin_is_not_special():
     with os.fdopen(read_end, "rb") as reader, pytest.raises(FrameFileError) as info:
         StdinSource(reader)
     assert "\n" not in str(info.value)
+
+
+def test_archives_refuse_bad_labels_and_normalise_quaternions(tmp_path):
+    batch = frames(12)
+    batch.labels[:] = "STAND_POINTING_LEFT"
+    batch.labels[5] = "bad\x1b[31mlabel"  # a terminal escape: refused by the label alphabet
+    batch.orient[2] *= 2.0  # unnormalised, as a foreign writer might leave them
+    for name in ("a.parquet", "a.npz"):
+        write_archive(tmp_path / name, batch)
+        got, skipped = read_frames(tmp_path / name)
+        assert len(got) == 11 and [row for row, _ in skipped] == [6]
+        np.testing.assert_allclose(np.linalg.norm(got.orient, axis=2), 1.0, atol=1e-6)
+        assert set(got.labels) == {"STAND_POINTING_LEFT"}
+        streamed = FrameBatch.concat(list(open_source(str(tmp_path / name)).batches()))
+        assert len(streamed) == 11
