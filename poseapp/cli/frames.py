@@ -158,17 +158,18 @@ def summarise(path: Path | str) -> dict[str, Any]:
 
     def add(batch: Any) -> None:
         nonlocal frames, tracked, unlabelled
-        if sum(map(len, sample)) < CONVENTION_SAMPLE:
-            sample.append(batch.select(batch.tracked & batch.has_orient))
+        have = sum(map(len, sample))
+        if have < CONVENTION_SAMPLE:  # at most CONVENTION_SAMPLE frames (batches can be 65k)
+            oriented = np.flatnonzero(batch.tracked & batch.has_orient)
+            sample.append(batch.select(oriented[: CONVENTION_SAMPLE - have]))
         frames += len(batch)
         tracked += int(batch.tracked.sum())
         for user in np.unique(batch.user):
             users.setdefault(int(user), []).append(batch.t[batch.user == user])
-        for label in batch.labels:
-            if label is None:
-                unlabelled += 1
-            else:
-                labels[label] = labels.get(label, 0) + 1
+        named = batch.labels[np.not_equal(batch.labels, None)]
+        unlabelled += len(batch) - len(named)
+        for label, count in zip(*np.unique(named.astype(str), return_counts=True), strict=True):
+            labels[str(label)] = labels.get(str(label), 0) + int(count)
 
     from poseapp.skeleton import FrameBatch
     from poseapp.sources import open_source, source_stats
