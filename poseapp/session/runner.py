@@ -95,23 +95,43 @@ class AudioFeed:
 
 
 class MicFeed:
-    """Live microphone audio decoded by a Vosk recognizer.
+    """Live microphone audio decoded by a Vosk recognizer, on the session clock.
 
     A reader thread queues audio blocks as PortAudio delivers them; ``poll`` decodes what
-    arrived (in the caller's thread) and never waits.
+    arrived (in the caller's thread) and never waits. The recognizer's times are put on
+    ``clock`` (default: the process's session clock, the one live frame sources stamp
+    with; anything with ``at(monotonic) -> session seconds``) from the time of the
+    microphone's first sample (``MicSource.start_time``), so a word said at session time T
+    is reported at T. ``level``: the last block's level in dBFS (a level meter).
     """
 
-    def __init__(self, recognizer: Any, mic: Any) -> None:
+    def __init__(self, recognizer: Any, mic: Any, clock: Any = None) -> None:
+        if clock is None:
+            from poseapp.clock import shared_clock
+
+            clock = shared_clock()
         self.recognizer = recognizer
         self.mic = mic
+        self.clock = clock
         self._blocks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
         self.listening = False  # the first audio block arrived
         self._thread = threading.Thread(target=self._read, name="poseapp-mic", daemon=True)
         self._thread.start()
 
+    @property
+    def level(self) -> float:
+        return float(getattr(self.mic, "level", -120.0))
+
     def _read(self) -> None:
         for block in self.mic:
             self._blocks.put(block)
+
+    def _stamp(self) -> None:
+        """The recognizer's clock = the session clock at the first sample (refined while the
+        first blocks arrive: the earliest estimate wins, see ``MicSource.start_time``)."""
+        start = getattr(self.mic, "start_time", None)
+        if start is not None:
+            self.recognizer.t0 = self.clock.at(start)
 
     def poll(self, now: float) -> list[SpeechEvent]:
         """Decode the audio that arrived; the first block also gives an ``AudioStarted``
@@ -120,9 +140,11 @@ class MicFeed:
         with contextlib.suppress(queue.Empty):
             while True:
                 block = self._blocks.get_nowait()
+                self._stamp()
                 if not self.listening:
                     self.listening = True
-                    device = getattr(self.mic, "device", None)
+                    device = getattr(self.mic, "device_name", None) or getattr(
+                        self.mic, "device", None)
                     events.append(AudioStarted(float(self.recognizer.time),
                                                None if device is None else str(device)))
                 events += self.recognizer.feed(block)

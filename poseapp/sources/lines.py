@@ -9,6 +9,7 @@ session clock when its line or datagram arrived; the sender's own ``t`` is not u
 
 from __future__ import annotations
 
+import os
 import socket
 import sys
 from typing import IO
@@ -36,6 +37,34 @@ class _LineFrames(LiveSource):
             self._deliver(frame)
 
 
+class _FdLines:
+    """``readline(limit)`` over a file descriptor with ``os.read``: no buffered-object lock."""
+
+    def __init__(self, fd: int) -> None:
+        self._fd = fd
+        self._buffer = bytearray()
+        self._eof = False
+
+    def readline(self, limit: int = -1) -> bytes:
+        while True:
+            end = self._buffer.find(b"\n")
+            if end >= 0 and (limit < 0 or end < limit):
+                return self._take(end + 1)
+            if limit >= 0 and len(self._buffer) >= limit:
+                return self._take(limit)
+            if self._eof:
+                return self._take(len(self._buffer))
+            chunk = os.read(self._fd, 1 << 16)
+            if not chunk:
+                self._eof = True
+            self._buffer += chunk
+
+    def _take(self, n: int) -> bytes:
+        line = bytes(self._buffer[:n])
+        del self._buffer[:n]
+        return line
+
+
 class StdinSource(_LineFrames):
     """Frames as JSON lines on a binary stream (stdin by default), header first."""
 
@@ -43,7 +72,12 @@ class StdinSource(_LineFrames):
 
     def __init__(self, stream: IO[bytes] | None = None, clock: SessionClock | None = None) -> None:
         super().__init__("stdin", clock)
-        self._stream = stream if stream is not None else sys.stdin.buffer
+        # Not sys.stdin.buffer: the receiver thread blocks in its readline, holding the
+        # BufferedReader's lock, and an interpreter that exits then (STOP ends a session
+        # while the tracker still writes) aborts with "could not acquire lock for <stdin>
+        # at interpreter shutdown" (exit -6, measured). The file descriptor read without a
+        # buffer object holds no lock.
+        self._stream = stream if stream is not None else _FdLines(sys.stdin.fileno())
         self._number = 1
         first = self._stream.readline(MAX_LINE)
         try:

@@ -9,6 +9,7 @@ missing it raises ``AudioUnavailable`` with one clear line.
 
 from __future__ import annotations
 
+import collections
 import queue
 import time
 from collections.abc import Iterator
@@ -22,6 +23,19 @@ from poseapp.errors import DeviceUnavailable, InputError
 
 TARGET_RATE = 16000
 DEFAULT_CHUNK_SECONDS = 0.1
+#: Seconds of block arrivals over which the microphone's first-sample time is re-estimated.
+ALIGN_WINDOW = 5.0
+#: The level reported for digital silence (dBFS).
+SILENCE_DBFS = -120.0
+
+
+def level_dbfs(block: bytes) -> float:
+    """RMS level of int16 samples in dB relative to full scale (``SILENCE_DBFS`` for zeros)."""
+    samples = np.frombuffer(block[: len(block) // 2 * 2], dtype=np.int16).astype(np.float64)
+    if samples.size == 0:
+        return SILENCE_DBFS
+    rms = float(np.sqrt(np.mean(samples * samples))) / 32768.0
+    return max(SILENCE_DBFS, 20.0 * float(np.log10(rms))) if rms > 0 else SILENCE_DBFS
 
 
 class AudioUnavailable(DeviceUnavailable):
@@ -143,6 +157,14 @@ class MicSource:
     (as in Vosk's test_microphone.py). When the device cannot run at 16 kHz it is opened
     at its default rate and each block is resampled. Use as a context manager or call
     ``open()`` / ``close()``; iteration ends after ``close()``.
+
+    Timing: a device can take seconds to deliver its first block after ``open()`` (1.6-1.9 s
+    measured through PulseAudio here), and what was said before that is not recorded.
+    ``start_time`` is the ``time.monotonic()`` reading of the first sample delivered: the
+    earliest, over the last 5 s of blocks, of (arrival - samples delivered / rate), so a
+    block that arrived late does not shift it, while audio lost upstream (a loaded machine:
+    0.65 s lost in 18 s was measured through PulseAudio at load average 10) moves it on. ``level`` is the last block's RMS in dBFS (for a
+    level meter), ``device_name`` the device PortAudio opened.
     """
 
     sample_rate = TARGET_RATE
@@ -151,6 +173,11 @@ class MicSource:
         self.device = device
         self.chunk = chunk
         self.overflows = 0
+        self.device_name: str | None = None
+        self.start_time: float | None = None
+        self.level = SILENCE_DBFS
+        self._delivered = 0  # samples at the device rate
+        self._estimates: collections.deque[tuple[float, float]] = collections.deque()
         self._queue: queue.Queue[bytes | None] = queue.Queue()
         self._stream: Any = None
         self._device_rate = TARGET_RATE
@@ -170,6 +197,8 @@ class MicSource:
             ) from None
         last_error: Exception | None = None
         for rate in (TARGET_RATE, int(info["default_samplerate"])):
+            self._device_rate, self._delivered, self.start_time = rate, 0, None
+            self._estimates.clear()
             try:
                 stream = sd.RawInputStream(
                     samplerate=rate,
@@ -184,13 +213,27 @@ class MicSource:
                 last_error = exc
                 continue
             self._stream, self._device_rate = stream, rate
+            self.device_name = str(info["name"])
             return self
         raise AudioUnavailable(f"cannot open the microphone {info['name']!r}: {last_error}")
 
     def _callback(self, indata: Any, frames: int, time_info: Any, status: Any) -> None:
+        arrived = time.monotonic()
         if status and status.input_overflow:
             self.overflows += 1
-        self._queue.put(bytes(indata))
+        block = bytes(indata)
+        self._delivered += frames
+        # When sample 0 would have been taken if every sample since had arrived at once:
+        # the earliest such estimate over the last ALIGN_WINDOW seconds (late blocks do not
+        # move it; audio the device dropped moves it on, so the times stay on the clock).
+        estimate = arrived - self._delivered / self._device_rate
+        window = self._estimates
+        window.append((arrived, estimate))
+        while window and window[0][0] < arrived - ALIGN_WINDOW:
+            window.popleft()
+        self.start_time = min(e for _, e in window)
+        self.level = level_dbfs(block)
+        self._queue.put(block)
 
     def close(self) -> None:
         """Stop capturing and end iteration."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 
 from poseapp.speech.audio import MicSource, input_devices
 from poseapp.speech.synth import write_wav
@@ -39,3 +40,31 @@ def test_a_wav_played_into_the_sink_is_heard_by_the_microphone(audio_server, tmp
     loud = rms > 0.2  # the tone's RMS is 0.28; silence is 0
     assert 95 <= loud.sum() <= 101  # the whole second of tone came through, once
     assert rms[:3].max() < 0.01  # and nothing before it
+
+
+def test_the_microphone_knows_when_its_first_sample_was(audio_server, tmp_path):
+    """start_time (monotonic) + samples / rate is when a sound arrived: a tone played at a
+    known moment is found there, and the level meter sees it."""
+    rate = 16000
+    t = np.arange(rate // 2) / rate
+    wav = tmp_path / "beep.wav"
+    write_wav(wav, (0.4 * 32767 * np.sin(2 * np.pi * 880 * t)).astype(np.int16))
+    blocks, levels = [], []
+    with MicSource() as mic:
+        for block in mic:
+            blocks.append(block)
+            if len(blocks) == 5:
+                break
+        quiet = mic.level
+        launched = time.monotonic()
+        player = audio_server.play(wav)
+        for block in mic:
+            blocks.append(block)
+            levels.append(mic.level)
+            if time.monotonic() - launched > 2.0 and player.poll() is not None:
+                break
+        start = mic.start_time
+    heard = np.frombuffer(b"".join(blocks), dtype=np.int16)
+    onset = np.flatnonzero(np.abs(heard.astype(np.int32)) > 0.1 * 32767)[0] / rate
+    assert start + onset == pytest.approx(launched, abs=0.15)
+    assert quiet < -60 and max(levels) > -15  # the tone's RMS is -11 dBFS
