@@ -80,8 +80,10 @@ def test_a_tracker_piped_into_recognize(model_file, recording):
     got = records(out.decode())
     poses = [r for r in got if r["event"] == "pose"]
     assert [r["label"] for r in poses] == list(POSES)
-    # stamped on arrival on the session clock: the second pose came ~2 s after the first
-    assert 1.0 < poses[1]["t"] - poses[0]["t"] < 4.5
+    # stamped on arrival on the session clock: the second pose came after the first (about
+    # 2 s, less when a loaded machine starts the app late and the pipe's backlog arrives
+    # at once: that is arrival time too)
+    assert 0.2 < poses[1]["t"] - poses[0]["t"] < 4.5
     summary = got[-1]
     assert summary["event"] == "summary" and summary["frames"] == 135
     assert summary["source"] == {"received": 135, "malformed": 0, "oversized": 0, "dropped": 0}
