@@ -52,6 +52,15 @@ def safe(value: object, keep_newlines: bool = False) -> str:
     return _UNSAFE_RE.sub(_escape, text)
 
 
+_JSON_UNSAFE_RE = re.compile("[\x7f-\x9f\u200e\u200f\u2028\u2029\u202a-\u202e\u2066-\u2069]")
+
+
+def safe_json(text: str) -> str:
+    """JSON text (``json.dumps(..., ensure_ascii=False)``) with the characters JSON leaves
+    raw but a terminal acts on (DEL, C1, bidi) written as ``\\uXXXX``: still the same JSON."""
+    return _JSON_UNSAFE_RE.sub(lambda m: f"\\u{ord(m.group()):04x}", text)
+
+
 def shown(value: object, limit: int = 80) -> str:
     """A terminal-safe, length-capped quotation of user data for an error message."""
     text = safe(value)
@@ -125,5 +134,6 @@ __all__ = [
     "label_problem",
     "normalize_label",
     "safe",
+    "safe_json",
     "shown",
 ]

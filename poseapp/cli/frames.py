@@ -258,7 +258,9 @@ def summarise(path: Path | str) -> dict[str, Any]:
 def _info(args: argparse.Namespace) -> int:
     summary = summarise(args.file)
     if args.json:
-        print(json.dumps(summary, indent=2, ensure_ascii=False))
+        from poseapp.text import safe_json
+
+        print(safe_json(json.dumps(summary, indent=2, ensure_ascii=False)))
         return 0
     out = []
     out.append(f"file:      {summary['path']} ({summary['kind']})")

@@ -61,3 +61,14 @@ def test_arff_class_values_are_checked_at_import(tmp_path: Path, capsys) -> None
     err = capsys.readouterr().err
     assert "class value" in err and "outside A-Z" in err and "\x1b" not in err
     assert not (tmp_path / "m.json").exists()
+
+
+def test_safe_json_is_the_same_json_without_terminal_controls() -> None:
+    import json
+
+    from poseapp.text import safe_json
+
+    value = {"sensor": "cam\x9b2J\u202e", "name": "señal 안녕"}
+    text = safe_json(json.dumps(value, ensure_ascii=False))
+    assert "\x9b" not in text and "\u202e" not in text and "안녕" in text
+    assert json.loads(text) == value
