@@ -263,7 +263,8 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
     labels = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "SIT_LOOKING_RIGHT"]
     batch = simulate_batch([Person(1.72, seed=1)], labels, seconds_per_pose=4, seed=1)
     model = PoseModel(feature_set="body", ccp_alpha=0.0).fit(batch)
-    source = camera.CameraSource(str(VIDEO), pace=60.0).start()  # faster than estimation
+    # 30 pictures/s for 2 s: long enough for the tracker to announce (0.4 s dwell).
+    source = camera.CameraSource(str(VIDEO), pace=30.0).start()
     driver = recognize_driver(model, source, manual_clock=True)
     app = recognize_app(driver)
     try:
