@@ -33,10 +33,31 @@ def run(args: argparse.Namespace) -> int:
     counts = model.training_summary.get("frames_per_label") or {}
     train_counts = [counts.get(c, 0) for c in model.classes_] if counts else None
     report = evaluate(labels, proba, list(model.classes_), train_counts=train_counts)
+    novelty = untaught_report(model, x, labels)
     if args.json:
-        print(json.dumps(report.to_dict(), indent=2))
+        print(json.dumps({**report.to_dict(), **novelty}, indent=2))
     else:
         from poseapp.text import safe
 
         print(safe(report.to_text(), keep_newlines=True))
+        share, untaught = novelty["rejected"], novelty["untaught"]
+        line = ("Called untaught (none of the taught poses): "
+                f"{'-' if share is None else f'{100 * share:.1f} %'} of the taught frames")
+        if untaught["frames"]:
+            line += (f", {100 * untaught['rejected']:.1f} % of the {untaught['frames']} frames "
+                     "of labels the model was not taught")
+        print(line)
     return 0
+
+
+def untaught_report(model, x, labels) -> dict:
+    """Share of taught frames called untaught, and the count and share for frames whose
+    true label is not one of the model's classes."""
+    import numpy as np
+
+    taught = np.isin(np.asarray(labels, dtype=object).astype(str), list(model.classes_))
+    rejected = model.untaught(x)
+    return {"rejected": float(rejected[taught].mean()) if taught.any() else None,
+            "untaught": {"frames": int((~taught).sum()),
+                         "rejected": float(rejected[~taught].mean()) if (~taught).any()
+                         else None}}

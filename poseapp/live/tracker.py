@@ -58,6 +58,7 @@ class TrackerSettings:
     - ``dwell`` (0.4): how long it must keep winning before it is announced.
     - ``unknown_after`` (1.0): how long nothing may be confident before UNKNOWN is announced.
     - ``lost_timeout`` (0.5): a user not seen for this long is forgotten (label None).
+    - ``reject_untaught`` (False): treat frames the model calls untaught as no pose.
     """
 
     smoothing: float = 0.25
@@ -66,6 +67,10 @@ class TrackerSettings:
     dwell: float = 0.4
     unknown_after: float = 1.0
     lost_timeout: float = 0.5
+    #: Frames the model calls untaught (far from every taught pose) count as no pose at all,
+    #: so UNKNOWN follows. Off by default: bench/untaught.py measures far too few untaught
+    #: frames caught for it to help yet (BENCHMARKS.md).
+    reject_untaught: bool = False
 
     def __post_init__(self) -> None:
         for name in ("smoothing", "margin", "dwell", "unknown_after", "lost_timeout"):
@@ -194,6 +199,8 @@ class PoseTracker:
         self.classes: tuple[str, ...] = tuple(str(c) for c in self.model.classes_)
         if len(self.classes) < 1:
             raise ValueError("the model has no classes")
+        # models that recognise untaught poses give them all-zero probabilities: UNKNOWN
+        self._reject = self.settings.reject_untaught and hasattr(self.model, "predict_proba_live")
 
     @property
     def users(self) -> dict[int, str | None]:
@@ -206,7 +213,11 @@ class PoseTracker:
         if frame.conf[TORSO] <= TRACKING_LOST_CONF:
             events += self.lost(frame.user, frame.t)
             return events
-        probs = np.asarray(self.model.predict_proba_frame(frame), dtype=np.float64)
+        if self._reject:
+            probs = self.model.predict_proba_frame(frame, reject_untaught=True)
+        else:
+            probs = self.model.predict_proba_frame(frame)
+        probs = np.asarray(probs, dtype=np.float64)
         event = self._step(frame.user, frame.t, probs)
         if event is not None:
             events.append(event)
@@ -225,7 +236,9 @@ class PoseTracker:
         if probs is None:
             probs = np.zeros((len(batch), len(self.classes)))
             if tracked.any():
-                probs[tracked] = self.model.predict_proba(batch.select(tracked))
+                live = (self.model.predict_proba_live if self._reject
+                        else self.model.predict_proba)
+                probs[tracked] = live(batch.select(tracked))
         probs = np.asarray(probs, dtype=np.float64)
         times = np.asarray(batch.t, dtype=np.float64)
         users = np.asarray(batch.user)

@@ -40,6 +40,7 @@ from poseapp.learning.modelfile import (
     read_model_file,
     write_model_file,
 )
+from poseapp.learning.novelty import NoveltyModel
 from poseapp.learning.tree.builder import grow_tree, presort, split_tolerance
 from poseapp.learning.tree.export import export_dot, export_text
 from poseapp.learning.tree.pruning import compact, pruned_nodes
@@ -65,6 +66,7 @@ class PoseModel:
         self.random_state = random_state
         self.classes_: np.ndarray = np.array([], dtype=object)
         self.tree_: TreeArrays | None = None
+        self.novelty_: NoveltyModel | None = None
         self.training_summary: dict[str, Any] = {}
 
     # ---------------------------------------------------------------- training
@@ -141,6 +143,8 @@ class PoseModel:
         self.feature_set = best
         self.classes_ = classes.astype(object)
         self.tree_ = compact(full, pruned_nodes(full, risk, chosen["alpha"]))
+        predicted = np.argmax(self.tree_.value[self.tree_.apply(x)], axis=1)
+        self.novelty_ = NoveltyModel.fit(x, y_idx, len(classes), predicted)
         # classes absent from a fold's training data still have their own column
         cv = chosen["cv"]
         warnings = []
@@ -215,10 +219,33 @@ class PoseModel:
         """Most probable label of every frame (object array of str)."""
         return self.classes_[np.argmax(self.predict_proba(batch), axis=1)]
 
-    def predict_proba_frame(self, frame: Frame) -> np.ndarray:
-        """Class probabilities of one frame (the live path)."""
+    def predict_proba_frame(self, frame: Frame, reject_untaught: bool = False) -> np.ndarray:
+        """Class probabilities of one frame (the live path); all zero when
+        ``reject_untaught`` and the frame is none of the taught poses."""
         tree = self._check_fitted()
-        return tree.predict_proba_one(compute_frame_features(self.feature_set, frame))
+        x = compute_frame_features(self.feature_set, frame)
+        proba = tree.predict_proba_one(x)
+        if (reject_untaught and self.novelty_ is not None
+                and self.novelty_.untaught(x[None], np.array([int(np.argmax(proba))]))[0]):
+            return np.zeros(len(proba))
+        return proba
+
+    def untaught(self, x: np.ndarray) -> np.ndarray:
+        """Which rows of a feature table are none of the taught poses (False for all when
+        the model has no novelty model: files from before it)."""
+        x = np.asarray(x, dtype=np.float32)
+        if self.novelty_ is None:
+            return np.zeros(len(x), dtype=bool)
+        predicted = np.argmax(self.predict_proba_features(x), axis=1)
+        return self.novelty_.untaught(x, predicted)
+
+    def predict_proba_live(self, batch: FrameBatch) -> np.ndarray:
+        """``predict_proba`` with the rows of untaught frames all zero (recognition)."""
+        x = self.features(batch)
+        proba = self.predict_proba_features(x)
+        if self.novelty_ is not None:
+            proba[self.novelty_.untaught(x, np.argmax(proba, axis=1))] = 0.0
+        return proba
 
     # ---------------------------------------------------------------- files
     def to_payload(self) -> dict[str, Any]:
@@ -230,6 +257,7 @@ class PoseModel:
             "classes": [str(c) for c in self.classes_],
             "language": self.language,
             "tree": tree.to_json(),
+            **({} if self.novelty_ is None else {"novelty": self.novelty_.to_json()}),
             "training": _jsonable(self.training_summary),
             "poseapp_version": __version__,
         }
@@ -271,6 +299,12 @@ class PoseModel:
         model.classes_ = np.array(classes, dtype=object)
         model.tree_ = tree
         model.training_summary = training if isinstance(training, dict) else {}
+        if "novelty" in payload:
+            try:
+                model.novelty_ = NoveltyModel.from_json(payload["novelty"], len(classes),
+                                                        len(names))
+            except ValueError as exc:
+                raise ModelFileError(f"{where}: {exc}") from None
         return model
 
     # ---------------------------------------------------------------- reading the tree
