@@ -207,6 +207,11 @@ class PoseTracker:
         """Users currently tracked and their announced state (None: nothing yet)."""
         return {u: s.current for u, s in self._users.items()}
 
+    def smoothed(self) -> dict[int, dict[str, float]]:
+        """Per tracked user, the smoothed probability of every class (live confidence bars)."""
+        return {u: dict(zip(self.classes, s.smoothed.tolist(), strict=True))
+                for u, s in self._users.items()}
+
     def update(self, frame: Frame) -> list[PoseEvent]:
         """Events caused by one frame (possibly none)."""
         events = self.expire(frame.t, keep=frame.user)

@@ -1,8 +1,10 @@
 """The poseapp Textual application and its entry points for the CLI.
 
-- :func:`run_teach_tui`: teach poses by voice (or typed phrases) and train on STOP;
+- :func:`run_teach_tui`: teach poses by voice (or typed phrases), train on STOP, then look
+  at the result and recognize with it, continue teaching or save the model;
 - :func:`run_recognize_tui`: recognize and announce poses with a trained model;
-- :func:`run_demo_tui`: the scripted demo (teach, tree, recognize other people, score).
+- :func:`run_demo_tui`: the scripted demo (teach, tree, recognize other people, score),
+  driven by :class:`~poseapp.tui.demo.DemoFlow`.
 
 Each ``*_app`` function builds the :class:`PoseApp` without running it (tests use
 ``App.run_test()``); the ``run_*`` functions run it in the terminal and return what the
@@ -15,15 +17,18 @@ ready :class:`~poseapp.tui.drivers.SimulatorSource` / ``ReplaySource``. Speech f
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from textual import on, work
 from textual.app import App
 from textual.binding import Binding
 from textual.screen import Screen
 
-from poseapp import records
+from poseapp.tui.commands import PoseCommands
 from poseapp.tui.drivers import (
     RecognizeDriver,
     ReplaySource,
@@ -32,12 +37,31 @@ from poseapp.tui.drivers import (
     SimulatorSource,
     TeachDriver,
 )
-from poseapp.tui.screens import DemoEndScreen, RecognizeScreen, ResultScreen, TeachScreen
+from poseapp.tui.messages import RecognizeEnded, ResultAction, TeachFinished
+from poseapp.tui.screens import (
+    HelpScreen,
+    PathPrompt,
+    RecognizeScreen,
+    ResultScreen,
+    TeachScreen,
+)
 
-#: Demo speed: session seconds per wall-clock second.
-DEMO_SPEED = 2.5
-#: The demo's tree stays on screen this long before recognition starts (Enter skips).
-DEMO_TREE_SECONDS = 12.0
+
+@dataclass
+class Studio:
+    """What the app needs to start sessions from its screens and its command palette:
+    the grammar, where frames come from, speech, settings, and how to speak."""
+
+    grammar: Any = None
+    #: A fresh frame source for a new session (None: nothing live to use).
+    live_frames: Callable[[], Any] | None = None
+    speech: Any = None
+    settings: Any = None
+    source_info: dict[str, Any] = field(default_factory=dict)
+    #: Builds a Teller for a model's language (None: announcements as text only).
+    make_teller: Callable[[Any], Any] | None = None
+    speed: float = 1.0
+    manual_clock: bool = False
 
 
 class PoseApp(App):
@@ -45,14 +69,20 @@ class PoseApp(App):
 
     CSS_PATH = "poseapp.tcss"
     TITLE = "poseapp"
-    BINDINGS = [Binding("ctrl+q", "quit", "quit", priority=True)]
+    COMMANDS = App.COMMANDS | {PoseCommands}
+    BINDINGS = [Binding("ctrl+q", "quit", "quit", priority=True),
+                Binding("f1", "help", "help", priority=True)]
 
-    def __init__(self, first_screen: Callable[[PoseApp], Screen]) -> None:
+    def __init__(self, first_screen: Callable[[PoseApp], Screen],
+                 studio: Studio | None = None, flow: Any = None) -> None:
         super().__init__()
         self._first_screen = first_screen
+        self.studio = studio or Studio()
+        self.flow = flow
         self.teach_result: Any = None
         self.recognize_events: list[dict[str, Any]] = []
         self.drivers: list[Any] = []
+        self.language = getattr(self.studio.grammar, "language", "es")
 
     def on_mount(self) -> None:
         self.push_screen(self._first_screen(self))
@@ -61,16 +91,119 @@ class PoseApp(App):
         for driver in self.drivers:
             driver.close()
 
+    def action_help(self) -> None:
+        if isinstance(self.screen, HelpScreen):
+            self.screen.dismiss()
+            return
+        self.push_screen(HelpScreen(self.screen, self.language))
+
+    # -- moving between screens ------------------------------------------------------------
+
+    @on(TeachFinished)
+    def _teach_finished(self, message: TeachFinished) -> None:
+        result = message.record["result"]
+        self.teach_result = result
+        if self.flow is not None:
+            self.flow.teach_finished(self, message)
+            return
+        self.push_screen(ResultScreen(message.record, message.warnings, language=self.language))
+
+    @on(ResultAction)
+    def _result_action(self, message: ResultAction) -> None:
+        if self.flow is not None:
+            self.flow.result_action(self, message)
+            return
+        result = message.record["result"]
+        if message.action == "recognize":
+            self.recognize_model(result.model_path)
+        elif message.action == "continue":
+            self.continue_teaching(result.out_dir)
+        elif message.action == "save_as":
+            self.save_model_as(result.model_path)
+
+    @on(RecognizeEnded)
+    def _recognize_ended(self, message: RecognizeEnded) -> None:
+        driver = self.drivers[-1] if self.drivers else None
+        if isinstance(driver, RecognizeDriver) and driver.session is not None:
+            self.recognize_events = list(driver.session.events)
+        if self.flow is not None:
+            self.flow.recognize_ended(self, message)
+
+    def recognize_model(self, model_path: Any, frames: Any = None) -> None:
+        """Recognize with the model in ``model_path`` on fresh live frames."""
+        from poseapp.errors import PoseappError
+        from poseapp.learning.tree import PoseModel
+
+        try:
+            model = PoseModel.load(model_path)
+        except (PoseappError, OSError, ValueError) as exc:
+            self.notify(f"cannot open the model: {exc}", severity="error")
+            return
+        if frames is None:
+            if self.studio.live_frames is None:
+                self.notify("no live frames to recognize", severity="warning")
+                return
+            frames = self.studio.live_frames()
+        make = self.studio.make_teller
+        driver = recognize_driver(model, frames, speed=self.studio.speed,
+                                  manual_clock=self.studio.manual_clock,
+                                  make_teller=(lambda: make(model)) if make else None)
+        self.drivers.append(driver)
+        notices = [] if make else ["no voice output: announcements are shown as text only"]
+        self.push_screen(recognize_screen(driver, notices, model_path=model_path))
+
+    def continue_teaching(self, out_dir: Any) -> None:
+        """Teach more in a session folder on disk (the session resumes and retrains)."""
+        studio = self.studio
+        if studio.grammar is None or studio.live_frames is None:
+            self.notify("nothing to teach with here", severity="warning")
+            return
+        try:
+            driver = teach_driver(out_dir, studio.grammar, studio.live_frames(), studio.speech,
+                                  studio.settings, studio.source_info, studio.speed,
+                                  studio.manual_clock, resume=True)
+        except Exception as exc:  # a folder that cannot be resumed: say why, stay here
+            self.notify(f"cannot continue {out_dir}: {exc}", severity="error")
+            return
+        self.drivers.append(driver)
+        self.sub_title = str(out_dir)
+        self.push_screen(TeachScreen(driver, simulator_control(driver.frames)))
+
+    def save_model_as(self, model_path: Any) -> None:
+        def chosen(target: str | None) -> None:
+            if target:
+                self._copy_model(Path(model_path), Path(target))
+
+        self.push_screen(PathPrompt("save the model as", str(model_path)), chosen)
+
+    @work(thread=True, exclusive=True, group="save")
+    def _copy_model(self, source: Path, target: Path) -> None:
+        if target.is_dir():
+            target = target / source.name
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source, target)
+        except OSError as exc:
+            self.call_from_thread(self.notify, f"not saved: {exc}", severity="error")
+            return
+        self.call_from_thread(self.notify, f"model saved as {target}")
+
+
+# -- building blocks --------------------------------------------------------------------------
+
 
 def frame_source(frames: Any) -> SimulatorSource | ReplaySource:
     """A frame source from a BodySimulator, a list of them, or an iterable of frames."""
+    from poseapp.sim.simulator import BodySimulator
+
     if isinstance(frames, (SimulatorSource, ReplaySource)):
         return frames
     if getattr(frames, "live", False) and hasattr(frames, "due"):
         return frames  # a live poseapp.sources source: due() hands over what has arrived
-    if hasattr(frames, "step") and hasattr(frames, "set_pose"):
+    if isinstance(frames, BodySimulator):
         return SimulatorSource(frames)
-    if isinstance(frames, Sequence) and frames and all(hasattr(f, "set_pose") for f in frames):
+    if isinstance(frames, Sequence) and frames and all(isinstance(f, BodySimulator)
+                                                       for f in frames):
         return SimulatorSource(list(frames))
     return ReplaySource(frames)
 
@@ -84,8 +217,7 @@ def teach_driver(out_dir: str | Path, grammar: Any, frames: Any, speech: Any = N
                  settings: Any = None, source_info: dict[str, Any] | None = None,
                  speed: float = 1.0, manual_clock: bool = False,
                  resume: bool = False) -> TeachDriver:
-    """A TeachSession in ``out_dir`` behind a driver (raises SessionFolderError at once);
-    ``resume``: continue the session folder on disk."""
+    """A TeachSession in ``out_dir`` behind a driver (raises SessionFolderError at once)."""
     from poseapp.session.teach import TeachSession
 
     def make_session(emit: Callable[[dict], None]) -> Any:
@@ -96,43 +228,65 @@ def teach_driver(out_dir: str | Path, grammar: Any, frames: Any, speech: Any = N
                        SessionClock(speed=speed, manual=manual_clock))
 
 
-def teach_app(driver: TeachDriver, notices: Iterable[str] = ()) -> PoseApp:
-    """The teaching app over a ready driver (see :func:`teach_driver`)."""
-    source = driver.frames
-    notices = list(notices) + _source_notices(source)
-    if not driver.has_speech:
+def _source_notices(source: Any) -> list[str]:
+    """A camera source's notice (MediaPipe tracks one person) for the notice bar."""
+    notice = getattr(source, "notice", None)
+    return [notice] if isinstance(notice, str) else []
+
+
+def teach_screen(driver: TeachDriver, notices: Iterable[str] = (),
+                 typing: bool = True) -> TeachScreen:
+    notices = list(notices) + _source_notices(driver.frames)
+    if typing and not driver.has_speech:
         notices.append("no speech input: press Enter and type what you would say")
+    return TeachScreen(driver, simulator_control(driver.frames), notices, typing=typing)
+
+
+def teach_app(driver: TeachDriver, notices: Iterable[str] = (),
+              studio: Studio | None = None) -> PoseApp:
+    """The teaching app over a ready driver (see :func:`teach_driver`)."""
+    studio = studio or Studio(grammar=driver.session.grammar)
 
     def first(app: PoseApp) -> Screen:
         app.drivers.append(driver)
+        return teach_screen(driver, notices)
 
-        def on_result(record: dict[str, Any], warnings: list[str]) -> None:
-            app.teach_result = record["result"]
-            app.push_screen(ResultScreen(record, warnings))
-
-        return TeachScreen(driver, simulator_control(source), notices, on_result=on_result)
-
-    app = PoseApp(first)
+    app = PoseApp(first, studio)
     app.title = "poseapp teach"
     app.sub_title = str(driver.session.out_dir)
     return app
 
 
+def live_simulator_frames(seed: int = 0) -> Callable[[], Any]:
+    """A factory of fresh simulated people to steer (recognize now, continue teaching)."""
+    def make() -> Any:
+        from poseapp.sim.simulator import BodySimulator, Person
+
+        return BodySimulator(Person(), seed=seed)
+
+    return make
+
+
 def run_teach_tui(out_dir: str | Path, grammar: Any, frames: Any, *, speech: Any = None,
                   settings: Any = None, source_info: dict[str, Any] | None = None,
                   notices: Iterable[str] = (), speed: float = 1.0,
+                  make_teller: Callable[[Any], Any] | None = None,
                   resume: bool = False) -> Any:
     """Run the teaching TUI; returns the TeachResult, or None if quit before STOP.
 
     ``grammar``: a loaded ``Grammar``; ``frames``: BodySimulator(s) or frames (see the module
     doc); ``speech``: a SpeechFeed, a factory of one, or None (typed phrases);
     ``settings``: ``TeachSettings``; ``source_info``: recorded in the session's log;
-    ``notices``: lines for the notice bar (e.g. "Vosk model not found: ...").
+    ``notices``: lines for the notice bar (e.g. "Vosk model not found: ...");
+    ``make_teller(model)``: a Teller for recognizing from the results screen.
     Raises ``SessionFolderError`` before the screen opens if ``out_dir`` holds a session.
     """
     driver = teach_driver(out_dir, grammar, frames, speech, settings, source_info, speed,
                           resume=resume)
-    app = teach_app(driver, notices)
+    studio = Studio(grammar=grammar, live_frames=live_simulator_frames(), speech=speech,
+                    settings=settings, source_info=dict(source_info or {}),
+                    make_teller=make_teller, speed=speed)
+    app = teach_app(driver, notices, studio)
     app.run()
     driver.wait(timeout=None)
     return app.teach_result
@@ -150,37 +304,40 @@ def recognize_driver(model: Any, frames: Any, teller: Any = None, settings: Any 
         return RecognizeSession(model, teller=chosen, settings=settings, emit=emit)
 
     return RecognizeDriver(make_session, frame_source(frames),
-                           SessionClock(speed=speed, manual=manual_clock), score=score)
+                           SessionClock(speed=speed, manual=manual_clock), score=score,
+                           model=model)
 
 
-def _source_notices(source: Any) -> list[str]:
-    """A camera source's notice (MediaPipe tracks one person) for the notice bar."""
-    notice = getattr(source, "notice", None)
-    return [notice] if isinstance(notice, str) else []
+def recognize_screen(driver: RecognizeDriver, notices: Iterable[str] = (), teller: Any = None,
+                     model_path: Any = None, steer: bool = True) -> RecognizeScreen:
+    model = driver.model
+    notices = list(notices) + _source_notices(driver.frames)
+    return RecognizeScreen(driver, simulator_control(driver.frames) if steer else None,
+                           list(notices), teller,
+                           model_name=str(model_path or ""),
+                           classes=[str(c) for c in model.classes_],
+                           language=getattr(model, "language", "es") or "es")
 
 
 def recognize_app(driver: RecognizeDriver, teller: Any = None,
-                  notices: Iterable[str] = ()) -> PoseApp:
-    notices = list(notices) + _source_notices(driver.frames)
+                  notices: Iterable[str] = (), model_path: Any = None) -> PoseApp:
+    notices = list(notices)
     if teller is None:
         notices.append("no voice output: announcements are shown as text only")
 
     def first(app: PoseApp) -> Screen:
         app.drivers.append(driver)
+        return recognize_screen(driver, notices, teller, model_path)
 
-        def on_end(record: dict[str, Any]) -> None:
-            app.recognize_events = list(getattr(driver.session, "events", []))
-
-        return RecognizeScreen(driver, simulator_control(driver.frames), notices, teller,
-                               on_end=on_end)
-
-    app = PoseApp(first)
+    app = PoseApp(first, Studio(live_frames=live_simulator_frames()))
+    app.language = getattr(driver.model, "language", "es") or "es"
     app.title = "poseapp recognize"
     return app
 
 
 def run_recognize_tui(model: Any, frames: Any, *, teller: Any = None, settings: Any = None,
-                      notices: Iterable[str] = (), speed: float = 1.0) -> list[dict[str, Any]]:
+                      notices: Iterable[str] = (), speed: float = 1.0,
+                      model_path: Any = None) -> list[dict[str, Any]]:
     """Run the recognition TUI; returns the pose event records.
 
     ``model``: a loaded ``PoseModel``; ``frames``: BodySimulator(s) or frames; ``teller``: a
@@ -188,10 +345,25 @@ def run_recognize_tui(model: Any, frames: Any, *, teller: Any = None, settings: 
     ``TrackerSettings``.
     """
     driver = recognize_driver(model, frames, teller, settings, speed)
-    app = recognize_app(driver, teller, notices)
+    app = recognize_app(driver, teller, notices, model_path)
     app.run()
     driver.wait(timeout=30.0)
-    return list(getattr(driver.session, "events", []))
+    return list(driver.session.events) if driver.session is not None else []
+
+
+def teller_factory(voice: str = "speak", voice_out: str | Path | None = None
+                   ) -> Callable[[Any], Any] | None:
+    """``make_teller(model)`` for a voice mode: speak | wav | none (None: text only)."""
+    if voice == "none":
+        return None
+
+    def make(model: Any) -> Any:
+        from poseapp.session.recognize import build_teller
+
+        # The screen shows the teller's notice; nothing goes to the terminal.
+        return build_teller(model, voice, voice_out)
+
+    return make
 
 
 # -- the demo -------------------------------------------------------------------------------
@@ -199,103 +371,32 @@ def run_recognize_tui(model: Any, frames: Any, *, teller: Any = None, settings: 
 
 def demo_app(out_dir: str | Path | None = None, voice: str = "speak",
              voice_out: str | Path | None = None, prefer_audio: bool = True,
-             speed: float = DEMO_SPEED, tree_seconds: float = DEMO_TREE_SECONDS,
+             speed: float | None = None, tree_seconds: float | None = None,
              manual_clock: bool = False) -> PoseApp:
     """The scripted demo as screens: teach (live, accelerated), tree, recognize, scores."""
-    from poseapp.session import demo
-    from poseapp.session.script import iter_script_frames, load_script
+    from poseapp.tui.demo import DEMO_SPEED, DEMO_TREE_SECONDS, DemoFlow
 
-    out = demo.demo_out_dir(out_dir)
-    teach_script = load_script(demo.asset_path(demo.TEACH_SCRIPT))
-    recognize_script = load_script(demo.asset_path(demo.RECOGNIZE_SCRIPT))
-    lines: list[str] = []
-
-    def first(app: PoseApp) -> Screen:
-        from poseapp.speech.grammar import Grammar
-
-        grammar = Grammar.load(teach_script.grammar)
-
-        def speech() -> Any:
-            plan = demo.plan_speech(teach_script, grammar, out, prefer_audio)
-            driver.emit(records.Notice(
-                message=plan.notice or f"the teacher's words: {plan.how}").to_json())
-            return plan.feed
-
-        driver = teach_driver(out / "teach", grammar, iter_script_frames(teach_script), speech,
-                              source_info={"frames": "simulator", "speech": "demo"},
-                              speed=speed, manual_clock=manual_clock)
-        app.drivers.append(driver)
-
-        def on_result(record: dict[str, Any], warnings: list[str]) -> None:
-            result = record["result"]
-            app.teach_result = result
-            taught = ", ".join(f"{k} ({v} frames)" for k, v in sorted(result.counts.items()))
-            lines.append(f"taught: {taught}")
-            if result.model_path is None:
-                lines.append("no model was trained")
-                app.push_screen(DemoEndScreen(lines))
-                return
-            screen = ResultScreen(record, warnings, on_continue=lambda: recognize(result))
-            app.push_screen(screen)
-            if tree_seconds > 0:
-                screen.set_timer(tree_seconds, screen.action_continue)
-
-        def recognize(result: Any) -> None:
-            from poseapp.learning.model import PoseModel
-
-            model = PoseModel.load(result.model_path)
-
-            def make_teller() -> Any:
-                from poseapp.session.recognize import build_teller
-
-                # The screen shows the teller's notice; nothing goes to the terminal.
-                return build_teller(model, voice, voice_out or out / "voice")
-
-            rdriver = recognize_driver(model, iter_script_frames(recognize_script),
-                                       speed=speed, manual_clock=manual_clock, score=True,
-                                       make_teller=make_teller)
-            app.drivers.append(rdriver)
-
-            def on_end(record: dict[str, Any]) -> None:
-                app.recognize_events = list(rdriver.session.events)
-                people = len(recognize_script.people)
-                lines.append(f"recognized {people} people never seen in training:")
-                end = records.End.from_json(record)
-                if end.frame_accuracy is not None:
-                    lines.append(f"  frame by frame: {end.frame_accuracy:.1%} correct")
-                if end.stable_accuracy is not None:
-                    lines.append(f"  announced pose: {end.stable_accuracy:.1%} of the frames")
-                said = [r.sentence for r in map(records.from_json, app.recognize_events)
-                        if isinstance(r, records.Pose) and r.sentence]
-                lines.append(f"  {len(said)} announcements, e.g. “{said[0]}”" if said else
-                             "  no announcements")
-                lines.append(f"session folder: {out}")
-                app.push_screen(DemoEndScreen(lines))
-
-            notices = [] if voice != "none" else ["voice off: announcements as text"]
-            screen = RecognizeScreen(rdriver, None, notices, teller=None, on_end=on_end)
-            app.push_screen(screen)
-
-            def watch_teller() -> None:
-                screen.teller = getattr(rdriver.session, "teller", None)
-
-            screen.set_interval(0.5, watch_teller)
-
-        return TeachScreen(driver, None, [], on_result=on_result)
-
-    app = PoseApp(first)
+    flow = DemoFlow(out_dir, voice=voice, voice_out=voice_out, prefer_audio=prefer_audio,
+                    speed=DEMO_SPEED if speed is None else speed,
+                    tree_seconds=DEMO_TREE_SECONDS if tree_seconds is None else tree_seconds,
+                    manual_clock=manual_clock)
+    app = PoseApp(flow.first_screen, Studio(), flow)
     app.title = "poseapp demo"
-    app.sub_title = str(out)
+    app.sub_title = str(flow.out)
     return app
 
 
 def run_demo_tui(out_dir: str | Path | None = None, *, voice: str = "speak",
                  voice_out: str | Path | None = None, prefer_audio: bool = True,
-                 speed: float = DEMO_SPEED) -> PoseApp:
+                 speed: float | None = None) -> PoseApp:
     """Run the demo in the TUI. ``voice``: speak | wav | none. Returns the finished app
-    (``.teach_result``, ``.recognize_events``)."""
+    (``.teach_result``, ``.recognize_events``, ``.flow``). Without ``out_dir`` the demo's
+    temporary folder is removed at the end."""
     app = demo_app(out_dir, voice, voice_out, prefer_audio, speed)
-    app.run()
-    for driver in app.drivers:
-        driver.wait(timeout=30.0)
+    try:
+        app.run()
+        for driver in app.drivers:
+            driver.wait(timeout=30.0)
+    finally:
+        app.flow.clean_up()
     return app

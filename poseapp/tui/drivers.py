@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from poseapp import records
 from poseapp.defaults import FRAME_RATE
@@ -31,6 +31,10 @@ from poseapp.events import ACTIONS, DIRECTIONS, Utterance, label_name, split_lab
 from poseapp.session.recognize import frame_accuracy, recognition_scores
 from poseapp.session.runner import MicFeed, end_speech, feed_frames
 from poseapp.skeleton import Frame
+
+if TYPE_CHECKING:
+    from poseapp.session.recognize import RecognizeSession
+    from poseapp.session.teach import TeachSession
 
 #: Typed phrases last this long per word on the session clock (as the script transcripts).
 SECONDS_PER_WORD = 0.38
@@ -199,22 +203,37 @@ def typed_utterance(text: str, now: float) -> Utterance:
     return Utterance(start=round(now, 3), end=round(now + seconds, 3), text=text.strip())
 
 
-@dataclass
+@dataclass(frozen=True)
 class Snapshot:
-    """What the screen shows of the session, published by the session thread."""
+    """What the screen shows of the session, published by the session thread.
+
+    ``segment``: the label being recorded, or None; ``state``: waiting | recording |
+    transition | training | finished; ``scores``: per user, the tracker's smoothed
+    probability of every pose (recognition).
+    """
 
     now: float = 0.0
     frames_seen: int = 0
     counts: dict[str, int] = field(default_factory=dict)
     waiting: int = 0  # frames received, not yet committed to the dataset
     finished: bool = False
+    segment: str | None = None
+    state: str = "waiting"
+    scores: dict[int, dict[str, float]] = field(default_factory=dict)
+    current: dict[int, str | None] = field(default_factory=dict)
+    cards: tuple[Any, ...] = ()  # teaching: the session's PoseCards, in teaching order
+
+
+Listener = Callable[[dict[str, Any]], None]
 
 
 class SessionDriver:
     """Runs a session object in one worker thread, fed from the UI's timer by :meth:`pump`.
 
     Subclasses say what a batch of frames does to the session (:meth:`_feed`). Every job
-    runs in submission order in the same thread; session records go to ``records``.
+    runs in submission order in the same thread. The session's records go to the
+    :meth:`subscribe` d listener (the screen posts them to itself as Textual messages, which
+    is thread safe), or wait in a queue for :meth:`drain` when nobody listens.
     """
 
     def __init__(self, frames: FrameSource, clock: SessionClock | None = None) -> None:
@@ -225,39 +244,60 @@ class SessionDriver:
         self.snapshot = Snapshot()
         #: The session's typed snapshot (TeachSnapshot / RecognizeSnapshot), or None yet.
         self.session_snapshot: Any = None
-        self.session: Any = None
+        self._listener: Listener | None = None
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="poseapp-session")
         self._last: Future | None = None
         self._lock = threading.Lock()
         self._closed = False
         self._ended = False  # the frame source ran out and the session was told
+        self._idle_since: float | None = None
 
     # -- called from the UI thread ---------------------------------------------------------
 
+    def subscribe(self, listener: Listener | None) -> None:
+        """Deliver records to ``listener`` (from the session thread); queued ones first."""
+        self._listener = listener
+        if listener is not None:
+            for record in self.drain():
+                listener(record)
+
     def emit(self, record: dict[str, Any]) -> None:
-        """The session's ``emit`` callback (any thread): queue the record for the screen."""
-        self.records.put(record)
+        """The session's ``emit`` callback (any thread)."""
+        listener = self._listener
+        if listener is not None:
+            listener(record)
+        else:
+            self.records.put(record)
 
     def start(self) -> None:
         """Prepare (in the session thread), then start the clock."""
         self._submit(self._prepare_and_start)
 
     def pump(self) -> list[Frame]:
-        """Step the frame source to the clock and hand the frames to the session thread."""
+        """Step the frame source to the clock and hand the frames to the session thread.
+
+        With no frames due and nothing pending, no job is submitted (idle costs nothing
+        but this check)."""
         if self._closed or not self.clock.started:
             return []
         now = self.clock.now()
         frames = self.frames.due(now)
         for frame in frames:
             self.latest[frame.user] = frame
-        for user in [u for u, f in self.latest.items() if f.t < now - STALE_AFTER]:
+        stale = [u for u, f in self.latest.items() if f.t < now - STALE_AFTER]
+        for user in stale:
             del self.latest[user]
-        if frames or not self._ended:
+        if frames or self._needs_tick(now):
             self._submit(self._feed, frames, now)
         if self.frames.done and not frames and not self._ended:
             self._ended = True
             self._submit(self._end, now)
         return frames
+
+    def _needs_tick(self, now: float) -> bool:
+        """Without frames, time still matters while the session has something pending
+        (a joining window, frames to commit); subclasses say when."""
+        return False
 
     def drain(self) -> list[dict[str, Any]]:
         out = []
@@ -299,6 +339,10 @@ class SessionDriver:
             self._closed = True
         self._pool.shutdown(wait=False, cancel_futures=False)
 
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
     def _close_session(self) -> None:
         """The UI is going away (subclasses close files, finish the session)."""
 
@@ -335,17 +379,7 @@ class SessionDriver:
         """The frame source ran out."""
 
     def _publish(self) -> None:
-        """Publish the session's own typed ``snapshot()`` (TeachSnapshot: counts, the open
-        segment, pose cards...) as ``session_snapshot``, and the screen's ``snapshot``."""
-        session = self.session
-        if session is None:
-            return
-        snap = session.snapshot()
-        self.session_snapshot = snap
-        self.snapshot = Snapshot(now=snap.now, frames_seen=snap.frames_seen,
-                                 counts=dict(getattr(snap, "counts", {})),
-                                 waiting=int(getattr(snap, "waiting", 0)),
-                                 finished=snap.finished)
+        """Replace :attr:`snapshot` (subclasses: what their session shows)."""
 
 
 SpeechFactory = Callable[[], Any]
@@ -360,21 +394,27 @@ class TeachDriver(SessionDriver):
     in-memory TeachResult).
     """
 
-    def __init__(self, make_session: Callable[[Callable[[dict], None]], Any],
+    def __init__(self, make_session: Callable[[Callable[[dict], None]], TeachSession],
                  frames: FrameSource, speech: Any | SpeechFactory | None = None,
                  clock: SessionClock | None = None) -> None:
         super().__init__(frames, clock)
-        self.session = make_session(self.emit)
+        self.session: TeachSession = make_session(self.emit)
         self._speech = speech
         self.feed: Any = None
         self.speech_error: str | None = None
         self._reported = False
+        self._state = "waiting"
+        self._publish()
+
+    @property
+    def language(self) -> str:
+        return str(self.session.grammar.language)
 
     def _prepare(self) -> None:
         speech = self._speech
         if speech is None:
             return
-        if hasattr(speech, "poll"):
+        if not callable(speech):
             self.feed = speech
             return
         self.emit(records.SpeechLoading().to_json())
@@ -386,6 +426,12 @@ class TeachDriver(SessionDriver):
             return
         self.emit(records.SpeechReady().to_json())
 
+    def _needs_tick(self, now: float) -> bool:
+        # typed phrases wait for the joining window; committed frames lag the clock
+        return not self.session.finished and (self.feed is not None or
+                                              self.snapshot.waiting > 0 or
+                                              bool(self.session.labeler.pending))
+
     def say(self, text: str) -> Utterance | None:
         """A typed phrase: an Utterance at the current session time through the labeler."""
         text = text.strip()
@@ -395,25 +441,25 @@ class TeachDriver(SessionDriver):
         self._submit(self._say, utterance)
         return utterance
 
-    def undo(self) -> None:
-        """Drop the last taught pose run (as the spoken UNDO), in the session thread."""
-        self._submit(self._call, "undo")
-
-    def delete_pose(self, label: str) -> None:
-        """Stop using every frame taught as ``label`` (its frames stay on disk)."""
-        self._submit(self._call, "delete_pose", label)
-
-    def rerecord(self, label: str) -> None:
-        """Forget ``label``'s frames so it can be taught again."""
-        self._submit(self._call, "rerecord", label)
-
-    def _call(self, name: str, *args: Any) -> None:
-        if not self.session.finished:
-            getattr(self.session, name)(*args)
-        self._after()
-
     def _say(self, utterance: Utterance) -> None:
         self.session.on_speech(utterance)
+        self._after()
+
+    def undo(self) -> None:
+        """Drop the last label segment (its frames stay on disk, marked as dropped)."""
+        self._submit(self._call_session, self.session.undo)
+
+    def delete_pose(self, label: str) -> None:
+        """Drop every segment of ``label`` (kept on disk, marked)."""
+        self._submit(self._call_session, self.session.delete_pose, label)
+
+    def rerecord(self, label: str) -> None:
+        """Drop ``label``'s frames so it can be taught again (say it, hold it)."""
+        self._submit(self._call_session, self.session.rerecord, label)
+
+    def _call_session(self, method: Callable[..., Any], *args: Any) -> None:
+        if not self.session.finished:
+            method(*args)
         self._after()
 
     def _feed(self, frames: list[Frame], now: float) -> None:
@@ -423,6 +469,8 @@ class TeachDriver(SessionDriver):
 
     def _end(self, now: float) -> None:
         if not end_speech(self.session, self.feed):
+            self._state = "training"
+            self._publish()
             self.session.finish(reason="end")
         self._after()
 
@@ -451,12 +499,44 @@ class TeachDriver(SessionDriver):
         result = session.result()
         tree, training = "", {}
         if result.model_path is not None:
-            from poseapp.learning.model import PoseModel
+            from poseapp.learning.tree import PoseModel
 
             model = PoseModel.load(result.model_path)
             tree, training = model.describe(), dict(model.training_summary)
+        self._state = "finished"
         self.emit({"event": "result", "t": session.now, "result": result, "tree": tree,
                    "training": training})
+
+    def on_record(self, record: dict[str, Any]) -> None:
+        """Follow the session's state from its records (called in the session thread)."""
+        kind = record.get("event")
+        if kind == "segment_open":
+            self._state = "recording"
+        elif kind in ("transition", "segment_close", "undone", "dropped"):
+            self._state = "transition" if kind == "transition" else "waiting"
+        elif kind == "command" and record.get("kind") == "STOP":
+            self._state = "training"
+
+    def emit(self, record: dict[str, Any]) -> None:
+        self.on_record(record)
+        super().emit(record)
+        if record.get("event") in ("command", "segment_open", "transition", "segment_close"):
+            self._publish()
+
+    def _publish(self) -> None:
+        session = self.session
+        snap = self.session_snapshot = session.snapshot()
+        self.snapshot = Snapshot(
+            now=float(snap.now),
+            frames_seen=int(snap.frames_seen),
+            counts=dict(snap.counts),
+            waiting=int(snap.waiting),
+            finished=bool(snap.finished),
+            segment=snap.segment,
+            state=self._state if not snap.finished or self._state == "finished"
+            else "training",
+            cards=snap.cards,
+        )
 
 
 class RecognizeDriver(SessionDriver):
@@ -466,17 +546,20 @@ class RecognizeDriver(SessionDriver):
     With ``score=True`` the labelled frames are kept to report the frame accuracy at the end.
     """
 
-    def __init__(self, make_session: Callable[[Callable[[dict], None]], Any],
+    def __init__(self, make_session: Callable[[Callable[[dict], None]], RecognizeSession],
                  frames: FrameSource, clock: SessionClock | None = None,
-                 score: bool = False) -> None:
+                 score: bool = False, model: Any = None) -> None:
         super().__init__(frames, clock)
         self._make_session = make_session
+        self.session: RecognizeSession | None = None
+        self.model = model
         self.score = score
         self._scored_frames: list[Frame] = []
         self._finished = False
 
     def _prepare(self) -> None:
         self.session = self._make_session(self.emit)
+        self.model = self.session.model
         self.emit(records.Ready().to_json())
 
     def _feed(self, frames: list[Frame], now: float) -> None:
@@ -495,7 +578,6 @@ class RecognizeDriver(SessionDriver):
         scores = recognition_scores(self.session)
         if self._scored_frames:
             scores["frame_accuracy"] = frame_accuracy(self.session.model, self._scored_frames)
-        # (both from poseapp.session.recognize: the headless demo scores the same way)
         self.emit(records.End(t=now, **scores).to_json())
 
     def _close_session(self) -> None:
@@ -504,9 +586,12 @@ class RecognizeDriver(SessionDriver):
             self.session.finish(self.clock.now())
 
     def _publish(self) -> None:
-        if self.session is None:
-            self.snapshot = Snapshot(now=self.clock.now(), finished=self._finished)
+        session = self.session
+        if session is None:
             return
-        snap = self.session_snapshot = self.session.snapshot()
-        self.snapshot = Snapshot(now=self.clock.now(), frames_seen=snap.frames_seen,
-                                 finished=self._finished)
+        tracker = session.tracker
+        self.session_snapshot = session.snapshot()
+        self.snapshot = Snapshot(now=self.clock.now(), frames_seen=int(session.frames_seen),
+                                 finished=self._finished, scores=tracker.smoothed(),
+                                 current=dict(tracker.users))
+

@@ -11,66 +11,13 @@ import json
 import time
 
 import numpy as np
-import pytest
 from rich.text import Text
+from tuikit import log_text, simulator, type_phrase, wait_for
 
 from poseapp.skeleton import JOINT_INDEX
 from poseapp.tui.widgets import BrailleCanvas, draw_front, draw_top
 
 SIZE = (120, 40)
-
-
-@pytest.fixture(scope="module")
-def grammar():
-    from poseapp.speech.grammar import Grammar
-
-    return Grammar.load("es")
-
-
-@pytest.fixture(scope="module")
-def model():
-    """A small real model trained on simulated frames of one person (three poses)."""
-    from poseapp.learning.tree import PoseModel
-    from poseapp.sim.simulator import Person, simulate_batch
-
-    labels = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "SIT_LOOKING_RIGHT"]
-    batch = simulate_batch([Person(1.72, seed=1)], labels, seconds_per_pose=4, seed=1)
-    return PoseModel(feature_set="body", ccp_alpha=0.0).fit(batch)
-
-
-def simulator(seed: int = 1, height: float = 1.70):
-    from poseapp.sim.simulator import BodySimulator, Person
-
-    return BodySimulator(Person(height, seed=seed), seed=seed)
-
-
-async def type_phrase(pilot, text: str) -> None:
-    """As a person would: Enter focuses the phrase box, type, Enter sends, Escape back.
-
-    The words are inserted at the cursor in one go (pressing each key is slow in Pilot).
-    """
-    from textual.widgets import Input
-
-    await pilot.press("enter")
-    box = pilot.app.screen.query_one("#say", Input)
-    assert box.has_focus
-    box.insert_text_at_cursor(text)
-    await pilot.press("enter")
-    assert box.value == ""
-    await pilot.press("escape")
-
-
-async def wait_for(pilot, condition, timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError("the screen did not get there in time")
-        await pilot.pause(0.05)
-
-
-def log_text(log) -> str:
-    """A RichLog's text with its wrapped lines joined again."""
-    return " ".join(" ".join(str(line.text) for line in log.lines).split())
 
 
 def events(folder) -> list[dict]:
@@ -96,9 +43,12 @@ async def test_teach_typed_phrases_train_a_model_and_show_the_tree(tmp_path, gra
         await type_phrase(pilot, "de pie girado a la izquierda")
         driver.advance(8.0)  # frames are committed to the dataset a few seconds late
         await pilot.pause()
-        assert "STAND_TURNED_LEFT" in str(app.screen.query_one("#segment").render())
-        table = app.screen.query_one("#counts")
-        assert int(table.get_cell("STAND_TURNED_LEFT", "frames")) > 30
+        assert "recording de pie y girado a la izquierda" in str(
+            app.screen.query_one("#segment").render())
+        card = app.screen.query_one("#card-STAND_TURNED_LEFT")
+        assert card.has_class("-recording")
+        assert driver.snapshot.counts["STAND_TURNED_LEFT"] > 30
+        assert f"{driver.snapshot.counts['STAND_TURNED_LEFT']} frames" in str(card.render())
         heard = log_text(app.screen.query_one("#heard"))
         assert "de pie girado a la izquierda" in heard
 
@@ -134,8 +84,8 @@ async def test_rejected_phrase_is_shown_with_its_reason(tmp_path, grammar):
         driver.advance(4.0)  # past the labeler's joining window
         await pilot.pause()
         heard = log_text(app.screen.query_one("#heard"))
-        assert "rejected" in heard
-        assert "waiting for a label" in str(app.screen.query_one("#segment").render())
+        assert "not understood" in heard
+        assert "waiting for a pose name" in str(app.screen.query_one("#segment").render())
 
 
 async def test_keys_steer_the_simulated_body(tmp_path, grammar):
@@ -249,8 +199,13 @@ async def test_recognize_shows_each_users_pose_and_the_announcements(model):
         driver.advance(3.0)
         await pilot.pause()
         assert panels[0].label == "STAND_TURNED_LEFT"
-        assert "Estás de pie y girado a la izquierda" in str(panels[0].render())
-        assert panels[0].size.height == 2  # the sentence got its own line
+        shown = str(panels[0].render())
+        assert "Estás de pie y girado a la izquierda" in shown
+        # a bar per taught pose and one for none of them, the winner nearly full
+        assert "none of the taught poses" in shown
+        row = next(line for line in shown.splitlines()
+                   if line.startswith("de pie y girado a la izquierda"))
+        assert row.count("█") >= 9
         log = log_text(app.screen.query_one("#announcements"))
         assert "girado al frente" in log and "girado a la izquierda" in log
 
@@ -374,41 +329,3 @@ async def test_teach_by_real_korean_speech_through_vosk(tmp_path, korean_model, 
     assert kinds == [("LABEL", "STAND_TURNED_LEFT"), ("CHANGE", None),
                      ("LABEL", "STAND_TURNED_RIGHT"), ("STOP", None)]
     assert (out / "model.json").exists()
-
-
-# -- layout snapshot --------------------------------------------------------------------------
-
-
-def stick_figure(t: float):
-    """A fixed standing figure (no simulator: the snapshot depends on the TUI only)."""
-    from poseapp.skeleton import N_JOINTS, Frame
-
-    points = {
-        "head": (0.0, 0.55, 2.6), "neck": (0.0, 0.35, 2.6), "torso": (0.0, 0.05, 2.6),
-        "left_shoulder": (0.18, 0.33, 2.6), "left_elbow": (0.45, 0.33, 2.6),
-        "left_hand": (0.7, 0.33, 2.6), "right_shoulder": (-0.18, 0.33, 2.6),
-        "right_elbow": (-0.22, 0.05, 2.6), "right_hand": (-0.24, -0.2, 2.6),
-        "left_hip": (0.1, -0.2, 2.6), "left_knee": (0.12, -0.58, 2.6),
-        "left_foot": (0.13, -0.96, 2.6), "right_hip": (-0.1, -0.2, 2.6),
-        "right_knee": (-0.12, -0.58, 2.6), "right_foot": (-0.13, -0.96, 2.6),
-    }
-    pos = np.array([points[name] for name in sorted(JOINT_INDEX, key=JOINT_INDEX.get)])
-    orient = np.tile([0.0, 0.0, 0.0, 1.0], (N_JOINTS, 1))
-    return Frame(t=t, user=1, pos=pos, orient=orient, conf=np.ones(N_JOINTS))
-
-
-def test_teach_screen_layout(tmp_path, grammar, snap_compare):
-    from poseapp.tui.app import teach_app, teach_driver
-    from poseapp.tui.drivers import ReplaySource
-
-    frames = ReplaySource([stick_figure(i / 30) for i in range(90)])
-    driver = teach_driver(tmp_path / "s", grammar, frames, manual_clock=True)
-    app = teach_app(driver, notices=["Vosk model not found: poseapp models download es"])
-
-    async def run_before(pilot) -> None:
-        app.sub_title = "SESSION_DIR"
-        await pilot.press("escape")  # no cursor in the phrase box
-        driver.advance(1.0)
-        await pilot.pause()
-
-    assert snap_compare(app, terminal_size=(110, 34), run_before=run_before)

@@ -1,4 +1,4 @@
-"""Widgets of the poseapp TUI: the skeleton views (front and top, drawn in braille) and panels.
+"""The body views: the skeletons from the front and from above, drawn in braille.
 
 The drawing is plain: a :class:`BrailleCanvas` of 2x4 dots per terminal cell, lines between
 joints, a ring for the head. The front view shows the camera frame's x/y as the sensor sees
@@ -11,9 +11,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 from rich.text import Text
-from textual.reactive import reactive
 from textual.widget import Widget
-from textual.widgets import Static
 
 from poseapp.defaults import USER_AREA_X, USER_AREA_Z
 from poseapp.skeleton import JOINT_INDEX, Frame
@@ -204,10 +202,37 @@ def _same_frames(shown: Mapping[int, Frame], new: Mapping[int, Frame]) -> bool:
     return shown.keys() == new.keys() and all(shown[u] is new[u] for u in new)
 
 
-class SkeletonView(Widget):
-    """The latest skeleton of every user, from the front; redrawn when frames change."""
+class _CanvasView(Widget):
+    """A braille drawing that repaints only when the drawing changed: a body that stands
+    still (the same dots) costs a render of the canvas, not a repaint of the screen."""
 
-    DEFAULT_CSS = "SkeletonView { min-height: 8; }"
+    def __init__(self, *, id: str | None = None, classes: str | None = None) -> None:
+        super().__init__(id=id, classes=classes)
+        self._shown: tuple[tuple[int, int], str, tuple] | None = None
+        self._text: Text | None = None
+
+    def _draw(self) -> Text:
+        raise NotImplementedError
+
+    def _redraw(self) -> None:
+        text = self._draw()
+        key = (tuple(self.size), text.plain, tuple((s.start, s.end, str(s.style))
+                                                   for s in text.spans))
+        if key != self._shown:
+            self._shown, self._text = key, text
+            self.refresh()
+
+    def on_resize(self) -> None:
+        self._redraw()
+
+    def render(self) -> Text:
+        if self._text is None or self._shown is None or self._shown[0] != tuple(self.size):
+            self._text = self._draw()
+        return self._text
+
+
+class SkeletonView(_CanvasView):
+    """The latest skeleton of every user, from the front; redrawn when frames change."""
 
     def __init__(self, *, id: str | None = None, classes: str | None = None) -> None:
         super().__init__(id=id, classes=classes)
@@ -224,9 +249,9 @@ class SkeletonView(Widget):
             lowest = float(min(feet))
             # The floor moves slowly (feet are on it), so the view does not jitter.
             self._floor = lowest if self._floor is None else 0.9 * self._floor + 0.1 * lowest
-        self.refresh()
+        self._redraw()
 
-    def render(self) -> Text:
+    def _draw(self) -> Text:
         canvas = BrailleCanvas(self.size.width, self.size.height)
         if not self._frames:
             canvas.text(1, 0, "no one in view", "italic grey50")
@@ -236,10 +261,8 @@ class SkeletonView(Widget):
         return canvas.render()
 
 
-class TopView(Widget):
+class TopView(_CanvasView):
     """Where each user stands in the 180 x 240 cm user area, seen from above."""
-
-    DEFAULT_CSS = "TopView { min-height: 6; }"
 
     def __init__(self, *, id: str | None = None, classes: str | None = None) -> None:
         super().__init__(id=id, classes=classes)
@@ -250,61 +273,9 @@ class TopView(Widget):
         if _same_frames(self._frames, frames):
             return
         self._frames = dict(frames)
-        self.refresh()
+        self._redraw()
 
-    def render(self) -> Text:
+    def _draw(self) -> Text:
         canvas = BrailleCanvas(self.size.width, self.size.height)
         draw_top(canvas, self._frames.values(), self._area)
         return canvas.render()
-
-
-class UserPanel(Static):
-    """One tracked user in recognition: the pose, its confidence and the last sentence."""
-
-    label: reactive[str | None] = reactive(None)
-    confidence: reactive[float] = reactive(0.0)
-    sentence: reactive[str] = reactive("", layout=True)  # one more line: relayout
-    lost: reactive[bool] = reactive(False, layout=True)
-
-    def __init__(self, user: int) -> None:
-        super().__init__(id=f"user-{user}", classes="user-panel")
-        self.user = user
-
-    def render(self) -> Text:
-        style = user_style(self.user)
-        text = Text.assemble((f"user {self.user}  ", style))
-        if self.lost:
-            text.append("tracking lost", "italic")
-            return text
-        if self.label is None:
-            text.append("watching…", "italic")
-        else:
-            text.append(self.label, style)
-            text.append(f"  {self.confidence:.0%}")
-        if self.sentence:
-            text.append(f"\n“{self.sentence}”", "italic")
-        return text
-
-
-class NoticeBar(Static):
-    """One line of notices (missing microphone or model, voice fallback...); hidden if none."""
-
-    def __init__(self, notices: list[str] | None = None, *, id: str | None = "notice") -> None:
-        super().__init__(id=id)
-        self.notices: list[str] = list(dict.fromkeys(notices or []))
-
-    def on_mount(self) -> None:
-        self._show()
-
-    def add(self, text: str) -> None:
-        """Show ``text`` first (once)."""
-        self.notices = [text, *(n for n in self.notices if n != text)]
-        self._show()
-
-    def drop(self, text: str) -> None:
-        self.notices = [n for n in self.notices if n != text]
-        self._show()
-
-    def _show(self) -> None:
-        self.update(" · ".join(self.notices))
-        self.display = bool(self.notices)

@@ -1,0 +1,140 @@
+"""Recognition: which model and poses, a panel per person with a live bar for every pose,
+and the announcements, each person in one colour and under one name everywhere."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rich.text import Text
+from textual import on
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.widgets import Footer, Header, RichLog, Static
+
+from poseapp import records
+from poseapp.tui.drivers import RecognizeDriver, SimulatorControl
+from poseapp.tui.messages import RecognizeEnded, SessionRecord
+from poseapp.tui.phrases import label_phrase
+from poseapp.tui.screens.common import SIMULATOR_BINDINGS, LiveScreen, body_views
+from poseapp.tui.widgets import NoticeBar, PersonPanel, person_name, user_style
+
+
+class RecognizeScreen(LiveScreen):
+    """Recognition with one model; the bars follow the tracker's smoothed probabilities."""
+
+    TITLE = "poseapp recognize"
+    AUTO_FOCUS = ""
+    HELP = ("Every frame of every person is classified; a pose is announced when it has "
+            "won for a moment. The bars show how sure the model is of each taught pose "
+            "right now; 'none of the taught poses' grows when no pose is likely.")
+    BINDINGS = [*SIMULATOR_BINDINGS]
+
+    def __init__(self, driver: RecognizeDriver, control: SimulatorControl | None = None,
+                 notices: list[str] | None = None, teller: Any = None,
+                 model_name: str = "", classes: list[str] | None = None,
+                 language: str = "es") -> None:
+        super().__init__()
+        self.driver = driver
+        self.control = control
+        self.notices = list(notices or [])
+        self.teller = teller
+        self.model_name = model_name
+        self.classes = list(classes or [])
+        self.language = language
+        self._teller_notice_shown = False
+        self._snapshot: Any = None
+        self._last_pose: dict[int, records.Pose] = {}  # for panels mounted after it
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        yield NoticeBar(self.notices)
+        yield Static(self._model_line(), id="model-line")
+        with Horizontal(id="main"):
+            yield from body_views(self.control)
+            with Vertical(id="side"):
+                yield VerticalScroll(id="users", can_focus=False)
+                log = RichLog(id="announcements", markup=False, wrap=True, min_width=20,
+                              max_lines=500)
+                log.can_focus = False
+                yield log
+        yield Footer(compact=True)
+
+    def _model_line(self) -> Text:
+        poses = ", ".join(label_phrase(c, self.language) for c in self.classes)
+        return Text.assemble(("model ", "dim"), (self.model_name or "?", "bold"),
+                             (f" · {len(self.classes)} poses: ", "dim"), poses,
+                             no_wrap=True, overflow="ellipsis")
+
+    def on_mount(self) -> None:
+        self.query_one("#announcements").border_title = "announcements"
+        self.query_one("#users").border_title = "people"
+        self._start_driver()
+
+    def refresh_frame(self) -> None:
+        latest = self._draw_bodies()
+        users = self.query_one("#users", VerticalScroll)
+        shown = {panel.user: panel for panel in users.query(PersonPanel)}
+        for user in sorted(set(latest) - set(shown)):
+            panel = PersonPanel(user, self.classes, self.language)
+            last = self._last_pose.get(user)
+            if last is not None:
+                panel.update_from(label=last.label, sentence=last.sentence,
+                                  confidence=last.confidence)
+            users.mount(panel)
+            shown[user] = panel
+        for user, panel in list(shown.items()):
+            if user not in latest:
+                panel.remove()
+                del shown[user]
+        snap = self.driver.snapshot
+        if snap is not self._snapshot:
+            self._snapshot = snap
+            for user, panel in shown.items():
+                if user in snap.scores:
+                    panel.update_from(scores=snap.scores[user])
+        self._check_teller()
+
+    @on(SessionRecord)
+    def _on_record(self, message: SessionRecord) -> None:
+        self.apply(message.record)
+
+    def apply(self, record: dict[str, Any]) -> None:
+        """Show one session record (read through :mod:`poseapp.records`)."""
+        rec = records.from_json(record)
+        if isinstance(rec, records.Ready):
+            model = self.driver.model
+            if model is not None and not self.classes:
+                self.classes = [str(c) for c in model.classes_]
+                self.query_one("#model-line", Static).update(self._model_line())
+        elif isinstance(rec, records.Pose):
+            self._last_pose[rec.user] = rec
+            for panel in self.query(f"#user-{rec.user}").results(PersonPanel):
+                panel.update_from(label=rec.label, lost=False, confidence=rec.confidence,
+                                  sentence=rec.sentence)
+            if rec.sentence:
+                self.query_one("#announcements", RichLog).write(Text.assemble(
+                    (f"{float(rec.t or 0.0):6.1f} ", "dim"),
+                    (f"{person_name(rec.user)}: ", user_style(rec.user)), rec.sentence))
+        elif isinstance(rec, records.Lost):  # the panel goes when the frames stop coming
+            self._last_pose.pop(rec.user, None)
+            for panel in self.query(f"#user-{rec.user}").results(PersonPanel):
+                panel.update_from(lost=True)
+        elif isinstance(rec, records.Error):
+            self.notice_bar.add(f"error: {rec.message}")
+        elif isinstance(rec, records.End):
+            line = "end of the recording"
+            if rec.stable_accuracy is not None:
+                line += (f": announced pose matched the truth on {rec.stable_accuracy:.1%} "
+                         "of the frames")
+            self.query_one("#announcements", RichLog).write(Text(line, "bold"))
+            self._timer.stop()
+            self.post_message(RecognizeEnded(record))
+
+    def _check_teller(self) -> None:
+        teller = self.teller
+        if teller is None and self.driver.session is not None:
+            teller = self.teller = self.driver.session.teller
+        notice = getattr(teller, "notice", None)
+        if notice and not self._teller_notice_shown:
+            self._teller_notice_shown = True
+            self.notice_bar.add(notice)

@@ -1,0 +1,170 @@
+"""After training: what was learnt, and where to go from here.
+
+Tabs keep every part on one screen at 80x24: an overview (the model, per-pose
+cross-validated accuracy, the warnings in words), the tree, the confusion matrix and a
+glossary of the features the tree tests. Actions: recognize now with this model, continue
+teaching, save the model as.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from rich.table import Table
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import VerticalScroll
+from textual.widgets import Footer, Header, Static, TabbedContent, TabPane
+
+from poseapp.tui.messages import ResultAction
+from poseapp.tui.phrases import describe_feature, label_phrase, tree_features
+from poseapp.tui.screens.common import PoseScreen
+
+
+def per_pose_accuracy(training: dict[str, Any]) -> dict[str, float]:
+    """Cross-validated recall of every pose (the confusion matrix's diagonal over its rows)."""
+    cv = training.get("cross_validation") or {}
+    confusion, classes = cv.get("confusion"), cv.get("classes")
+    if not confusion or not classes:
+        return {}
+    m = np.asarray(confusion, dtype=float)
+    rows = m.sum(axis=1)
+    return {str(c): float(m[i, i] / rows[i]) for i, c in enumerate(classes) if rows[i] > 0}
+
+
+class ResultScreen(PoseScreen):
+    """The training result; posts :class:`ResultAction` for the app to act on."""
+
+    TITLE = "poseapp: what was learnt"
+    AUTO_FOCUS = "TabbedContent"
+    HELP = ("The tree the session taught, how well it does on frames it did not see "
+            "(cross-validated), and the features it tests. From here: recognize with this "
+            "model now, continue teaching this session, or save the model elsewhere.")
+    BINDINGS = [
+        Binding("g", "act('recognize')", "recognize now"),
+        Binding("c", "act('continue')", "continue teaching"),
+        Binding("a", "act('save_as')", "save as"),
+        Binding("enter", "act('next')", "next", key_display="⏎"),
+        Binding("q", "app.quit", "quit", show=False),
+    ]
+
+    def __init__(self, record: dict[str, Any], warnings: list[str] | None = None,
+                 actions: tuple[str, ...] = ("recognize", "continue", "save_as"),
+                 language: str = "es") -> None:
+        super().__init__()
+        self.record = record
+        self.warnings = list(dict.fromkeys(warnings or []))
+        self.actions = actions
+        self.language = language
+        self.training = record.get("training") or {}
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with TabbedContent(id="result-tabs"):
+            with TabPane("overview", id="tab-overview"), VerticalScroll():
+                yield Static(summary_text(self.record, self.warnings), id="summary")
+                yield Static(self._accuracy_table(), id="accuracy")
+            with TabPane("tree", id="tab-tree"), VerticalScroll(id="tree-box"):
+                yield Static(Text(self.record.get("tree") or "no model was trained",
+                                  no_wrap=True), id="tree")
+            with TabPane("confusion", id="tab-confusion"), VerticalScroll():
+                yield Static(self._confusion(), id="confusion")
+            with TabPane("features", id="tab-features"), VerticalScroll():
+                yield Static(self._glossary(), id="glossary")
+        yield Footer(compact=True)
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "act":
+            (what,) = parameters
+            if what in ("recognize", "save_as") and self.record["result"].model_path is None:
+                return False
+            return what in self.actions
+        return True
+
+    def action_act(self, what: str) -> None:
+        self.post_message(ResultAction(what, self.record))
+
+    def action_continue(self) -> None:
+        """The demo's timer moves on as Enter would."""
+        self.action_act("next")
+
+    # -- parts ---------------------------------------------------------------------------
+
+    def _accuracy_table(self) -> Any:
+        accuracy = per_pose_accuracy(self.training)
+        counts = dict(self.training.get("frames_per_label") or self.record["result"].counts)
+        if not counts:
+            return Text("")
+        table = Table(title="per pose", title_justify="left", box=None, pad_edge=False,
+                      expand=False)
+        table.add_column("pose")
+        table.add_column("frames", justify="right")
+        table.add_column("cv accuracy", justify="right")
+        for label, n in sorted(counts.items()):
+            value = accuracy.get(label)
+            style = "" if value is None else ("green" if value >= 0.9 else "yellow")
+            table.add_row(Text.assemble(label_phrase(label, self.language), (f"  {label}", "dim")),
+                          str(n), Text("–" if value is None else f"{value:.0%}", style))
+        return table
+
+    def _confusion(self) -> Any:
+        cv = self.training.get("cross_validation") or {}
+        confusion, classes = cv.get("confusion"), cv.get("classes")
+        if not confusion or not classes:
+            return Text("no cross-validation: too little data", "italic")
+        short = [f"{chr(ord('a') + i)}" for i in range(len(classes))]
+        table = Table(title="cross-validated: rows are the taught pose, columns what the tree "
+                      "said", title_justify="left", box=None, pad_edge=False)
+        table.add_column("")
+        for s in short:
+            table.add_column(s, justify="right")
+        table.add_column("")
+        for i, (s, row) in enumerate(zip(short, confusion, strict=True)):
+            cells = [Text(str(v), "bold green" if i == j else ("red" if v else "dim"))
+                     for j, v in enumerate(row)]
+            table.add_row(s, *cells, Text(f"{classes[i]}", "dim"))
+        return table
+
+    def _glossary(self) -> Text:
+        names = tree_features(self.record.get("tree") or "")
+        if not names:
+            return Text("the tree tests no feature", "italic")
+        text = Text()
+        width = min(max(len(n) for n in names), 34)
+        for name in names:
+            text.append(f"{name:<{width}} ", "bold")
+            text.append(describe_feature(name) + "\n")
+        text.rstrip()
+        return text
+
+
+def summary_text(record: dict[str, Any], warnings: list[str] | None = None) -> Text:
+    """Where things are, the feature set, the tree's size and accuracy, the warnings."""
+    result, training = record["result"], record.get("training") or {}
+    text = Text()
+    if result.model_path is not None:
+        text.append("model saved: ", "bold green")
+        text.append(f"{result.model_path}\n")
+    else:
+        text.append("no model was trained ", "bold red")
+        text.append("(teach at least two poses, each held a few seconds; c continues)\n")
+    text.append("session folder: ", "dim")
+    text.append(f"{result.out_dir}\n")
+    if training.get("feature_set"):
+        text.append("features: ", "dim")
+        text.append(str(training["feature_set"]))
+        tree = training.get("tree") or {}
+        if tree:
+            text.append(f" · tree: {tree.get('leaves')} leaves, depth {tree.get('depth')}")
+        cv = (training.get("cross_validation") or {}).get("accuracy")
+        if isinstance(cv, (int, float)):
+            text.append(" · cross-validated accuracy: ", "dim")
+            text.append(f"{cv:.1%}", "bold")
+        text.append("\n")
+    for message in dict.fromkeys(warnings or []):
+        text.append("warning: ", "bold yellow")
+        text.append(f"{message}\n")
+    text.rstrip()
+    return text

@@ -1,0 +1,246 @@
+"""Teaching: the body, the pose cards, what was heard; typed phrases in the phrase box."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rich.text import Text
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Footer, Header, RichLog, Static
+
+from poseapp import records
+from poseapp.tui.drivers import SimulatorControl, TeachDriver
+from poseapp.tui.messages import SessionRecord, TeachFinished
+from poseapp.tui.phrases import label_phrase
+from poseapp.tui.screens.common import SIMULATOR_BINDINGS, LiveScreen, body_views, update_static
+from poseapp.tui.widgets import CardInfo, NoticeBar, PoseCards
+from poseapp.tui.widgets.phrase_box import PhraseBox
+
+LOADING_SPEECH = "loading speech recognition…"
+#: Phrases shown in the phrase box, per grammar language.
+TYPING_EXAMPLES = {
+    "es": "de pie girado a la izquierda / cambio / borra eso / para",
+    "en": "standing turned left / change / undo / stop",
+    "ko": "일어서 돌아서 왼쪽 / 변경 / 정지",
+}
+_STATE_STYLE = {"recording": "bold green", "training": "bold cyan", "finished": "bold cyan"}
+
+
+class TeachScreen(LiveScreen):
+    """Teaching: body keys steer the simulated body; Enter opens the phrase box."""
+
+    TITLE = "poseapp teach"
+    AUTO_FOCUS = ""  # keys steer the body until Enter opens the phrase box
+    HELP = ("Take a pose and say it (or press Enter and type it): the frames after it are "
+            "that pose's. 'cambio' marks a transition, 'para' ends the session and trains the "
+            "tree. u (or saying 'borra eso') drops the last segment; a card can be deleted (x) "
+            "or recorded again (r).")
+    BINDINGS = [
+        Binding("enter", "open_box", "say", key_display="⏎", priority=True),
+        Binding("enter", "send", "send", key_display="⏎"),  # shown while typing
+        Binding("escape", "cancel", "cancel", key_display="esc"),  # (the box does both)
+        Binding("u", "undo", "undo"),
+        Binding("x", "delete_card", "delete"),
+        Binding("r", "rerecord_card", "re-record"),
+        Binding("left_square_bracket", "card(-1)", "previous card", show=False),
+        Binding("right_square_bracket", "card(1)", "next card", show=False),
+        *SIMULATOR_BINDINGS,
+    ]
+
+    def __init__(self, driver: TeachDriver, control: SimulatorControl | None = None,
+                 notices: list[str] | None = None, typing: bool = True) -> None:
+        super().__init__()
+        self.driver = driver
+        self.control = control
+        self.notices = list(notices or [])
+        self.typing = typing
+        self.language = driver.language
+        self.said: dict[str, str] = {}
+        self.warnings: list[str] = []
+        self._snapshot: Any = None
+        self._finished = False
+        self.listening = False  # the microphone delivers audio
+
+    def compose(self) -> ComposeResult:
+        yield Header()
+        yield NoticeBar(self.notices)
+        with Horizontal(id="main"):
+            yield from body_views(self.control)
+            with Vertical(id="side"):
+                yield Static(id="segment")
+                yield PoseCards(self.language)
+                heard = RichLog(id="heard", markup=False, wrap=True, min_width=20, max_lines=500)
+                heard.can_focus = False
+                yield heard
+        example = TYPING_EXAMPLES.get(self.language)
+        yield PhraseBox("type what you would say; Enter sends, Esc cancels"
+                        + (f" (e.g. {example})" if example else ""))
+        yield Footer(compact=True)
+
+    def on_mount(self) -> None:
+        self.query_one("#heard").border_title = "heard"
+        cards = self.query_one(PoseCards)
+        cards.border_title = "poses taught"
+        self.query_one("#segment").border_title = "now"
+        self._show_segment()
+        self._start_driver()
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "open_box":
+            return self.typing and not self._box.is_open and not self._finished
+        if action in ("send", "cancel"):
+            return self._box.is_open
+        if action in ("undo", "delete_card", "rerecord_card", "card"):
+            return not self._finished and not self._box.is_open
+        return super().check_action(action, parameters)
+
+    @property
+    def _box(self) -> PhraseBox:
+        return self.query_one(PhraseBox)
+
+    # -- the frame path ----------------------------------------------------------------
+
+    def refresh_frame(self) -> None:
+        """Pull frames, redraw the body; the cards and status follow the session snapshot."""
+        self._draw_bodies()
+        snap = self.driver.snapshot
+        if snap is not self._snapshot:
+            self._snapshot = snap
+            self._show_cards()
+            self._show_segment()
+
+    @on(SessionRecord)
+    def _on_record(self, message: SessionRecord) -> None:
+        self.apply(message.record)
+
+    def apply(self, record: dict[str, Any]) -> None:
+        """Show one session record (read through :mod:`poseapp.records`)."""
+        if record.get("event") == "result":  # the driver's in-memory result, not a record
+            self._on_result(record)
+            return
+        rec = records.from_json(record)
+        if rec is None:
+            return  # a kind this screen does not know: skipped
+        log = self.query_one("#heard", RichLog)
+        stamp = (f"{float(rec.t or 0.0):6.1f} ", "dim")
+        if isinstance(rec, records.Utterance):
+            log.write(Text.assemble(stamp, ("heard ", "dim"), (f"“{rec.text}”", "bold")))
+        elif isinstance(rec, records.Command):
+            self._on_command(rec, log, stamp)
+        elif isinstance(rec, records.Rejected):
+            log.write(Text.assemble(stamp, ("not understood: ", "bold red"),
+                                    rec.reason or "not a command"))
+        elif isinstance(rec, records.SegmentDropped):
+            log.write(Text.assemble(stamp, (f"dropped ({rec.why}) ", "bold yellow"),
+                                    label_phrase(rec.label, self.language),
+                                    f" · {rec.frames} frames, kept on disk" if rec.frames
+                                    else ""))
+        elif isinstance(rec, records.Listening):
+            self.notice_bar.drop(LOADING_SPEECH)
+            self.listening = True
+        elif isinstance(rec, records.Warning):
+            self.warnings.append(rec.message)
+            log.write(Text.assemble(stamp, ("warning: ", "bold yellow"), rec.message))
+        elif isinstance(rec, records.Trained):
+            log.write(Text.assemble(stamp, ("trained ", "bold green"), rec.model))
+        elif isinstance(rec, records.SpeechLoading):
+            self.notice_bar.add(LOADING_SPEECH)
+        elif isinstance(rec, records.SpeechReady):
+            self.notice_bar.drop(LOADING_SPEECH)
+        elif isinstance(rec, records.SpeechUnavailable):
+            self.notice_bar.drop(LOADING_SPEECH)
+            self.notice_bar.add(f"speech recognition unavailable: {rec.message} "
+                                "(press Enter and type what you would say)")
+        elif isinstance(rec, records.Notice):
+            self.notice_bar.add(rec.message)
+        elif isinstance(rec, records.Error):
+            self.notice_bar.add(f"error: {rec.message}")
+
+    def _on_result(self, record: dict[str, Any]) -> None:
+        self._finished = True
+        self._timer.stop()  # the session is over: stop pulling frames
+        if self._box.is_open:
+            self._box.close()
+        self.refresh_bindings()
+        self._show_segment()
+        self.post_message(TeachFinished(record, list(self.warnings)))
+
+    def _on_command(self, cmd: records.Command, log: RichLog, stamp: tuple[str, str]) -> None:
+        if cmd.kind == "REJECT":
+            return  # the "rejected" record says why
+        if cmd.kind == "LABEL":
+            label = cmd.label or ""
+            self.said[label] = cmd.text
+            what = Text.assemble((label_phrase(label, self.language), "bold green"),
+                                 (f"  {label}", "dim"))
+        else:
+            what = Text({"CHANGE": "change: a transition", "STOP": "stop: training…",
+                         "UNDO": "undo: the last segment is dropped"}.get(cmd.kind,
+                                                                          cmd.kind.lower()),
+                        "bold green")
+        extra = " (position kept from before)" if cmd.position_inferred else ""
+        log.write(Text.assemble(stamp, ("→ ", "bold"), what, extra))
+
+    def _show_cards(self) -> None:
+        snap = self.driver.snapshot
+        infos = {card.label: CardInfo(card.label, card.frames, card.phrase, None,
+                                      card.current and not snap.finished)
+                 for card in snap.cards}
+        self.query_one(PoseCards).show(infos)
+
+    def _show_segment(self) -> None:
+        snap = self.driver.snapshot
+        state = "finished" if self._finished else snap.state
+        if state == "recording" and snap.segment:
+            head = Text.assemble(("recording ", "bold green"),
+                                 (label_phrase(snap.segment, self.language), "bold"))
+        else:
+            head = Text({"waiting": "waiting for a pose name", "transition": "transition "
+                         "(frames not used)", "training": "training the tree…",
+                         "finished": "finished"}.get(state, state),
+                        _STATE_STYLE.get(state, "bold yellow"))
+        update_static(self.query_one("#segment", Static), Text.assemble(
+            head, (f"\n{snap.now:6.1f} s · {snap.frames_seen} frames"
+                   + (f" · {snap.waiting} pending" if snap.waiting and not
+                      snap.finished else ""), "dim")))
+
+    # -- keys --------------------------------------------------------------------------
+
+    def action_open_box(self) -> None:
+        self._box.open()
+        self.refresh_bindings()
+
+    @on(PhraseBox.Sent)
+    def _sent(self, message: PhraseBox.Sent) -> None:
+        self.driver.say(message.text)
+        self.refresh_bindings()
+
+    def on_descendant_blur(self) -> None:
+        self.refresh_bindings()
+
+    def action_send(self) -> None:
+        """Enter in the phrase box (the box sends it itself)."""
+
+    def action_cancel(self) -> None:
+        if self._box.is_open:
+            self._box.close()
+            self.refresh_bindings()
+
+    def action_undo(self) -> None:
+        self.driver.undo()
+
+    def action_card(self, step: int) -> None:
+        self.query_one(PoseCards).move(step)
+
+    def action_delete_card(self) -> None:
+        label = self.query_one(PoseCards).selected
+        if label is not None:
+            self.driver.delete_pose(label)
+
+    def action_rerecord_card(self) -> None:
+        label = self.query_one(PoseCards).selected
+        if label is not None:
+            self.driver.rerecord(label)

@@ -1,0 +1,88 @@
+"""Pose cards of the teach screen: one per taught pose, the one being recorded highlighted."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rich.text import Text
+from textual.containers import VerticalScroll
+from textual.widgets import Static
+
+from poseapp.tui.phrases import label_phrase
+
+
+@dataclass(frozen=True)
+class CardInfo:
+    """What one card shows."""
+
+    label: str
+    frames: int = 0
+    said: str = ""  # the words that opened its last segment
+    accuracy: float | None = None  # cross-validated, after training
+    recording: bool = False
+    selected: bool = False
+
+
+class PoseCard(Static):
+    """A taught pose: its phrase in the session's language, the enum name, its frames."""
+
+    def __init__(self, label: str, language: str) -> None:
+        super().__init__(id=f"card-{label}", classes="pose-card", markup=False)
+        self.label = label
+        self.language = language
+        self._info: CardInfo | None = None
+
+    def show(self, info: CardInfo) -> None:
+        if info == self._info:
+            return
+        self._info = info
+        self.set_class(info.recording, "-recording")
+        self.set_class(info.selected, "-selected")
+        text = Text(no_wrap=True, overflow="ellipsis")
+        text.append("● " if info.recording else "  ", "bold red")
+        text.append(label_phrase(info.label, self.language), "bold")
+        text.append("\n  ")
+        text.append(f"{info.frames} frames", "bold" if info.recording else "")
+        if info.accuracy is not None:
+            text.append(f"  cv {info.accuracy:.0%}", "green" if info.accuracy >= 0.9 else "yellow")
+        text.append(f"  {info.label}", "dim")
+        self.update(text)
+
+
+class PoseCards(VerticalScroll, can_focus=False):
+    """The cards, in the order the poses were first taught."""
+
+    def __init__(self, language: str, *, id: str | None = "cards") -> None:
+        super().__init__(id=id)
+        self.language = language
+        self.order: list[str] = []
+        self.selected: str | None = None
+
+    def show(self, infos: dict[str, CardInfo]) -> None:
+        for label in infos:
+            if label not in self.order:
+                self.order.append(label)
+                self.mount(PoseCard(label, self.language))
+        for label in [lab for lab in self.order if lab not in infos]:
+            self.order.remove(label)
+            for card in self.query(f"#card-{label}"):
+                card.remove()
+        if self.selected not in infos:
+            self.selected = self.order[-1] if self.order else None
+        for card in self.query(PoseCard):
+            info = infos[card.label]
+            card.show(CardInfo(info.label, info.frames, info.said, info.accuracy,
+                               info.recording, info.label == self.selected))
+        self.border_subtitle = "[ ] choose · x delete · r re-record" if self.order else ""
+
+    def move(self, step: int) -> str | None:
+        """Select the previous (-1) or next (+1) card; returns the selected label."""
+        if not self.order:
+            return None
+        i = self.order.index(self.selected) if self.selected in self.order else 0
+        self.selected = self.order[(i + step) % len(self.order)]
+        for card in self.query(PoseCard):
+            card.set_class(card.label == self.selected, "-selected")
+            if card.label == self.selected:
+                self.scroll_to_widget(card, animate=False)
+        return self.selected

@@ -1,0 +1,148 @@
+"""Every screen at 80x24 and 120x40 (pytest-textual-snapshot; update with
+``pytest tests/tui/test_snapshots.py --snapshot-update`` and look at the report)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import pytest
+from tuikit import stick_figure
+
+SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((120, 40), id="120x40")]
+
+
+def fixed_teach_app(tmp_path, grammar):
+    from poseapp.tui.app import teach_app, teach_driver
+    from poseapp.tui.drivers import ReplaySource
+
+    frames = ReplaySource([stick_figure(i / 30) for i in range(60 * 30)])
+    driver = teach_driver(tmp_path / "s", grammar, frames, manual_clock=True)
+    app = teach_app(driver, notices=["Vosk model not found: poseapp models download es"])
+    return app, driver
+
+
+def result_record(model, tmp: Path | None = None) -> dict:
+    from poseapp.session.teach import TeachResult
+
+    counts = Counter(model.training_summary["frames_per_label"])
+    result = TeachResult(Path("SESSION_DIR"), counts, Path("SESSION_DIR/model.json"))
+    return {"event": "result", "t": 30.0, "result": result, "tree": model.describe(),
+            "training": dict(model.training_summary)}
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_teach_screen(tmp_path, grammar, snap_compare, size):
+    app, driver = fixed_teach_app(tmp_path, grammar)
+
+    async def run_before(pilot) -> None:
+        app.sub_title = "SESSION_DIR"
+        driver.advance(0.5)
+        driver.say("de pie girado al frente")
+        driver.advance(6.0)
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_teach_screen_typing(tmp_path, grammar, snap_compare, size):
+    app, driver = fixed_teach_app(tmp_path, grammar)
+
+    async def run_before(pilot) -> None:
+        app.sub_title = "SESSION_DIR"
+        driver.advance(0.5)
+        await pilot.press("enter", *"cambio")
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("tab", ["overview", "tree", "confusion", "features"])
+@pytest.mark.parametrize("size", SIZES)
+def test_result_screen(model, snap_compare, size, tab):
+    from poseapp.tui.app import PoseApp
+    from poseapp.tui.screens import ResultScreen
+
+    app = PoseApp(lambda app: ResultScreen(result_record(model), ["SIT_LOOKING_RIGHT and "
+                                                                    "STAND_TURNED_LEFT are "
+                                                                    "confused 4% of the time"]))
+    app.title = "poseapp teach"
+
+    async def run_before(pilot) -> None:
+        from textual.widgets import TabbedContent
+
+        app.screen.query_one(TabbedContent).active = f"tab-{tab}"
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_recognize_screen(model, snap_compare, size):
+    from poseapp.tui.app import recognize_app, recognize_driver
+    from poseapp.tui.drivers import ReplaySource
+
+    frames = ReplaySource(sorted([stick_figure(i / 30, 1, -0.6) for i in range(600)]
+                                 + [stick_figure(i / 30 + 0.01, 2, 0.6) for i in range(600)],
+                                 key=lambda f: f.t))
+    driver = recognize_driver(model, frames, manual_clock=True)
+    app = recognize_app(driver, model_path="SESSION_DIR/model.json")
+
+    async def run_before(pilot) -> None:
+        driver.advance(3.0)
+        await pilot.pause(0.3)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_help_screen(tmp_path, grammar, snap_compare, size):
+    app, driver = fixed_teach_app(tmp_path, grammar)
+
+    async def run_before(pilot) -> None:
+        app.sub_title = "SESSION_DIR"
+        await pilot.press("f1")
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_save_as_prompt(model, snap_compare, size):
+    from poseapp.tui.app import PoseApp
+    from poseapp.tui.screens import ResultScreen
+
+    app = PoseApp(lambda app: ResultScreen(result_record(model)))
+
+    async def run_before(pilot) -> None:
+        await pilot.press("a")
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_demo_end_screen(snap_compare, size):
+    from poseapp.tui.app import PoseApp
+    from poseapp.tui.screens import DemoEndScreen
+
+    lines = ["taught: SIT_LOOKING_RIGHT (512 frames), STAND_TURNED_LEFT (498 frames)",
+             "recognized 2 people never seen in training:",
+             "  frame by frame: 97.1% correct", "  announced pose: 93.4% of the frames",
+             "  11 announcements, e.g. “La persona 1 está de pie y girada a la izquierda”",
+             "the session folder is temporary (give -o DIR to keep it)"]
+    app = PoseApp(lambda app: DemoEndScreen(lines))
+    assert snap_compare(app, terminal_size=size)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_command_palette(tmp_path, grammar, snap_compare, size):
+    app, driver = fixed_teach_app(tmp_path, grammar)
+
+    async def run_before(pilot) -> None:
+        app.sub_title = "SESSION_DIR"
+        await pilot.press("ctrl+p")
+        await pilot.pause(0.3)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)

@@ -1,0 +1,63 @@
+"""Helpers of the TUI tests: simulated people, a fixed stick figure (snapshots depend on the
+TUI only), and pilot helpers."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from poseapp.skeleton import JOINT_INDEX
+
+
+def simulator(seed: int = 1, height: float = 1.70):
+    from poseapp.sim.simulator import BodySimulator, Person
+
+    return BodySimulator(Person(height, seed=seed), seed=seed)
+
+
+def stick_figure(t: float, user: int = 1, dx: float = 0.0):
+    """A fixed standing figure (no simulator: the snapshot depends on the TUI only)."""
+    from poseapp.skeleton import N_JOINTS, Frame
+
+    points = {
+        "head": (0.0, 0.55, 2.6), "neck": (0.0, 0.35, 2.6), "torso": (0.0, 0.05, 2.6),
+        "left_shoulder": (0.18, 0.33, 2.6), "left_elbow": (0.45, 0.33, 2.6),
+        "left_hand": (0.7, 0.33, 2.6), "right_shoulder": (-0.18, 0.33, 2.6),
+        "right_elbow": (-0.22, 0.05, 2.6), "right_hand": (-0.24, -0.2, 2.6),
+        "left_hip": (0.1, -0.2, 2.6), "left_knee": (0.12, -0.58, 2.6),
+        "left_foot": (0.13, -0.96, 2.6), "right_hip": (-0.1, -0.2, 2.6),
+        "right_knee": (-0.12, -0.58, 2.6), "right_foot": (-0.13, -0.96, 2.6),
+    }
+    pos = np.array([points[name] for name in sorted(JOINT_INDEX, key=JOINT_INDEX.get)])
+    pos[:, 0] += dx
+    orient = np.tile([0.0, 0.0, 0.0, 1.0], (N_JOINTS, 1))
+    return Frame(t=t, user=user, pos=pos, orient=orient, conf=np.ones(N_JOINTS))
+
+
+async def type_phrase(pilot, text: str) -> None:
+    """As a person would: Enter opens the phrase box, type, Enter sends and closes it.
+
+    The words are inserted at the cursor in one go (pressing each key is slow in Pilot).
+    """
+    from poseapp.tui.widgets.phrase_box import PhraseBox
+
+    await pilot.press("enter")
+    box = pilot.app.screen.query_one(PhraseBox)
+    assert box.has_focus and box.is_open
+    box.insert_text_at_cursor(text)
+    await pilot.press("enter")
+    assert box.value == "" and not box.is_open and not box.has_focus
+
+
+async def wait_for(pilot, condition, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError("the screen did not get there in time")
+        await pilot.pause(0.05)
+
+
+def log_text(log) -> str:
+    """A RichLog's text with its wrapped lines joined again."""
+    return " ".join(" ".join(str(line.text) for line in log.lines).split())
