@@ -315,7 +315,7 @@ def recognize_screen(driver: RecognizeDriver, notices: Iterable[str] = (), telle
     return RecognizeScreen(driver, simulator_control(driver.frames) if steer else None,
                            list(notices), teller,
                            model_name=str(model_path or ""),
-                           classes=[str(c) for c in model.classes_],
+                           classes=sorted(str(c) for c in model.classes_),
                            language=getattr(model, "language", "es") or "es")
 
 

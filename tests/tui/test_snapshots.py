@@ -7,7 +7,7 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from tuikit import stick_figure
+from tuikit import grammar_fixture, model_fixture, stick_figure  # noqa: F401 (fixtures)
 
 SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((120, 40), id="120x40")]
 
@@ -52,6 +52,9 @@ def test_teach_screen_typing(tmp_path, grammar, snap_compare, size):
     async def run_before(pilot) -> None:
         app.sub_title = "SESSION_DIR"
         driver.advance(0.5)
+        from poseapp.tui.widgets.phrase_box import PhraseBox
+
+        app.screen.query_one(PhraseBox).cursor_blink = False  # a steady picture
         await pilot.press("enter", *"cambio")
         await pilot.pause(0.2)
 
@@ -136,13 +139,23 @@ def test_demo_end_screen(snap_compare, size):
     assert snap_compare(app, terminal_size=size)
 
 
-@pytest.mark.parametrize("size", SIZES)
-def test_command_palette(tmp_path, grammar, snap_compare, size):
-    app, driver = fixed_teach_app(tmp_path, grammar)
+async def test_command_palette_offers_the_apps_commands(tmp_path, grammar):
+    from textual.command import CommandPalette
 
-    async def run_before(pilot) -> None:
-        app.sub_title = "SESSION_DIR"
+    from poseapp.tui.app import teach_app, teach_driver
+    from poseapp.tui.drivers import ReplaySource
+
+    frames = ReplaySource([stick_figure(i / 30) for i in range(30)])
+    app = teach_app(teach_driver(tmp_path / "s", grammar, frames, manual_clock=True))
+    async with app.run_test(size=(80, 24)) as pilot:
         await pilot.press("ctrl+p")
         await pilot.pause(0.3)
-
-    assert snap_compare(app, terminal_size=size, run_before=run_before)
+        assert isinstance(app.screen, CommandPalette)
+        await pilot.press(*"open model")
+        await pilot.pause(0.5)
+        shown = " ".join(str(option.prompt) for option in
+                         app.screen.query_one("CommandList").options)
+        assert "open model" in shown
+        await pilot.press("enter")
+        await pilot.pause(0.3)
+        assert type(app.screen).__name__ == "PathPrompt"

@@ -12,7 +12,14 @@ import time
 
 import numpy as np
 from rich.text import Text
-from tuikit import log_text, simulator, type_phrase, wait_for
+from tuikit import (  # noqa: F401 (fixtures)
+    grammar_fixture,
+    log_text,
+    model_fixture,
+    simulator,
+    type_phrase,
+    wait_for,
+)
 
 from poseapp.skeleton import JOINT_INDEX
 from poseapp.tui.widgets import BrailleCanvas, draw_front, draw_top

@@ -1,4 +1,5 @@
-"""Helpers of the TUI tests: simulated people, a fixed stick figure (snapshots depend on the
+"""Helpers and fixtures of the TUI tests (imported by the test modules: a conftest.py here
+would shadow tests/conftest.py): the grammar, a small real model, simulated people, a fixed stick figure (snapshots depend on the
 TUI only), and pilot helpers."""
 
 from __future__ import annotations
@@ -6,8 +7,27 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 
 from poseapp.skeleton import JOINT_INDEX
+
+
+@pytest.fixture(scope="session", name="grammar")
+def grammar_fixture():
+    from poseapp.speech.grammar import Grammar
+
+    return Grammar.load("es")
+
+
+@pytest.fixture(scope="session", name="model")
+def model_fixture():
+    """A small real model trained on simulated frames of one person (three poses)."""
+    from poseapp.learning.tree import PoseModel
+    from poseapp.sim.simulator import Person, simulate_batch
+
+    labels = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "SIT_LOOKING_RIGHT"]
+    batch = simulate_batch([Person(1.72, seed=1)], labels, seconds_per_pose=4, seed=1)
+    return PoseModel(feature_set="body", ccp_alpha=0.0).fit(batch)
 
 
 def simulator(seed: int = 1, height: float = 1.70):

@@ -39,7 +39,7 @@ class RecognizeScreen(LiveScreen):
         self.notices = list(notices or [])
         self.teller = teller
         self.model_name = model_name
-        self.classes = list(classes or [])
+        self.poses = list(classes or [])
         self.language = language
         self._teller_notice_shown = False
         self._snapshot: Any = None
@@ -60,9 +60,9 @@ class RecognizeScreen(LiveScreen):
         yield Footer(compact=True)
 
     def _model_line(self) -> Text:
-        poses = ", ".join(label_phrase(c, self.language) for c in self.classes)
+        poses = ", ".join(label_phrase(c, self.language) for c in self.poses)
         return Text.assemble(("model ", "dim"), (self.model_name or "?", "bold"),
-                             (f" · {len(self.classes)} poses: ", "dim"), poses,
+                             (f" · {len(self.poses)} poses: ", "dim"), poses,
                              no_wrap=True, overflow="ellipsis")
 
     def on_mount(self) -> None:
@@ -75,7 +75,7 @@ class RecognizeScreen(LiveScreen):
         users = self.query_one("#users", VerticalScroll)
         shown = {panel.user: panel for panel in users.query(PersonPanel)}
         for user in sorted(set(latest) - set(shown)):
-            panel = PersonPanel(user, self.classes, self.language)
+            panel = PersonPanel(user, self.poses, self.language)
             last = self._last_pose.get(user)
             if last is not None:
                 panel.update_from(label=last.label, sentence=last.sentence,
@@ -103,8 +103,8 @@ class RecognizeScreen(LiveScreen):
         rec = records.from_json(record)
         if isinstance(rec, records.Ready):
             model = self.driver.model
-            if model is not None and not self.classes:
-                self.classes = [str(c) for c in model.classes_]
+            if model is not None and not self.poses:
+                self.poses = sorted(str(c) for c in model.classes_)
                 self.query_one("#model-line", Static).update(self._model_line())
         elif isinstance(rec, records.Pose):
             self._last_pose[rec.user] = rec
