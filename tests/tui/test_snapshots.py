@@ -119,8 +119,12 @@ def test_save_as_prompt(model, snap_compare, size):
     app = PoseApp(lambda app: ResultScreen(result_record(model)))
 
     async def run_before(pilot) -> None:
+        from textual.widgets import Input
+
         await pilot.press("a")
-        await pilot.pause(0.2)
+        await pilot.pause(0.1)
+        app.screen.query_one(Input).cursor_blink = False  # a steady picture
+        await pilot.pause(0.1)
 
     assert snap_compare(app, terminal_size=size, run_before=run_before)
 

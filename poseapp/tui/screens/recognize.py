@@ -116,7 +116,6 @@ class RecognizeScreen(LiveScreen):
                     (f"{float(rec.t or 0.0):6.1f} ", "dim"),
                     (f"{person_name(rec.user)}: ", user_style(rec.user)), rec.sentence))
         elif isinstance(rec, records.Lost):  # the panel goes when the frames stop coming
-            self._last_pose.pop(rec.user, None)
             for panel in self.query(f"#user-{rec.user}").results(PersonPanel):
                 panel.update_from(lost=True)
         elif isinstance(rec, records.Error):
