@@ -50,8 +50,8 @@ async def test_teach_typed_phrases_train_a_model_and_show_the_tree(tmp_path, gra
         await type_phrase(pilot, "de pie girado a la izquierda")
         driver.advance(8.0)  # frames are committed to the dataset a few seconds late
         await pilot.pause()
-        assert "recording de pie y girado a la izquierda" in str(
-            app.screen.query_one("#segment").render())
+        segment = str(app.screen.query_one("#segment").render())
+        assert "recording" in segment and "de pie y girado a la izquierda" in segment
         card = app.screen.query_one("#card-STAND_TURNED_LEFT")
         assert card.has_class("-recording")
         assert driver.snapshot.counts["STAND_TURNED_LEFT"] > 30

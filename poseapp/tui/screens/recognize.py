@@ -3,6 +3,7 @@ and the announcements, each person in one colour and under one name everywhere."
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from rich.text import Text
@@ -17,6 +18,12 @@ from poseapp.tui.messages import RecognizeEnded, SessionRecord
 from poseapp.tui.phrases import label_phrase
 from poseapp.tui.screens.common import SIMULATOR_BINDINGS, LiveScreen, body_views
 from poseapp.tui.widgets import NoticeBar, PersonPanel, person_name, user_style
+
+
+def short_path(path: str, keep: int = 2) -> str:
+    """The last ``keep`` parts of a path (the folder and the file), "…/" before them."""
+    parts = Path(path).parts
+    return str(Path(*parts[-keep:])) if len(parts) <= keep else "…/" + "/".join(parts[-keep:])
 
 
 class RecognizeScreen(LiveScreen):
@@ -61,7 +68,7 @@ class RecognizeScreen(LiveScreen):
 
     def _model_line(self) -> Text:
         poses = ", ".join(label_phrase(c, self.language) for c in self.poses)
-        return Text.assemble(("model ", "dim"), (self.model_name or "?", "bold"),
+        return Text.assemble(("model ", "dim"), (short_path(self.model_name) or "?", "bold"),
                              (f" · {len(self.poses)} poses: ", "dim"), poses,
                              no_wrap=True, overflow="ellipsis")
 
@@ -126,6 +133,7 @@ class RecognizeScreen(LiveScreen):
                 line += (f": announced pose matched the truth on {rec.stable_accuracy:.1%} "
                          "of the frames")
             self.query_one("#announcements", RichLog).write(Text(line, "bold"))
+            self.refresh_frame()  # the last frames and the source's final counters
             self._timer.stop()
             self.post_message(RecognizeEnded(record))
 

@@ -63,6 +63,8 @@ class TeachScreen(LiveScreen):
         self._snapshot: Any = None
         self._finished = False
         self.listening = False  # the microphone delivers audio
+        self._cards: dict[str, CardInfo] = {}
+        self._dropped: set[str] = set()
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -134,6 +136,7 @@ class TeachScreen(LiveScreen):
             log.write(Text.assemble(stamp, ("not understood: ", "bold red"),
                                     rec.reason or "not a command"))
         elif isinstance(rec, records.SegmentDropped):
+            self._dropped.add(rec.label)
             log.write(Text.assemble(stamp, (f"dropped ({rec.why}) ", "bold yellow"),
                                     label_phrase(rec.label, self.language),
                                     f" · {rec.frames} frames, kept on disk" if rec.frames
@@ -185,27 +188,36 @@ class TeachScreen(LiveScreen):
         log.write(Text.assemble(stamp, ("→ ", "bold"), what, extra))
 
     def _show_cards(self) -> None:
+        """The session's cards; a card stays while its frames wait to be committed (the
+        session counts committed frames only) and goes when its frames were dropped."""
         snap = self.driver.snapshot
         infos = {card.label: CardInfo(card.label, card.frames, card.phrase, None,
                                       card.current and not snap.finished)
                  for card in snap.cards}
+        for label in infos:
+            self._dropped.discard(label)
+        for label, info in self._cards.items():
+            if label not in infos and label not in self._dropped:
+                infos[label] = CardInfo(label, info.frames, info.said, None, False)
+        self._cards = infos
         self.query_one(PoseCards).show(infos)
 
     def _show_segment(self) -> None:
+        """Two lines: the state with the clock and frames, then the pose being recorded."""
         snap = self.driver.snapshot
         state = "finished" if self._finished else snap.state
+        clock = (f"  {snap.now:.1f} s · {snap.frames_seen} frames"
+                 + (f" · {snap.waiting} pending" if snap.waiting and not snap.finished else ""))
         if state == "recording" and snap.segment:
-            head = Text.assemble(("recording ", "bold green"),
-                                 (label_phrase(snap.segment, self.language), "bold"))
+            text = Text.assemble(("● recording", "bold red"), (clock, "dim"), "\n",
+                                 (label_phrase(snap.segment, self.language), "bold green"))
         else:
-            head = Text({"waiting": "waiting for a pose name", "transition": "transition "
-                         "(frames not used)", "training": "training the tree…",
-                         "finished": "finished"}.get(state, state),
-                        _STATE_STYLE.get(state, "bold yellow"))
-        update_static(self.query_one("#segment", Static), Text.assemble(
-            head, (f"\n{snap.now:6.1f} s · {snap.frames_seen} frames"
-                   + (f" · {snap.waiting} pending" if snap.waiting and not
-                      snap.finished else ""), "dim")))
+            head = {"waiting": "waiting for a pose name", "transition": "transition "
+                    "(frames not used)", "training": "training the tree…",
+                    "finished": "finished"}.get(state, state)
+            text = Text.assemble((head, _STATE_STYLE.get(state, "bold yellow")), "\n",
+                                 (clock.strip(), "dim"))
+        update_static(self.query_one("#segment", Static), text)
 
     # -- keys --------------------------------------------------------------------------
 

@@ -70,7 +70,9 @@ class PoseCards(VerticalScroll, can_focus=False):
         if self.selected not in infos:
             self.selected = self.order[-1] if self.order else None
         for card in self.query(PoseCard):
-            info = infos[card.label]
+            info = infos.get(card.label)
+            if info is None:  # being removed
+                continue
             card.show(CardInfo(info.label, info.frames, info.said, info.accuracy,
                                info.recording, info.label == self.selected))
         self.border_subtitle = "[ ] choose · x delete · r re-record" if self.order else ""

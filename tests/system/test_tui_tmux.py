@@ -1,0 +1,129 @@
+"""The TUI in a real terminal (tmux), keys sent at machine speed: teach -> undo -> para ->
+results -> recognize, checking what the screen shows (capture-pane) and the session folder.
+
+Textual draws on the terminal (its stderr): nothing is redirected. The frames come from the
+steerable simulator, speech is typed (no Vosk model for Spanish here: the notice says so).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+import uuid
+
+import pytest
+from conftest import require_program
+
+SIZE = (80, 24)
+
+
+class Tmux:
+    """One detached tmux session running a command; keys in, screen text out."""
+
+    def __init__(self, command: str, cwd: str, size: tuple[int, int] = SIZE) -> None:
+        self.tmux = require_program("tmux")
+        self.name = f"poseapp-test-{uuid.uuid4().hex[:8]}"
+        env = {**os.environ, "TERM": "xterm-256color"}
+        subprocess.run([self.tmux, "new-session", "-d", "-s", self.name, "-x", str(size[0]),
+                        "-y", str(size[1]), "-c", cwd, command], check=True, env=env)
+
+    def keys(self, *keys: str) -> None:
+        subprocess.run([self.tmux, "send-keys", "-t", self.name, *keys], check=True)
+
+    def text(self, *keys: str) -> None:
+        """Literal text, all at once (machine typing speed)."""
+        subprocess.run([self.tmux, "send-keys", "-t", self.name, "-l", *keys], check=True)
+
+    def screen(self) -> str:
+        out = subprocess.run([self.tmux, "capture-pane", "-p", "-t", self.name],
+                             check=False, capture_output=True, text=True)
+        return out.stdout
+
+    def wait_for(self, needle: str, timeout: float = 30.0) -> str:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            shown = self.screen()
+            if needle in shown:
+                return shown
+            time.sleep(0.2)
+        raise AssertionError(f"{needle!r} never appeared; the screen:\n{self.screen()}")
+
+    def alive(self) -> bool:
+        return subprocess.run([self.tmux, "has-session", "-t", self.name],
+                              capture_output=True, check=False).returncode == 0
+
+    def close(self) -> None:
+        subprocess.run([self.tmux, "kill-session", "-t", self.name], capture_output=True,
+                       check=False)
+
+
+@pytest.fixture
+def tmux_teach(tmp_path):
+    out = tmp_path / "session"
+    command = (f"{shlex.quote(sys.executable)} -m poseapp teach -o {shlex.quote(str(out))}"
+               f"; sleep 5")
+    term = Tmux(command, str(tmp_path))
+    yield term, out
+    term.close()
+
+
+def say(term: Tmux, phrase: str, typo: str = "") -> None:
+    """Enter opens the phrase box; the words (with a typo taken back) and Enter, at once."""
+    term.keys("Enter")
+    term.text(phrase + typo)
+    term.keys(*["BSpace"] * len(typo), "Enter")
+
+
+def test_teach_undo_stop_results_recognize_in_a_terminal(tmux_teach):
+    term, out = tmux_teach
+    term.wait_for("waiting for a pose name")
+    first = term.wait_for("^q quit")
+    assert "^q quit" in first and "f1 help" in first  # how to leave and get help, at 80x24
+
+    term.keys("j")  # the simulated body turns to its left
+    say(term, "de pie girado a la izquierda", typo="xx")
+    term.wait_for("● recording")
+    term.wait_for("de pie y girado a la izquierda")
+    time.sleep(3.0)
+    say(term, "cambio", typo="o")
+    term.keys("l")  # typed right after Enter: a body key again, not a letter in the box
+    term.wait_for("transition")
+    say(term, "girado a la derecha")
+    term.wait_for("de pie y girado a la derecha")
+    time.sleep(2.0)
+    term.keys("u")  # undo: the right-turned run is dropped
+    term.wait_for("dropped (undo)")
+    term.keys("s", "2", "k")  # sit, looking, forward
+    time.sleep(1.0)
+    say(term, "sentado mirando al frente")
+    term.wait_for("sentado y mirando al frente")
+    time.sleep(3.0)
+    say(term, "para")
+    term.wait_for("what was learnt", timeout=60)
+    results = term.wait_for("recognize now")
+    assert "recognize now" in results and "cv accuracy" in results
+    assert "sentado y mirando al frente" in results
+    assert "de pie y girado a la derecha" not in results  # undone
+
+    term.keys("g")  # recognize now with this model
+    recognizing = term.wait_for("none of the taught")
+    assert "person 1" in recognizing and "2 poses" in recognizing and "model.json" in recognizing
+    term.wait_for("person 1: ")  # the announcement names the same person
+    term.keys("C-q")
+    deadline = time.monotonic() + 10
+    while "model:" not in term.screen() and time.monotonic() < deadline:
+        time.sleep(0.2)
+
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    heard = [e["text"] for e in events if e["event"] == "utterance"]
+    assert heard == ["de pie girado a la izquierda", "cambio", "girado a la derecha",
+                     "sentado mirando al frente", "para"]  # every key, in order
+    dropped = [(e["label"], e["why"]) for e in events if e["event"] == "segment_dropped"]
+    assert dropped == [("STAND_TURNED_RIGHT", "undo")]
+    model = json.loads((out / "model.json").read_text())
+    assert sorted(model["payload"]["classes"]) == ["SIT_LOOKING_FORWARD", "STAND_TURNED_LEFT"]
+    assert (out / "frames.jsonl").stat().st_size > 0  # the dropped frames stay on disk
