@@ -111,8 +111,10 @@ class DemoFlow:
                                   make_teller=(lambda: make(model)) if make else None)
         app.drivers.append(driver)
         notices = [] if make else ["voice off: announcements as text"]
-        app.push_screen(recognize_screen(driver, notices, model_path=self.result.model_path,
-                                         steer=False))
+        # after the next refresh: a Header mounting while the previous screen's Header is
+        # still being set up can miss its title widget (a Textual race seen under load)
+        app.call_after_refresh(app.push_screen, recognize_screen(
+            driver, notices, model_path=self.result.model_path, steer=False))
 
     def recognize_ended(self, app: PoseApp, message: RecognizeEnded) -> None:
         if self.phase is not Phase.RECOGNIZE:
@@ -134,7 +136,7 @@ class DemoFlow:
 
     def _end(self, app: PoseApp) -> None:
         self.phase = Phase.END
-        app.push_screen(DemoEndScreen(self.lines))
+        app.call_after_refresh(app.push_screen, DemoEndScreen(self.lines))
 
     def clean_up(self) -> None:
         """Remove the temporary session folder (kept when one was asked for)."""
