@@ -56,10 +56,12 @@ def speech_from_args(args: argparse.Namespace, grammar: Any, script: Any) -> tup
             raise CliError(f"cannot read transcript: {exc}") from None
     if args.audio or args.mic:
         model_path = resolve_asr_model(args.asr_model, grammar)
-        from poseapp.speech.asr import AsrError, VoskRecognizer
+        from poseapp.speech.asr import AsrError, SpeechModel, VoskRecognizer
 
         try:
-            recognizer = VoskRecognizer(model_path, grammar)
+            delays = getattr(args, "endpoint_delays", None)
+            model = model_path if delays is None else SpeechModel.load(model_path, endpoint=delays)
+            recognizer = VoskRecognizer(model, grammar)
         except AsrError as exc:
             raise CliError(str(exc)) from None
         for word in recognizer.grammar_check.missing_words:

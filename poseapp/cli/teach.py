@@ -9,6 +9,15 @@ from poseapp.cli._dispatch import run_front_end
 from poseapp.defaults import SETTLE_SECONDS
 
 
+def _endpoint_delays(text: str):
+    from poseapp.speech.asr import EndpointDelays
+
+    try:
+        return EndpointDelays.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "teach",
@@ -29,6 +38,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     speech.add_argument("--transcript", metavar="TSV", help="START<TAB>END<TAB>TEXT lines")
     speech.add_argument("--mic", action="store_true", help="speech from the microphone")
     p.add_argument("--asr-model", metavar="PATH", help="Vosk model folder (see poseapp models)")
+    p.add_argument(
+        "--endpoint-delays", metavar="R2,R3,R4", type=_endpoint_delays,
+        help="seconds of silence that end an utterance, for Kaldi's endpoint rules 2-4 "
+        "(confident, fairly confident, always; default 0.2,0.7,1.2; the model's own: 0.5,1,2)",
+    )
     add_grammar_option(p)
     p.add_argument("-o", "--out", metavar="SESSION_DIR", help="session folder to create")
     p.add_argument(

@@ -36,3 +36,37 @@ def test_shorter_endpoint_delays_end_the_utterances_sooner(korean_model, korean_
     fast_lag = np.array([t for t, _ in fast]) - ends
     assert np.all(fast_lag > 0) and np.all(fast_lag <= slow_lag)
     assert np.median(slow_lag) - np.median(fast_lag) >= 0.2, (slow_lag, fast_lag)
+
+
+def test_teach_takes_the_endpoint_delays_option(korean_model, tmp_path):
+    """--endpoint-delays reaches the model: the session is taught through a view of the
+    model whose conf carries them (in the cache), with every command still right."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    require_program("espeak-ng")
+    data = Path(__file__).resolve().parents[1] / "data"
+    run = [sys.executable, "-m", "poseapp"]
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")}
+    rendered = subprocess.run([*run, "script", "render", str(data / "ko-teach.script"), "-o",
+                               str(tmp_path / "r"), "--audio", "--word-by-word"],
+                              capture_output=True, text=True, timeout=300, env=env)
+    assert rendered.returncode == 0, rendered.stderr
+    taught = subprocess.run(
+        [*run, "teach", "--headless", "--frames", str(tmp_path / "r" / "frames.jsonl"),
+         "--audio", str(tmp_path / "r" / "audio.wav"), "--asr-model", korean_model,
+         "--grammar", "ko", "--endpoint-delays", "0.3,0.8,1.3", "-o", str(tmp_path / "s")],
+        capture_output=True, text=True, timeout=300, env=env, stdin=subprocess.DEVNULL)
+    assert taught.returncode == 0, taught.stderr
+    kinds = [json.loads(line)["kind"] for line in taught.stdout.splitlines()
+             if '"event": "command"' in line]
+    assert kinds == ["LABEL", "CHANGE", "LABEL", "CHANGE", "LABEL", "STOP"]
+    (view,) = (tmp_path / "cache" / "poseapp" / "vosk").iterdir()
+    conf = (view / "conf" / "model.conf").read_text()
+    assert "--endpoint.rule3.min-trailing-silence=0.8" in conf
+    bad = subprocess.run([*run, "teach", "--endpoint-delays", "1,0.5,2"], capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2 and "increasing" in bad.stderr and "Traceback" not in bad.stderr
