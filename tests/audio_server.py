@@ -87,6 +87,19 @@ def stop_server(runtime: Path) -> None:
         os.kill(int(pid_file.read_text().split()[0]), 15)
 
 
+def _stop_when_gone(pid: int, runtime: Path) -> None:
+    """A watchdog process: when this test process dies without its teardown (killed, timed
+    out), stop the server it started and remove its folder, so no daemon is left behind."""
+    script = (
+        f"while kill -0 {pid} 2>/dev/null; do sleep 2; done; "
+        f"PULSE_RUNTIME_PATH='{runtime}' pactl exit >/dev/null 2>&1; sleep 3; "
+        f"[ -f '{runtime}/pid' ] && kill $(cat '{runtime}/pid') 2>/dev/null; "
+        f"rm -rf '{runtime}'"
+    )
+    subprocess.Popen(["sh", "-c", script], start_new_session=True, stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
 @dataclass
 class AudioServer:
     """The server the tests use: play into ``sink``, record ``source``."""
@@ -149,6 +162,7 @@ def audio_server() -> Iterator[AudioServer]:
         return
     os.environ["PULSE_RUNTIME_PATH"] = str(runtime)
     os.environ.pop("PULSE_SERVER", None)
+    _stop_when_gone(os.getpid(), runtime)
     _refresh_portaudio()
     try:
         yield AudioServer(runtime, started_here=True)
