@@ -7,7 +7,7 @@
     Orientation and confidence only (the thesis's M2/M4): 15 x 5 = 75 values.
 ``body`` (the default)
     Ours: placement-free geometry, computed from joint positions only except one feature
-    (``head_yaw_rel_torso``). What each feature assumes is listed below; nothing depends
+    (``head_yaw_rel_torso_sin``). What each feature assumes is listed below; nothing depends
     on the sensor's height, distance or sideways offset, on the person's size or place, or
     on the orientation convention, and a position-only source gives the same values but
     that one NaN (missing, which the tree routes like Weka's missing values).
@@ -39,15 +39,19 @@ Yaws and the line of sight
     ``raised_arm_elevation`` (against the horizontal) all lie well inside (-180, 180).
 
 Orientation: one feature, convention-free
-    ``head_yaw_rel_torso`` is the angle about up of the rotation that takes the torso's
-    orientation to the head's (q_head * conj(q_torso)), + = looking to the person's left.
+    ``head_yaw_rel_torso_sin`` is the sine of the angle about up of the rotation that takes
+    the torso's orientation to the head's (q_head * conj(q_torso)), + = looking to the
+    person's left (a head turns less than 90 degrees: no wrap). The sine rather than degrees
+    because a tree puts its threshold half-way between a teacher's forward and looking values:
+    in sines that falls nearer forward, so people who look less far than the teacher are
+    still read (18 poses, 5 trainers: 97.8 % mean, worst 96.1 %; in degrees 97.0 %, 92.8 %).
     A relative rotation is the same in every convention that differs from NITE's by a
     rotation of the world or of the joints' local frames (Kinect SDK axes, a convention in
     which facing the sensor reads 180 degrees of yaw), and q / -q give the same value. A
     mirrored convention flips its sign: ``poseapp.learning.conventions`` detects and fixes
     that when a source starts. NaN without orientations: LOOKING_LEFT/RIGHT (the head turning
     on a still body) then cannot be told from LOOKING_FORWARD by any of the 15 joints'
-    positions (bench/sim_thesis_protocol.py measures it).
+    positions (bench/thesis_experiment.py --only sensors measures it).
 
 Sitting
     ``thigh_horizontal`` is the horizontal extent of the more horizontal thigh (0 hanging
@@ -141,7 +145,7 @@ _AXES = ("right", "up", "forward")
 _SCALARS: tuple[str, ...] = (
     "torso_yaw",
     "shoulder_twist",
-    "head_yaw_rel_torso",
+    "head_yaw_rel_torso_sin",
     "torso_pitch",
     "raised_hand_height_rel_shoulder",
     "raised_arm_yaw_rel_torso",
@@ -181,7 +185,7 @@ _NAMES: dict[str, tuple[str, ...]] = {
 }
 
 #: ``body`` features computed from joint orientations although their names do not say "orient".
-_ORIENTATION_DERIVED = frozenset({"head_yaw_rel_torso"})
+_ORIENTATION_DERIVED = frozenset({"head_yaw_rel_torso_sin"})
 
 
 def needs_orientations(names: list[str] | tuple[str, ...]) -> bool:
@@ -359,7 +363,7 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         rel = _quat_mul_conj(q[:, 1], q[:, 0])
         sign = np.where(rel[:, 3] < 0, -1.0, 1.0)
         # (a turn to the person's left is a negative rotation about up: R_y(-yaw))
-        head_rel = np.degrees(-2.0 * np.arctan2(sign * _dot(rel[:, :3], up), np.abs(rel[:, 3])))
+        head_rel = np.sin(-2.0 * np.arctan2(sign * _dot(rel[:, :3], up), np.abs(rel[:, 3])))
 
         pitch = np.degrees(np.arctan2(_dot(spine, fwd), _dot(spine, up)))
         raised_hand = np.fmax(hand_l, hand_r)
@@ -468,7 +472,7 @@ def _body_frame(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         rel_y = aw * by - ax * bz + ay * bw + az * bx
         rel_w = aw * bw - ax * bx - ay * by - az * bz
         sign = -1.0 if rel_w < 0 else 1.0
-        head_rel = -2.0 * _atan2_deg(sign * rel_y, abs(rel_w))
+        head_rel = math.sin(-2.0 * math.atan2(sign * rel_y, abs(rel_w)))
     pitch = _atan2_deg(spine[2] * rx - spine[0] * rz, spine[1])
     arm_r, arm_u, arm_f = limbs[_RAISED_ARM]
     arm_yaw = _atan2_deg(-arm_r, arm_f)

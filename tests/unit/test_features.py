@@ -33,7 +33,7 @@ def test_names_and_sizes():
     assert names[-1] == "right_foot_conf"
     assert len(feature_names("orientation")) == 75
     body = feature_names("body")
-    for name in ("torso_yaw", "head_yaw_rel_torso", "raised_hand_height_rel_shoulder",
+    for name in ("torso_yaw", "head_yaw_rel_torso_sin", "raised_hand_height_rel_shoulder",
                  "thigh_horizontal", "raised_forearm_dir_forward",
                  "raised_arm_yaw_rel_torso"):
         assert name in body
@@ -77,9 +77,9 @@ def test_body_features_mean_what_their_names_say():
     assert 30 < np.median(by["STAND_TURNED_LEFT"][:, yaw]) < 60
     assert -60 < np.median(by["STAND_TURNED_RIGHT"][:, yaw]) < -30
     assert abs(np.median(by["STAND_TURNED_FORWARD"][:, yaw])) < 5
-    head = col["head_yaw_rel_torso"]
-    assert np.median(by["STAND_LOOKING_LEFT"][:, head]) > 40
-    assert abs(np.median(by["STAND_TURNED_LEFT"][:, head])) < 10
+    head = col["head_yaw_rel_torso_sin"]
+    assert np.median(by["STAND_LOOKING_LEFT"][:, head]) > np.sin(np.radians(40))
+    assert abs(np.median(by["STAND_TURNED_LEFT"][:, head])) < np.sin(np.radians(10))
     thigh = col["right_thigh_dir_up"]
     assert np.median(by["SIT_POINTING_RIGHT"][:, thigh]) > -0.2
     assert np.median(by["STAND_TURNED_FORWARD"][:, thigh]) < -0.9
