@@ -162,8 +162,8 @@ class MicSource:
     measured through PulseAudio here), and what was said before that is not recorded.
     ``start_time`` is the ``time.monotonic()`` reading of the first sample delivered: the
     earliest, over the last 5 s of blocks, of (arrival - samples delivered / rate), so a
-    block that arrived late does not shift it, while audio lost upstream (a loaded machine:
-    0.65 s lost in 18 s was measured through PulseAudio at load average 10) moves it on. ``level`` is the last block's RMS in dBFS (for a
+    block that arrived late does not shift it, while audio lost upstream (an overloaded
+    sound server) moves it on instead of putting every later word early. ``level`` is the last block's RMS in dBFS (for a
     level meter), ``device_name`` the device PortAudio opened.
     """
 

@@ -6,8 +6,8 @@ server, the monitor of the null sink. Once it says `listening`, the test plays t
 session's WAV into the sink with paplay and sends the script's frames at 30 frames/s in
 step with it. Every command must be recognized, and each segment must open within 0.3 s of
 the true end of its utterance + settle, measured on the test's own clock: the frames the
-session wrote carry its session time, and the test knows when it sent each of them (and
-when it started the WAV).
+session wrote carry its session time, the test knows when it sent them and when it started
+the WAV.
 """
 
 from __future__ import annotations
@@ -90,10 +90,10 @@ class FrameSender(threading.Thread):
             pass  # the session ended (STOP) and closed its end of the pipe
 
 
-#: Load average per core above which live audio is not measurable here: PulseAudio (not
-#: real-time scheduled) and PortAudio then lose audio (seen at 5 per core: 0.65 s lost in
-#: 18 s, a command misheard), which says nothing about poseapp.
-MAX_LOAD_PER_CORE = 2.5
+#: Load average per core above which live audio is not reliable here: PulseAudio (not
+#: real-time scheduled) and PortAudio then lose audio (seen at 5 per core: a command
+#: misheard), which says nothing about poseapp. Passed at 3-3.4 per core.
+MAX_LOAD_PER_CORE = 4.0
 
 
 def test_teaching_from_the_microphone_labels_frames_on_one_clock(
@@ -141,26 +141,21 @@ def test_teaching_from_the_microphone_labels_frames_on_one_clock(
     assert kinds.index("listening") < kinds.index("utterance")
     assert [(r["kind"], r.get("label")) for r in out if r["event"] == "command"] == COMMANDS
 
-    # Which frame did each segment open at? The n-th frame the session wrote (stamped with
-    # its session clock on arrival) is the n-th the test sent: when it was sent, after the
-    # WAV started playing, is its time on the frames' clock (the WAV's, as the test sees it).
+    # The session's clock -> the test's: the session stamps each frame when it reads it, so
+    # (test time sent) - (session time stamped) <= the clocks' offset for every frame, equal
+    # for a frame read at once. The largest is the offset (frames the live source dropped
+    # when the session was busy, or read late in a burst, only give smaller values).
     written = np.array([f.t for f in FrameReader(session_dir / store.FRAMES)])
+    sent_at = np.array([when for when, _ in sender.sent[: len(written)]])
+    offset = float(np.max(sent_at - written))
     opens = [r for r in out if r["event"] == "segment_open"]
     labels = [c for c in out if c["event"] == "command" and c["kind"] == "LABEL"]
     assert len(opens) == len(labels) == 3
     label_ends = [truth_ends[i] for i, (kind, _) in enumerate(COMMANDS) if kind == "LABEL"]
-    # Frames are stamped when the session reads them: on a machine so loaded that its
-    # reader runs late (stamps more than 0.1 s behind the sending), timing is not measurable.
-    sent_at = np.array([when for when, _ in sender.sent[: len(written)]])
-    lag = (sent_at - written) - np.median(sent_at - written)
-    require(np.percentile(np.abs(lag), 95) < 0.1,
-            f"machine too loaded to time frames (stamps up to {np.abs(lag).max():.2f} s late)")
-    errors = {}
-    for record, end in zip(opens, label_ends, strict=True):
-        n = int(np.searchsorted(written, record["t"] - 1e-6))
-        when, _ = sender.sent[n]  # the first frame of the segment, sent (= arrived) then
-        assert when >= sender.start_at  # sent while the audio played, not while waiting
-        errors[record["label"]] = round(when - sender.start_at - (end + SETTLE), 3)
+    errors = {  # when the segment opened, on the WAV's clock, - (true end + settle)
+        record["label"]: round(record["t"] + offset - sender.start_at - (end + SETTLE), 3)
+        for record, end in zip(opens, label_ends, strict=True)
+    }
     heard = [r for r in out if r["event"] == "utterance"]
     assert all(abs(e) <= 0.3 for e in errors.values()), (errors, [r["end"] for r in heard])
     assert (session_dir / store.MODEL).is_file()
