@@ -38,28 +38,22 @@ def label_phrase(label: str | None, language: str = "es") -> str:
 
 # -- the glossary -------------------------------------------------------------------------
 
-_SCALARS = {
+_SCALARS = {  # the body set's named columns (poseapp/learning/features.py)
     "torso_yaw": "where the chest faces, in degrees from the line of sight to the sensor "
                  "(0 = facing it, + = turned to the person's left)",
-    "torso_orient_yaw": "the torso's yaw from its joint orientation (same sign as torso_yaw)",
-    "head_yaw": "where the head faces, degrees from the line of sight (+ = to the left)",
-    "head_yaw_rel_torso": "how far the head is turned from the chest, in degrees",
+    "shoulder_twist": "how far the shoulders are turned against the hips, in degrees",
+    "head_yaw_rel_torso_sin": "how far the head is turned from the chest: the sine of the "
+                              "angle (+ = to the person's left; needs joint orientations)",
     "torso_pitch": "how far the upper body leans forward, in degrees",
-    "left_hip_angle": "angle at the left hip between the torso and the thigh (180 = straight)",
-    "right_hip_angle": "angle at the right hip between the torso and the thigh",
-    "left_knee_angle": "angle at the left knee (180 = straight leg, about 90 = sitting)",
-    "right_knee_angle": "angle at the right knee (180 = straight leg, about 90 = sitting)",
     "raised_hand_height_rel_shoulder": "height of the higher hand above its shoulder, in body "
                                        "sizes (the raised arm is the pointing one)",
-    "lower_hand_height_rel_shoulder": "height of the lower hand above its shoulder, in body sizes",
     "raised_arm_yaw_rel_torso": "where the raised arm points, degrees from the chest's "
                                 "forward direction (+ = to the person's left)",
     "raised_arm_elevation": "how high the raised arm points, degrees above horizontal",
     "raised_arm_reach": "how far the raised hand is from its shoulder, in body sizes "
                         "(about 1 = arm stretched out)",
-    "hip_height_above_feet": "height of the hips above the feet, in body sizes (low = sitting)",
-    "torso_height": "height of the torso joint above or below the sensor, in metres "
-                    "(negative = below it; tells sitting from standing without the feet)",
+    "thigh_horizontal": "how horizontal the more horizontal thigh is (0 = hanging straight "
+                        "down, 1 = level: sitting)",
 }
 _AXES = {"right": "the person's own right", "up": "up",
          "forward": "where the chest points"}
