@@ -89,14 +89,15 @@ def discard(path: Path) -> None:
 
 
 @contextmanager
-def atomic_output(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path to write; on success it replaces ``path``.
+def atomic_output(path: str | os.PathLike[str], tmp: Path | None = None) -> Iterator[Path]:
+    """Yield a temporary path to write (``tmp``, default ``part_path(path)``); on success
+    it replaces ``path``.
 
     Any ``OSError`` (full disk, ``ulimit -f``, permissions) becomes one ``OutputError``
     line; on any failure the temporary file is removed.
     """
     path = Path(path)
-    tmp = part_path(path)
+    tmp = part_path(path) if tmp is None else tmp
     try:
         yield tmp
         os.replace(tmp, path)

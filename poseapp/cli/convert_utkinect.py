@@ -32,7 +32,7 @@ def register(convert_sub: argparse._SubParsersAction) -> None:
 
 
 def _convert(args: argparse.Namespace) -> int:
-    from poseapp.cli.frames import convert_text_files
+    from poseapp.cli._convert import convert_text_files
     from poseapp.formats.utkinect import SENSOR, read_utkinect
 
     meta = {"source": "UTKinect-Action3D (Kinect SDK v1)", "sensor": dict(SENSOR),

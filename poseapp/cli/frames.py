@@ -4,15 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
-from typing import Any
 
 from poseapp.cli import convert_media, convert_utkinect
 
-#: Oriented frames `frames info` checks the orientation convention on.
-CONVENTION_SAMPLE = 600
 #: How many skipped lines `frames info` lists by default.
 SHOW_SKIPPED = 5
 
@@ -118,145 +114,14 @@ def _safe(text: str) -> str:
     return safe(text, keep_newlines=True)
 
 
-def _first_skipped(skipped: list[tuple[int, str]]) -> str:
-    if not skipped:
-        return ""
-    line, reason = skipped[0]
-    return f" ({len(skipped)} lines skipped; first: line {line}: {reason})"
-
-
-def discard(path: Path) -> None:
-    from poseapp.cli._output import discard as _discard
-
-    _discard(path)
-
-
-def _is_csv(path: Path) -> bool:
-    name = path.name.lower()
-    return name.endswith(".csv") or name.endswith(".csv.gz")
-
-
-def _check_output(path: Path, force: bool) -> None:
-    from poseapp.cli._output import check_output
-
-    check_output(path, force)
-
-
-def summarise(path: Path | str) -> dict[str, Any]:
-    """Streamed statistics of a frame file or source (never holds all frames in memory)."""
-    import numpy as np
-
-    from poseapp.formats.jsonl import FrameFileError
-
-    skipped: list[tuple[int, str]] = []
-    users: dict[int, list[np.ndarray]] = {}
-    labels: dict[str, int] = {}
-    unlabelled = 0
-    frames = tracked = 0
-    header: dict[str, Any] = {}
-    sample: list[Any] = []  # the first oriented frames, for the orientation-convention check
-
-    def add(batch: Any) -> None:
-        nonlocal frames, tracked, unlabelled
-        have = sum(map(len, sample))
-        if have < CONVENTION_SAMPLE:  # at most CONVENTION_SAMPLE frames (batches can be 65k)
-            oriented = np.flatnonzero(batch.tracked & batch.has_orient)
-            sample.append(batch.select(oriented[: CONVENTION_SAMPLE - have]))
-        frames += len(batch)
-        tracked += int(batch.tracked.sum())
-        for user in np.unique(batch.user):
-            users.setdefault(int(user), []).append(batch.t[batch.user == user])
-        named = batch.labels[np.not_equal(batch.labels, None)]
-        unlabelled += len(batch) - len(named)
-        for label, count in zip(*np.unique(named.astype(str), return_counts=True), strict=True):
-            labels[str(label)] = labels.get(str(label), 0) + int(count)
-
-    from poseapp.skeleton import FrameBatch
-    from poseapp.sources import open_source, source_stats
-
-    stats: dict[str, int] | None = None
-    if _is_csv(Path(path)):
-        from poseapp.formats.csv import read_csv
-
-        try:
-            add(read_csv(path))
-        except FrameFileError as exc:
-            raise _cli_error(str(exc)) from None
-        kind = "csv"
-    else:
-        source = open_source(str(path))
-        header = source.header
-        kind = getattr(source, "format", None) or source.kind
-        try:
-            if hasattr(source, "batches"):
-                for batch in source.batches():
-                    add(batch)
-            else:  # a live source: summarised in chunks until it ends (or Ctrl+C)
-                if source.kind in ("udp", "osc"):
-                    print(f"poseapp: listening on {source.description} (Ctrl+C to stop)",
-                          file=sys.stderr, flush=True)
-                pending: list[Any] = []
-                try:
-                    for frame in source:
-                        pending.append(frame)
-                        if len(pending) >= 256:
-                            add(FrameBatch.from_frames(pending))
-                            pending = []
-                except KeyboardInterrupt:
-                    pass
-                add(FrameBatch.from_frames(pending))
-        finally:
-            source.close()
-        skipped = source.skipped
-        if source.live:
-            stats = source_stats(source)
-
-    per_user: dict[str, dict[str, Any]] = {}
-    starts, ends, rates = [], [], []
-    for user, parts in sorted(users.items()):
-        t = np.concatenate(parts)
-        steps = np.diff(t)
-        steps = steps[steps > 0]
-        rate = None
-        if len(steps):
-            # Mean of the regular steps: robust to pauses and to the rounding of t.
-            median = np.median(steps)
-            regular = steps[(steps > 0.5 * median) & (steps < 1.5 * median)]
-            rate = float(1.0 / regular.mean())
-        per_user[str(user)] = {
-            "frames": len(t), "start": float(t[0]), "end": float(t[-1]), "rate": rate
-        }
-        starts.append(float(t[0]))
-        ends.append(float(t[-1]))
-        if rate is not None:
-            rates.append(rate)
-    summary = {
-        "path": str(path),
-        "kind": kind,
-        "header": header,
-        "frames": frames,
-        "tracked": tracked,
-        "lost": frames - tracked,
-        "users": per_user,
-        "start": min(starts) if starts else None,
-        "end": max(ends) if ends else None,
-        "duration": (max(ends) - min(starts)) if starts else 0.0,
-        "rate": float(np.median(rates)) if rates else None,
-        "labels": dict(sorted(labels.items())),
-        "unlabelled": unlabelled,
-        "skipped": len(skipped),
-        "skipped_lines": [[line, reason] for line, reason in skipped],
-    }
-    from poseapp.learning.conventions import check_convention
-
-    summary["orientations"] = check_convention(FrameBatch.concat(sample)).message
-    if stats is not None:
-        summary["source"] = stats
-    return summary
+def _listening(message: str) -> None:
+    print(f"poseapp: {message}", file=sys.stderr, flush=True)
 
 
 def _info(args: argparse.Namespace) -> int:
-    summary = summarise(args.file)
+    from poseapp.sources.summary import summarise
+
+    summary = summarise(args.file, notice=_listening)
     if args.json:
         from poseapp.text import safe_json
 
@@ -299,27 +164,24 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _export_csv(args: argparse.Namespace) -> int:
-    from poseapp.cli._output import atomic_output
+    from poseapp.cli._convert import warn_skipped
+    from poseapp.cli._output import atomic_output, check_output
     from poseapp.formats.csv import write_csv
     from poseapp.sources.files import FileSource
 
-    _check_output(args.output, args.force)
+    check_output(args.output, args.force)
     reader = FileSource(args.file)
     with atomic_output(args.output) as tmp:
         rows = write_csv(tmp, reader.batches())
     print(f"wrote {rows} frames to {args.output}")
-    if reader.skipped:
-        line, reason = reader.skipped[0]
-        print(
-            f"poseapp: skipped {len(reader.skipped)} malformed lines of {args.file} "
-            f"(first: line {line}: {_safe(reason)})",
-            file=sys.stderr,
-        )
+    warn_skipped(args.file, reader.skipped)
     return 0
 
 
 def _convert(args: argparse.Namespace) -> int:
     """Rewrite a frame file as Parquet / .npz / JSON Lines, through a temporary file."""
+    from poseapp.cli._convert import first_skipped, warn_skipped
+    from poseapp.cli._output import atomic_output, check_output
     from poseapp.formats.columnar import write_archive
     from poseapp.formats.jsonl import FrameWriter
     from poseapp.sources.files import FileSource
@@ -328,16 +190,17 @@ def _convert(args: argparse.Namespace) -> int:
     columnar = name.endswith((".parquet", ".npz"))
     if not columnar and not name.endswith((".jsonl", ".jsonl.gz")):
         raise _cli_error(f"output must end in .parquet, .npz, .jsonl or .jsonl.gz: {args.output}")
-    _check_output(args.output, args.force)
+    check_output(args.output, args.force)
     if name.endswith(".parquet"):
         from poseapp.formats.columnar import _pyarrow
 
         _pyarrow()  # a one-line error before reading anything when pyarrow is missing
     source = FileSource(args.file)
     meta = {k: v for k, v in source.header.items() if k not in ("format", "version")}
+    # the writers choose the format by the name's ending: keep it on the temporary file
     suffix = "".join(args.output.suffixes[-2:]) if name.endswith(".gz") else args.output.suffix
-    tmp = args.output.with_name(args.output.name + ".part" + suffix)
-    try:
+    with atomic_output(args.output, args.output.with_name(args.output.name + ".part" + suffix)
+                       ) as tmp:
         if columnar:
             rows = write_archive(tmp, source.batches(), meta=meta)
         else:
@@ -347,27 +210,15 @@ def _convert(args: argparse.Namespace) -> int:
                 rows = writer.count
         if rows == 0:
             raise _cli_error(f"no valid frames in {args.file}: nothing written"
-                             + _first_skipped(source.skipped))
-        os.replace(tmp, args.output)
-    except OSError as exc:
-        discard(tmp)
-        raise _cli_error(f"cannot write {args.output}: {exc.strerror or exc}") from None
-    except BaseException:
-        discard(tmp)
-        raise
+                             + first_skipped(source.skipped))
     size = args.output.stat().st_size
     print(f"wrote {rows} frames to {args.output} ({size / 1e6:.1f} MB)")
-    if source.skipped:
-        line, reason = source.skipped[0]
-        print(
-            f"poseapp: skipped {len(source.skipped)} malformed lines of {args.file} "
-            f"(first: line {line}: {_safe(reason)})",
-            file=sys.stderr,
-        )
+    warn_skipped(args.file, source.skipped)
     return 0
 
 
 def _convert_cad60(args: argparse.Namespace) -> int:
+    from poseapp.cli._convert import convert_text_files
     from poseapp.formats.cad60 import read_cad60
 
     meta = {
@@ -376,79 +227,3 @@ def _convert_cad60(args: argparse.Namespace) -> int:
         "inputs": [p.name for p in args.inputs],
     }
     return convert_text_files(args, read_cad60, meta)
-
-
-def convert_text_files(args: argparse.Namespace, read: Any, meta: dict[str, Any]) -> int:
-    """Convert ``args.inputs`` (read one by one with ``read(path, label=, t0=, rate=, sides=,
-    skipped=)``) into ``args.output``, joined in time ``args.gap`` seconds apart."""
-    from poseapp.formats.jsonl import FrameWriter
-
-    name = args.output.name.lower()
-    if not (name.endswith(".jsonl") or name.endswith(".jsonl.gz")):
-        raise _cli_error(f"output must end in .jsonl or .jsonl.gz: {args.output}")
-    labels: list[str | None]
-    if not args.label:
-        labels = [None] * len(args.inputs)
-    elif len(args.label) == 1:
-        labels = list(args.label) * len(args.inputs)
-    elif len(args.label) == len(args.inputs):
-        labels = list(args.label)
-    else:
-        raise _cli_error(
-            f"{len(args.label)} --label values for {len(args.inputs)} inputs: give one label "
-            "for all inputs or one per input"
-        )
-    if any(label is not None and not label.strip() for label in labels):
-        raise _cli_error("--label must not be empty")
-    if not args.rate > 0:
-        raise _cli_error(f"--rate must be positive, not {args.rate}")
-    if args.gap < 0:
-        raise _cli_error(f"--gap must not be negative, not {args.gap}")
-    for path in args.inputs:
-        if not path.is_file():
-            raise _cli_error(f"no such input file: {path}")
-    _check_output(args.output, args.force)
-
-    suffix = ".gz" if name.endswith(".gz") else ""
-    tmp = args.output.with_name(args.output.name + ".part" + suffix)
-    t0 = 0.0
-    total = 0
-    report = []
-    all_skipped: list[tuple[int, str]] = []
-    try:
-        with FrameWriter(tmp, meta=meta) as writer:
-            for path, label in zip(args.inputs, labels, strict=True):
-                skipped: list[tuple[int, str]] = []
-                try:
-                    batch = read(
-                        path, label=label, t0=t0, rate=args.rate, sides=args.sides,
-                        skipped=skipped,
-                    )
-                except (OSError, UnicodeDecodeError) as exc:
-                    raise _cli_error(f"cannot read {path}: {exc}") from None
-                writer.write_batch(batch)
-                total += len(batch)
-                if len(batch):
-                    report.append(
-                        f"  {path.name}: {len(batch)} frames, {batch.t[0]:.3f}-{batch.t[-1]:.3f} s"
-                        f", label {label or '-'}, {len(skipped)} lines skipped"
-                    )
-                    t0 = float(batch.t[-1]) + 1.0 / args.rate + args.gap
-                else:
-                    report.append(f"  {path.name}: no frames ({len(skipped)} lines skipped)")
-                for line, reason in skipped[:3]:
-                    report.append(f"    line {line}: {reason}")
-                all_skipped.extend(skipped)
-        if total == 0:
-            raise _cli_error(f"no valid frames in {' '.join(str(p) for p in args.inputs)}: "
-                             "nothing written" + _first_skipped(all_skipped))
-        os.replace(tmp, args.output)
-    except OSError as exc:
-        discard(tmp)
-        raise _cli_error(f"cannot write {args.output}: {exc.strerror or exc}") from None
-    except BaseException:
-        discard(tmp)
-        raise
-    print(f"wrote {total} frames from {len(args.inputs)} files to {args.output}")
-    print(_safe("\n".join(report)))
-    return 0
