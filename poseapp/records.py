@@ -426,10 +426,11 @@ class Summary(Record):
 
 @_frozen
 class DemoResult(Record):
-    """Last line of ``demo --headless --json``."""
+    """Last line of ``demo --headless --json``; ``session`` is None when the demo ran in a
+    temporary folder (removed at the end)."""
 
     KIND = "demo_result"
-    session: str
+    session: str | None = None
     frame_accuracy: float | None = None
     stable_accuracy: float | None = None
     announcements: int = 0

@@ -302,7 +302,7 @@ def demo_headless(args: argparse.Namespace) -> int:
     if args.json:
         emit(
             records.DemoResult(
-                session=str(result.out_dir),
+                session=None if result.out_dir is None else str(result.out_dir),
                 frame_accuracy=result.frame_accuracy,
                 stable_accuracy=result.stable_accuracy,
                 announcements=len(result.announcements),
@@ -315,7 +315,8 @@ def demo_headless(args: argparse.Namespace) -> int:
             f"(stable announced pose right {result.stable_accuracy:.1%} of the time, "
             "transitions included)"
         )
-    print(f"Session folder: {result.out_dir}")
+    if result.out_dir is not None:
+        print(f"Session folder: {result.out_dir}")
     return 0
 
 

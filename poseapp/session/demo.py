@@ -86,7 +86,10 @@ def plan_speech(
 
 @dataclass
 class DemoResult:
-    out_dir: Path
+    """What the headless demo did. ``out_dir``: the session folder, None when it was a
+    temporary one (removed at the end)."""
+
+    out_dir: Path | None
     teach: Any = None
     model: Any = None
     tree_text: str = ""
@@ -165,8 +168,22 @@ def run_demo(
     """The whole demo, headless. ``voice``: speak | wav | none.
 
     ``on_trained(model)`` is called between teaching and recognition (to show the tree).
+    Without ``out_dir`` the session lives in a temporary folder, removed at the end (also
+    on an error or Ctrl+C); the result's ``out_dir`` is None then.
     """
     out = demo_out_dir(out_dir)
+    try:
+        result = _run_demo_in(out, voice, voice_out, emit, prefer_audio, on_trained)
+    finally:
+        if out_dir is None:
+            shutil.rmtree(out, ignore_errors=True)
+    if out_dir is None:
+        result.out_dir = None
+    return result
+
+
+def _run_demo_in(out: Path, voice: str, voice_out: str | Path | None, emit: Emit | None,
+                 prefer_audio: bool, on_trained: Callable[[Any], None] | None) -> DemoResult:
     result = DemoResult(out_dir=out)
     teach, plan = run_teach_phase(out, emit, prefer_audio)
     result.teach = teach

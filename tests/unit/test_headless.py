@@ -118,3 +118,23 @@ def test_demo_runs_the_whole_loop_headless(tmp_path, capsys):
     assert result["event"] == "demo_result"
     assert result["frame_accuracy"] > 0.8
     assert (tmp_path / "demo" / "teach" / "model.json").exists()
+    assert result["session"] == str(tmp_path / "demo")
+
+
+def test_the_demo_removes_its_temporary_folder_and_does_not_name_it(tmp_path, capsys,
+                                                                     monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where mkdtemp puts it
+    code, records, err = run(capsys, "demo", "--headless", "--json", "--no-voice",
+                             "--transcript-only")
+    assert code == 0, err
+    trained = next(r for r in records if r["event"] == "trained")
+    assert Path(trained["model"]).is_relative_to(tmp_path)  # it really was used
+    assert records[-1]["event"] == "demo_result" and records[-1]["session"] is None
+    assert list(tmp_path.iterdir()) == []
+
+    assert main(["demo", "--headless", "--no-voice", "--transcript-only"]) == 0
+    out = capsys.readouterr().out
+    assert "Cross-user accuracy" in out and "Session folder" not in out
+    assert list(tmp_path.iterdir()) == []
