@@ -72,3 +72,11 @@ def test_one_segment_per_label_says_the_estimate_is_for_the_same_recording():
     cv = model.training_summary["cross_validation"]
     assert cv["grouping"] == "by contiguous block of each segment"
     assert "not other people" in cv["estimates"]
+
+
+def test_quick_tree_without_cross_validation_is_the_unpruned_tree():
+    batch = _labelled(simulate_batch(random_people(1, seed=6), ALL_LABELS[:6], 2.0, seed=6))
+    quick = PoseModel(cross_validate=False).fit(batch)
+    assert quick.training_summary["cross_validation"] is None
+    assert [w["kind"] for w in quick.training_summary["warnings"]] == ["not_cross_validated"]
+    assert quick.describe() == PoseModel(ccp_alpha=0.0).fit(batch).describe()

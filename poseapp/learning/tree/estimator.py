@@ -53,10 +53,18 @@ class PoseModel:
     """Feature set + decision tree. sklearn-like: fit / predict / predict_proba / classes_.
 
     ``ccp_alpha=None`` chooses the pruning by grouped cross-validation; a number fixes it.
+    ``cross_validate=False`` grows one tree and nothing else (no folds; pruned at
+    ``ccp_alpha`` or not at all): the fast path for showing a tree the moment teaching
+    ends (about 0.1-0.4 s for an 18 x 20 s session), to be replaced by a cross-validated
+    fit run in the background, e.g. ``PoseModel(cross_validate=False).fit(batch)`` then
+    ``threading.Thread(target=lambda: PoseModel().fit(batch)).start()``. Pass the
+    session's own FrameBatch (the trainer's frames and labels): no need to re-read and
+    re-fuse the session folder.
     """
 
     def __init__(self, feature_set: str = "body", language: str = "es",
-                 ccp_alpha: float | None = None, cv_folds: int = 3, random_state: int = 0):
+                 ccp_alpha: float | None = None, cv_folds: int = 3, random_state: int = 0,
+                 cross_validate: bool = True):
         if feature_set != "auto":
             check_feature_set(feature_set)
         self.feature_set = feature_set
@@ -64,6 +72,7 @@ class PoseModel:
         self.ccp_alpha = ccp_alpha
         self.cv_folds = cv_folds
         self.random_state = random_state
+        self.cross_validate = cross_validate
         self.classes_: np.ndarray = np.array([], dtype=object)
         self.tree_: TreeArrays | None = None
         self.novelty_: NoveltyModel | None = None
@@ -127,6 +136,10 @@ class PoseModel:
         folds = assign_folds(groups, y_idx, strategy, self.cv_folds)
         for name, x in matrices.items():
             orders[name] = presort(x)  # once for the fold trees and the final tree
+            if not self.cross_validate:  # the quick tree: no folds, fixed pruning
+                candidates[name] = {"alpha": float(self.ccp_alpha or 0.0), "cv": None,
+                                    "skipped": True}
+                continue
             candidates[name] = choose_alpha(x, y_idx, len(classes), folds, rng, group,
                                            split_tolerance(name), self.ccp_alpha,
                                            self.cv_folds, order=orders[name])
@@ -159,6 +172,10 @@ class PoseModel:
                                  "labels": cv["labels_not_estimated"],
                                  "message": f"the accuracy on {names} is unknown: each was "
                                             "taught by one person or in one recording only"})
+        elif chosen.get("skipped"):
+            warnings.append({"kind": "not_cross_validated", "labels": [],
+                             "message": "a quick tree, not cross-validated yet: its accuracy "
+                                        "on new people is not estimated"})
         else:
             warnings.append({"kind": "no_cross_validation", "labels": [],
                              "message": "too little data for cross-validation: the tree is not "
