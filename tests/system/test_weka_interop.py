@@ -93,3 +93,26 @@ def test_j48_trains_on_our_arff_and_agrees_with_our_evaluation(arffs):
                     assert value == pytest.approx(r[key], abs=6e-4), (parts[-1], key)
             seen += 1
     assert seen == len(classes)
+
+
+def test_weka_reads_and_writes_back_our_quoting_of_awkward_names(tmp_path):
+    """Names and nominal values with spaces, quotes, %, commas, braces, a newline, ESC, a
+    tab, a backslash and a lone '?' survive poseapp -> Weka (AllFilter) -> poseapp."""
+    from poseapp.learning.arff import write_arff
+
+    java = require_program("java")
+    require(WEKA_JAR.exists(), f"{WEKA_JAR} (Debian package weka) is not installed")
+    labels = ["A B", "it's", 'say "hi"', "50%", "a,b", "{x}", "line\nbreak", "esc\x1b[2J",
+              "tab\there", "back\\slash", "?", "plain"]
+    x = np.arange(len(labels) * 2, dtype=np.float32).reshape(-1, 2)
+    ours, theirs = tmp_path / "q.arff", tmp_path / "q_weka.arff"
+    write_arff(ours, "rel name", ["f 1", "f'2"], x, labels, classes=labels)
+    done = subprocess.run([java, "-Xmx256m", "-cp", str(WEKA_JAR), "weka.filters.AllFilter",
+                           "-i", str(ours), "-o", str(theirs)], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    for path in (ours, theirs):
+        data = read_arff(path)
+        assert data.names == ["f 1", "f'2", "class"]
+        assert data.columns[-1].tolist() == labels
+        assert data.attributes[-1].values == tuple(labels)

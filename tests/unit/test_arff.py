@@ -75,3 +75,38 @@ def test_csv_table_roundtrip(tmp_path):
     data = read_csv_table(path)
     assert data.names == ["a", "b", "class"]
     assert np.isnan(data.columns[1][0]) and data.columns[2].tolist() == ["X", None]
+
+
+@pytest.mark.parametrize("data, match", [
+    ("{,}\n", "sparse"),
+    ("{ , }\n", "sparse"),
+    ("1,inf\n", "infinite"),
+    ("'1',-inf\n", "infinite"),
+    ("'x'" + " " * 40000 + "y,1\n", "cannot read the values"),
+])
+def test_hostile_data_rows_are_refused_quickly(tmp_path, data, match):
+    import time
+
+    path = tmp_path / "h.arff"
+    path.write_text("@relation r\n@attribute a numeric\n@attribute b numeric\n@data\n" + data)
+    start = time.perf_counter()
+    with pytest.raises(ArffError, match=match):
+        read_arff(path)
+    assert time.perf_counter() - start < 1.0  # linear: 40,000 spaces after a quote took 20 s
+
+
+def test_fast_and_line_by_line_paths_agree(tmp_path):
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(300, 4)).astype(np.float32)
+    x[rng.random(x.shape) < 0.1] = np.nan
+    labels = rng.choice(["A", "B"], 300)
+    fast, slow = tmp_path / "fast.arff", tmp_path / "slow.arff"
+    write_arff(fast, "r", ["a", "b", "c", "d"], x, labels)
+    text = fast.read_text()
+    slow.write_text(text.replace("\nA\n", "\n'A'\n").replace(",A\n", ",'A'\n"))  # quotes: slow
+    a, b = read_arff(fast), read_arff(slow)
+    for col_a, col_b in zip(a.columns, b.columns, strict=True):
+        if col_a.dtype == object:
+            assert col_a.tolist() == col_b.tolist()
+        else:
+            np.testing.assert_array_equal(col_a, col_b)
