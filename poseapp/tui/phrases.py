@@ -1,5 +1,6 @@
 """Words the screens show: pose labels as phrases in the session's language, and a short
-glossary of the features a tree tests.
+glossary of the features a tree tests (from learning/features.py's docstring and
+docs/features.md, in a line each).
 
 The interface itself speaks English (as the grammar's rejection reasons do); the poses are
 shown the way the teacher says them, in the session's language, with the enum name beside.

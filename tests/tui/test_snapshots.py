@@ -163,3 +163,44 @@ async def test_command_palette_offers_the_apps_commands(tmp_path, grammar):
         await pilot.press("enter")
         await pilot.pause(0.3)
         assert type(app.screen).__name__ == "PathPrompt"
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_help_over_results(model, snap_compare, size):
+    from poseapp.tui.app import PoseApp
+    from poseapp.tui.screens import ResultScreen
+
+    app = PoseApp(lambda app: ResultScreen(result_record(model)))
+
+    async def run_before(pilot) -> None:
+        await pilot.press("f1")
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
+async def test_result_tabs_switch_with_the_arrows(model):
+    from textual.widgets import TabbedContent
+
+    from poseapp.tui.app import PoseApp
+    from poseapp.tui.screens import ResultScreen
+
+    app = PoseApp(lambda app: ResultScreen(result_record(model)))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        tabs = app.screen.query_one(TabbedContent)
+        assert tabs.active == "tab-overview"
+        await pilot.press("right", "right")
+        assert tabs.active == "tab-confusion"
+        await pilot.press("left")
+        assert tabs.active == "tab-tree"
+
+
+def test_every_body_feature_has_a_glossary_line():
+    from poseapp.learning.features import feature_names
+    from poseapp.tui.phrases import describe_feature, tree_features
+
+    missing = [n for n in feature_names("body") if describe_feature(n) == "(no description)"]
+    assert missing == []
+    assert tree_features("thigh_horizontal <= 0.55: SIT (3.0)\n| torso_yaw > -12: X") == [
+        "thigh_horizontal", "torso_yaw"]

@@ -26,7 +26,7 @@ SPOKEN = {
 
 
 #: Textual's own keys, not poseapp's (focus moves, copying).
-_TEXTUAL_KEYS = {"tab", "shift+tab", "ctrl+c"}
+_TEXTUAL_KEYS = {"tab", "shift+tab", "ctrl+c", "super+c"}
 
 
 def keys_table(screen: Screen) -> Table:
@@ -42,9 +42,8 @@ def keys_table(screen: Screen) -> Table:
                 if not isinstance(b, Binding) or not b.description or b.description in seen \
                         or b.key in _TEXTUAL_KEYS:
                     continue
-                if node is screen and screen.check_action(b.action.split("(")[0],
-                                                          ()) is False \
-                        and "(" not in b.action:
+                if node is screen and "(" not in b.action \
+                        and screen.check_action(b.action, ()) is False:
                     continue
                 seen.add(b.description)
                 table.add_row(b.key_display or screen.app.get_key_display(b), b.description)

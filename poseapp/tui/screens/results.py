@@ -48,7 +48,10 @@ class ResultScreen(PoseScreen):
         Binding("a", "act('save_as')", "save as"),
         Binding("enter", "act('next')", "next", key_display="⏎"),
         Binding("q", "app.quit", "quit", show=False),
+        Binding("right", "tab(1)", "next tab", show=False),
+        Binding("left", "tab(-1)", "previous tab", show=False),
     ]
+    TABS = ("tab-overview", "tab-tree", "tab-confusion", "tab-features")
 
     def __init__(self, record: dict[str, Any], warnings: list[str] | None = None,
                  actions: tuple[str, ...] = ("recognize", "continue", "save_as"),
@@ -66,6 +69,9 @@ class ResultScreen(PoseScreen):
             with TabPane("overview", id="tab-overview"), VerticalScroll():
                 yield Static(summary_text(self.record, self.warnings), id="summary")
                 yield Static(self._accuracy_table(), id="accuracy")
+                yield Static(Text.assemble(("the tree (← → switch views)\n", "dim"),
+                                           Text(self.record.get("tree") or "", no_wrap=True)),
+                             id="overview-tree")
             with TabPane("tree", id="tab-tree"), VerticalScroll(id="tree-box"):
                 yield Static(Text(self.record.get("tree") or "no model was trained",
                                   no_wrap=True), id="tree")
@@ -76,12 +82,17 @@ class ResultScreen(PoseScreen):
         yield Footer(compact=True)
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
-        if action == "act":
-            (what,) = parameters
+        if action == "act" and parameters:
+            what = parameters[0]
             if what in ("recognize", "save_as") and self.record["result"].model_path is None:
                 return False
             return what in self.actions
         return True
+
+    def action_tab(self, step: int) -> None:
+        tabs = self.query_one(TabbedContent)
+        i = self.TABS.index(tabs.active) if tabs.active in self.TABS else 0
+        tabs.active = self.TABS[(i + step) % len(self.TABS)]
 
     def action_act(self, what: str) -> None:
         self.post_message(ResultAction(what, self.record))
