@@ -88,7 +88,7 @@ def test_teach_undo_stop_results_recognize_in_a_terminal(tmux_teach):
     say(term, "de pie girado a la izquierda", typo="xx")
     term.wait_for("● recording")
     term.wait_for("de pie y girado a la izquierda")
-    time.sleep(3.0)
+    time.sleep(5.0)  # a typed phrase "lasts" 0.38 s a word, then 0.5 s settle: hold the pose
     say(term, "cambio", typo="o")
     term.keys("l")  # typed right after Enter: a body key again, not a letter in the box
     term.wait_for("transition")
@@ -101,7 +101,7 @@ def test_teach_undo_stop_results_recognize_in_a_terminal(tmux_teach):
     time.sleep(1.0)
     say(term, "sentado mirando al frente")
     term.wait_for("sentado y mirando al frente")
-    time.sleep(3.0)
+    time.sleep(5.0)
     say(term, "para")
     term.wait_for("what was learnt", timeout=60)
     results = term.wait_for("recognize now")
