@@ -10,12 +10,14 @@ import sys
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from poseapp import records
 from poseapp.cli import CliError
 from poseapp.cli._common import frames_spec, load_grammar, load_model, notice, open_frames
-from poseapp.skeleton import Frame
+
+if TYPE_CHECKING:  # numpy: not loaded at import time
+    from poseapp.skeleton import Frame
 
 # -- inputs ------------------------------------------------------------------------------
 

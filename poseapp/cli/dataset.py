@@ -26,9 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run_export(args: argparse.Namespace) -> int:
     from poseapp import __version__
     from poseapp.cli import CliError
-    from poseapp.cli.train import load_training_data
     from poseapp.learning.arff import write_arff, write_csv
     from poseapp.learning.features import feature_names
+    from poseapp.session.training_data import load_training_data
 
     out = args.output
     lower = out.lower()

@@ -22,8 +22,8 @@ def run(args: argparse.Namespace) -> int:
 
     from poseapp.cli import CliError
     from poseapp.cli._common import load_model
-    from poseapp.cli.train import load_training_data
     from poseapp.learning.evaluation import evaluate
+    from poseapp.session.training_data import load_training_data
     model = load_model(args.model)
     data = load_training_data(args.inputs)
     x, labels = data.features(model.feature_set)

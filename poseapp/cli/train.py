@@ -1,6 +1,6 @@
 """`poseapp train`: labelled frames or an ARFF/CSV dataset -> a model file.
 
-``load_training_data(paths)`` (:mod:`poseapp.session.training_data`, re-exported here) is
+``load_training_data(paths)`` (:mod:`poseapp.session.training_data`, imported when it runs) is
 the one place that turns command line inputs into labelled data; `dataset export` and
 `evaluate` use it too.
 """
@@ -10,8 +10,6 @@ from __future__ import annotations
 import argparse
 import sys
 from typing import Any
-
-from poseapp.session.training_data import TrainingData, load_training_data  # noqa: F401
 
 FEATURE_CHOICES = ("body", "all", "orientation", "auto")
 
@@ -64,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
     from poseapp.text import safe
 
     check_output(args.output, args.force)  # before any training
+    from poseapp.session.training_data import load_training_data
+
     data = load_training_data(args.inputs)
     for note in data.notes:
         print(safe(note), file=sys.stderr)

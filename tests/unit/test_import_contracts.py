@@ -54,3 +54,16 @@ for name in ("records", "events", "skeleton", "defaults", "errors", "text", "clo
     loaded = loaded_after(code)
     assert "numpy" in loaded  # the modules really were imported
     assert "textual" not in loaded and "rich" not in loaded
+
+
+def test_no_cli_module_loads_a_heavy_library_at_import_time():
+    # every module, handlers' helpers included (_frontends, _common): what a command's
+    # --help or a parse error costs before its handler runs
+    loaded = loaded_after("""
+import importlib, pkgutil
+import poseapp.cli
+for info in pkgutil.iter_modules(poseapp.cli.__path__):
+    importlib.import_module("poseapp.cli." + info.name)
+""")
+    assert "poseapp" in loaded
+    assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
