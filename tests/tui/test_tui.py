@@ -8,7 +8,6 @@ the session thread, so a 15-second teaching session takes well under a second of
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 from rich.text import Text
@@ -167,21 +166,18 @@ async def test_speech_that_cannot_start_falls_back_to_typing(tmp_path, grammar):
         assert any(e["event"] == "utterance" for e in events(tmp_path / "s"))
 
 
-async def test_teach_app_draws_its_first_frame_quickly(tmp_path, grammar):
-    """Generous bound for a loaded CI machine; the measured number is in the benchmark."""
+async def test_teach_app_draws_its_first_frame(tmp_path, grammar):
+    """The first skeleton is drawn from the real clock (its time: bench/tui.py)."""
     from poseapp.tui.app import teach_app, teach_driver
     from poseapp.tui.widgets import SkeletonView
 
-    started = time.perf_counter()
     driver = teach_driver(tmp_path / "s", grammar, simulator())  # real clock
     app = teach_app(driver)
     async with app.run_test(size=SIZE) as pilot:
         await wait_for(pilot, lambda: bool(driver.latest), timeout=10.0)
         await pilot.pause()
-        elapsed = time.perf_counter() - started
         view = app.screen.query_one("#front", SkeletonView)
         assert any("\u2800" < ch <= "\u28ff" for ch in str(view.render()))
-    assert elapsed < 5.0
 
 
 # -- recognition ------------------------------------------------------------------------------

@@ -90,7 +90,8 @@ def test_a_stalled_sender_never_blocks_and_drops_the_oldest(receiver):
     started = time.perf_counter()
     for i in range(10):
         sink.send({**POSE, "t": float(i)})
-    assert time.perf_counter() - started < 0.05  # ten sends, no waiting
+    # The sender thread is stalled: a send that waited for it would never return.
+    assert time.perf_counter() - started < 2.0
     sink.gate.set()
     sink.close()
     times = [json.loads(receiver.recv(65536))["t"] for _ in range(4)]

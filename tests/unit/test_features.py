@@ -8,8 +8,6 @@ hands and feet carry identity quaternions).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from builders import TURNED, synthetic_batch
@@ -137,19 +135,6 @@ def test_lost_joints_and_identity_quaternions_do_not_break_it():
     assert np.isfinite(x[:5, feature_names("body").index("raised_arm_dir_up")]).all()
     assert np.isfinite(x[8]).all() and np.isnan(x[5:8]).all()
     assert np.isfinite(compute_features("all", batch)).all()
-
-
-def test_frame_path_is_fast():
-    batch = synthetic_batch(TURNED, 100)
-    frames = [batch.frame(i) for i in range(len(batch))]
-    for name, budget in (("all", 20e-6), ("body", 200e-6)):
-        compute_frame_features(name, frames[0])
-        start = time.perf_counter()
-        for f in frames:
-            compute_frame_features(name, f)
-        per_frame = (time.perf_counter() - start) / len(frames)
-        # generous bound for a shared CI machine; the benchmark measures the real figure
-        assert per_frame < budget * 5, f"{name}: {per_frame * 1e6:.0f} us per frame"
 
 
 def test_unsure_joints_are_used_when_plausible():

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import gzip
 import json
-import time
 
 import numpy as np
 import pytest
@@ -46,17 +45,14 @@ def test_unlabelled_and_lost_frames_are_skipped():
         PoseModel().fit(synthetic_batch(TURNED[:1], 50))
 
 
-def test_frame_path_equals_batch_path_and_is_fast(trained):
+def test_frame_path_equals_batch_path(trained):
     test = synthetic_batch(ALL_LABELS, 20, seed=3)
     test.conf[::7, 5] = 0.0  # lost left hand: NaN features go the way sklearn sends them
     test.pos[::7, 5] = 0.0  # lost: no position
     batch = trained.predict_proba(test)
     frames = [test.frame(i) for i in range(len(test))]
-    start = time.perf_counter()
     single = [trained.predict_proba_frame(f) for f in frames]
-    per_frame = (time.perf_counter() - start) / len(frames)
-    np.testing.assert_allclose(np.array(single), batch)
-    assert per_frame < 1e-3  # the benchmark measures the real figure (~0.1 ms)
+    np.testing.assert_allclose(np.array(single), batch)  # speed: bench/live_latency.py
 
 
 def test_own_tree_walk_matches_sklearn_with_missing_values():
