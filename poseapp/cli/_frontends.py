@@ -386,9 +386,12 @@ def demo_tui(args: argparse.Namespace) -> int:
     from poseapp.tui.app import run_demo_tui
 
     voice = voice_choice(args)
+    speed = getattr(args, "speed", None)
+    if speed is not None and not speed > 0:
+        raise CliError(f"--speed must be a positive number, not {speed}")
     try:
         app = run_demo_tui(args.out, voice=voice, voice_out=args.voice_out,
-                           prefer_audio=not args.transcript_only)
+                           prefer_audio=not args.transcript_only, speed=speed)
     except FileExistsError as exc:
         raise CliError(str(exc)) from None
     result = app.teach_result

@@ -15,7 +15,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "shown, then two other simulated people are recognized and their poses announced.",
     )
     p.add_argument("--headless", action="store_true", help="no TUI: print the steps as text")
-    p.add_argument("--json", action="store_true", help="with --headless: JSON lines instead")
+    p.add_argument("--json", action="store_true",
+                   help="JSON lines instead of the TUI or the text (implies --headless)")
+    p.add_argument("--speed", type=float, default=None, metavar="X",
+                   help="TUI: session seconds per wall-clock second (default 2.5)")
     p.add_argument("-o", "--out", metavar="DIR", help="keep the demo session in DIR")
     voice = p.add_mutually_exclusive_group()
     voice.add_argument("--voice-out", metavar="DIR", help="write announcements as WAV files")
@@ -29,4 +32,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.json:  # JSON lines are for a program reading them, in a terminal or not
+        args.headless = True
     return run_front_end(args, "demo")

@@ -127,3 +127,18 @@ def test_teach_undo_stop_results_recognize_in_a_terminal(tmux_teach):
     model = json.loads((out / "model.json").read_text())
     assert sorted(model["payload"]["classes"]) == ["SIT_LOOKING_FORWARD", "STAND_TURNED_LEFT"]
     assert (out / "frames.jsonl").stat().st_size > 0  # the dropped frames stay on disk
+
+
+def test_demo_json_in_a_terminal_prints_json_lines(tmp_path):
+    """--json is honoured in a terminal: JSON lines, no TUI."""
+    log = tmp_path / "out.jsonl"
+    command = (f"{shlex.quote(sys.executable)} -m poseapp demo --json --no-voice "
+               f"--transcript-only > {shlex.quote(str(log))}; echo DEMO-EXIT-$?; sleep 5")
+    term = Tmux(command, str(tmp_path))
+    try:
+        term.wait_for("DEMO-EXIT-0", timeout=120)
+    finally:
+        term.close()
+    lines = [json.loads(line) for line in log.read_text().splitlines()]
+    assert len(lines) > 10 and lines[-1]["event"] == "demo_result"
+    assert {"utterance", "trained", "pose"} <= {r["event"] for r in lines}
