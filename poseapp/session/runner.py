@@ -204,20 +204,14 @@ def feed_frames(session: Any, frames: Iterable[Frame], feed: SpeechFeed | None,
     follow. Stops as soon as the session finishes (STOP); returns ``session.finished``.
     """
     for frame in frames:
-        if feed is not None:
-            for event in feed.poll(frame.t):
-                session.on_speech(event)
-                if session.finished:
-                    return True
+        if feed is not None and _hear(session, feed.poll(frame.t)):
+            return True
         session.on_frame(frame)
         if session.finished:
             return True
     if now is not None:
-        if feed is not None:
-            for event in feed.poll(now):
-                session.on_speech(event)
-                if session.finished:
-                    return True
+        if feed is not None and _hear(session, feed.poll(now)):
+            return True
         session.tick(now)
     return session.finished
 
@@ -225,11 +219,17 @@ def feed_frames(session: Any, frames: Iterable[Frame], feed: SpeechFeed | None,
 def end_speech(session: Any, feed: SpeechFeed | None) -> bool:
     """The input ended: hand over what the feed still holds; returns ``session.finished``."""
     if feed is not None and not session.finished:
-        for event in feed.finish():
-            session.on_speech(event)
-            if session.finished:
-                break
+        _hear(session, feed.finish())
     return session.finished
+
+
+def _hear(session: Any, events: Iterable[Any]) -> bool:
+    """Give the session each speech event; True as soon as one finishes it (STOP)."""
+    for event in events:
+        session.on_speech(event)
+        if session.finished:
+            return True
+    return False
 
 
 def run_teach(session: Any, frames: Iterable[Frame], feed: SpeechFeed, realtime: bool = False):
