@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from poseapp import records
+from poseapp.clock import shared_clock
 from poseapp.defaults import FRAME_RATE
 from poseapp.events import ACTIONS, DIRECTIONS, Utterance, label_name, split_label
 from poseapp.session.recognize import frame_accuracy, recognition_scores
@@ -62,7 +63,10 @@ class SessionClock:
 
     def start(self) -> None:
         if self._start is None:
-            self._start = time.monotonic()
+            # At normal speed the session's time is the process's session clock: the one live
+            # frame sources (stdin, UDP, OSC, camera) and the microphone stamp on, so a word
+            # heard at T labels the frames that arrived at T + settle.
+            self._start = shared_clock().origin if self.speed == 1.0 else time.monotonic()
 
     def now(self) -> float:
         if self.manual:
