@@ -24,9 +24,19 @@ LOADING_SPEECH = "loading speech recognition…"
 TYPING_EXAMPLES = {
     "es": "de pie girado a la izquierda / cambio / borra eso / para",
     "en": "standing turned left / change / undo / stop",
-    "ko": "일어서 돌아서 왼쪽 / 변경 / 정지",
+    "ko": "일어서 돌아서 왼쪽 / 변경 / 취소 / 정지",
 }
 _STATE_STYLE = {"recording": "bold green", "training": "bold cyan", "finished": "bold cyan"}
+
+#: Empty to full, in eight steps.
+_METER_CELLS = 8
+
+
+def mic_meter(dbfs: float, floor: float = -60.0) -> str:
+    """``mic ████···· -28 dB``: a block's level from ``floor`` dBFS (empty) to 0 dBFS (full)."""
+    fill = max(0.0, min(1.0, (dbfs - floor) / -floor))
+    cells = round(fill * _METER_CELLS)
+    return f"mic {'█' * cells}{'·' * (_METER_CELLS - cells)} {max(dbfs, -99.0):3.0f} dB"
 
 
 class TeachScreen(LiveScreen):
@@ -108,6 +118,8 @@ class TeachScreen(LiveScreen):
     def refresh_frame(self) -> None:
         """Pull frames, redraw the body; the cards and status follow the session snapshot."""
         self._draw_bodies()
+        if self.listening:
+            self._show_level()
         snap = self.driver.snapshot
         if snap is not self._snapshot:
             self._snapshot = snap
@@ -201,6 +213,16 @@ class TeachScreen(LiveScreen):
                 infos[label] = CardInfo(label, info.frames, info.said, None, False)
         self._cards = infos
         self.query_one(PoseCards).show(infos)
+
+    def _show_level(self) -> None:
+        """The microphone's level under the "now" panel (redrawn only when it changes)."""
+        level = getattr(self.driver.feed, "level", None)
+        if level is None:
+            return
+        meter = mic_meter(float(level))
+        panel = self.query_one("#segment")
+        if panel.border_subtitle != meter:
+            panel.border_subtitle = meter
 
     def _show_segment(self) -> None:
         """Two lines: the state with the clock and frames, then the pose being recorded."""
