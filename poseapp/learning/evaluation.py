@@ -225,6 +225,99 @@ def evaluate(actual: Sequence[str] | np.ndarray, proba: np.ndarray, classes: Seq
         roc_area=roc, left_out=left_out)
 
 
+class StreamingEvaluation:
+    """:func:`evaluate` over chunks of frames, in memory that does not grow with the scores.
+
+    ``add(actual, proba)`` per chunk; ``report()`` gives the same report as ``evaluate`` on
+    all the chunks at once. Kept: the confusion matrix, per frame the class index (int16)
+    and the two per-frame error sums (float64, so the means are the very same numbers), and
+    per class a table of distinct probability values with their positive and negative
+    counts, from which the ROC area (Mann-Whitney with ties counted half) is exact: average
+    ranks are half-integers, so their sums are exact in float64. A tree's probabilities
+    take one value per leaf, so these tables stay small (at most the number of frames).
+    """
+
+    def __init__(self, classes: Sequence[str], train_counts: Sequence[float] | None = None,
+                 ) -> None:
+        self.classes = [str(c) for c in classes]
+        self._index = {c: i for i, c in enumerate(self.classes)}
+        self.train_counts = train_counts
+        k = len(self.classes)
+        self.confusion = np.zeros((k, k))
+        self.left_out: dict[str, int] = {}
+        self._y: list[np.ndarray] = []
+        self._abs: list[np.ndarray] = []
+        self._sq: list[np.ndarray] = []
+        # per class: distinct scores (sorted), and their positive / negative counts
+        self._roc: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = [
+            (np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.int64)) for _ in range(k)]
+
+    def add(self, actual: Sequence[str] | np.ndarray, proba: np.ndarray) -> None:
+        """Score one chunk: true labels ``actual`` and probabilities ``proba`` (n, k)."""
+        k = len(self.classes)
+        actual = np.asarray(actual, dtype=object)
+        proba = np.asarray(proba, dtype=np.float64)
+        if proba.shape != (len(actual), k):
+            raise ValueError(f"probabilities have shape {proba.shape}, expected ({len(actual)}, {k})")
+        known = np.array([a in self._index for a in actual], dtype=bool)
+        for a in actual[~known]:
+            self.left_out[str(a)] = self.left_out.get(str(a), 0) + 1
+        y = np.array([self._index[a] for a in actual[known]], dtype=np.intp)
+        if not len(y):
+            return
+        p = proba[known]
+        np.add.at(self.confusion, (y, np.argmax(p, axis=1)), 1)
+        onehot = np.zeros((len(y), k))
+        onehot[np.arange(len(y)), y] = 1.0
+        self._y.append(y.astype(np.int16 if k < 2**15 else np.intp))
+        self._abs.append(np.abs(p - onehot).sum(axis=1))
+        self._sq.append(((p - onehot) ** 2).sum(axis=1))
+        for i in range(k):
+            values, inverse = np.unique(p[:, i], return_inverse=True)
+            pos = np.bincount(inverse, weights=y == i, minlength=len(values)).astype(np.int64)
+            neg = np.bincount(inverse, minlength=len(values)) - pos
+            old_v, old_p, old_n = self._roc[i]
+            merged, where = np.unique(np.concatenate([old_v, values]), return_inverse=True)
+            mp = np.zeros(len(merged), np.int64)
+            mn = np.zeros(len(merged), np.int64)
+            np.add.at(mp, where, np.concatenate([old_p, pos]))
+            np.add.at(mn, where, np.concatenate([old_n, neg]))
+            self._roc[i] = (merged, mp, mn)
+
+    def report(self) -> EvaluationReport:
+        """The report of every chunk added so far (as :func:`evaluate` on all of them)."""
+        classes, k = self.classes, len(self.classes)
+        if not self._y:
+            return EvaluationReport(classes, self.confusion.copy(), left_out=dict(self.left_out))
+        y = np.concatenate(self._y).astype(np.intp)
+        mae = float(np.concatenate(self._abs).mean() / k)
+        rmse = float(np.sqrt(np.concatenate(self._sq).mean() / k))
+        counts = np.bincount(y, minlength=k).astype(float)
+        prior = (np.asarray(self.train_counts, dtype=float) if self.train_counts is not None
+                 else counts) + 1.0
+        prior = prior / prior.sum()
+        eye = np.eye(k)  # each frame's prior error depends on its class only
+        prior_mae = float(np.abs(prior[None] - eye).sum(axis=1)[y].mean() / k)
+        prior_rmse = float(np.sqrt(((prior[None] - eye) ** 2).sum(axis=1)[y].mean() / k))
+        roc = [_roc_area_counts(pos, neg) for _, pos, neg in self._roc]
+        return EvaluationReport(
+            classes, self.confusion.copy(), mae=mae, rmse=rmse,
+            rae=100.0 * mae / prior_mae if prior_mae else None,
+            rrse=100.0 * rmse / prior_rmse if prior_rmse else None,
+            roc_area=roc, left_out=dict(self.left_out))
+
+
+def _roc_area_counts(pos: np.ndarray, neg: np.ndarray) -> float | None:
+    """``_roc_area`` from the positive and negative counts of each distinct score (sorted)."""
+    n_pos, n_neg = int(pos.sum()), int(neg.sum())
+    if n_pos == 0 or n_neg == 0:
+        return None
+    size = pos + neg
+    start = np.cumsum(size) - size  # frames below each distinct score
+    rank = start + (size + 1) / 2.0  # the average rank of its ties (a half-integer)
+    return float(((rank * pos).sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
 def _roc_area(score: np.ndarray, positive: np.ndarray) -> float | None:
     n_pos = int(positive.sum())
     n_neg = len(positive) - n_pos
