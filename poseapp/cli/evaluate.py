@@ -10,7 +10,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "evaluate", help="test a model on labelled frames (Weka-style report)",
         description="Classify labelled frames or an ARFF/CSV dataset with a model and print "
-                    "Weka's report: accuracy, kappa, errors, per-class rates, confusion matrix.")
+                    "Weka's report: accuracy, kappa, errors, per-class rates, confusion matrix. "
+                    "Frame files (.jsonl[.gz], .parquet, .npz) are read in chunks, in "
+                    "bounded memory; ARFF/CSV datasets and session folders are read whole.")
     p.add_argument("--model", required=True, metavar="MODEL")
     p.add_argument("inputs", nargs="+", metavar="FRAMES_OR_ARFF")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")

@@ -92,3 +92,13 @@ def test_cli_stream_matches_whole_file_report(sim, names, capsys):
     assert main(["evaluate", "--model", str(sim / "m.json"), *paths, "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed == json.loads(json.dumps({**whole.to_dict(), **whole_novelty}))
+
+
+def test_columnar_archives_stream_to_the_same_report(sim, capsys):
+    assert main(["frames", "convert", str(sim / "a.jsonl"), "-o", str(sim / "a.npz")]) == 0
+    capsys.readouterr()
+    reports = []
+    for name in ("a.jsonl", "a.npz"):
+        assert main(["evaluate", "--model", str(sim / "m.json"), str(sim / name), "--json"]) == 0
+        reports.append(json.loads(capsys.readouterr().out))
+    assert reports[0] == reports[1] and reports[0]["total"] > 0
