@@ -65,8 +65,8 @@ def _streamable(raw: str) -> bool:
 
 def _evaluate_loaded(model, inputs: list[str], train_counts):
     """The report of data read whole (ARFF/CSV datasets, session folders)."""
-    from poseapp.session.training_data import load_training_data
     from poseapp.learning.evaluation import evaluate
+    from poseapp.session.training_data import load_training_data
 
     data = load_training_data(inputs)
     x, labels = data.features(model.feature_set)
