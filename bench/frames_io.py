@@ -126,20 +126,20 @@ def several_people(people: int, minutes: float):
 
 
 def _orjson(on: bool) -> None:
-    import poseapp.formats.jsonl as jsonl
+    import poseapp.formats.jsonl.lines as jsonl_lines
 
     if on:
         from orjson import loads
     else:
         loads = json.loads
-    jsonl._fast_loads = loads
+    jsonl_lines._fast_loads = loads
 
 
 def _process(path: Path, orjson: bool = True) -> tuple[float, float]:
     """(wall, CPU) seconds of a whole `poseapp frames info PATH --json` process."""
     import resource
 
-    code = ("import sys, poseapp.formats.jsonl as j, json; "
+    code = ("import sys, poseapp.formats.jsonl.lines as j, json; "
             + ("" if orjson else "j._fast_loads = json.loads; ")
             + "from poseapp.cli import main; sys.exit(main(['frames', 'info', sys.argv[1], '--json']))")
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
