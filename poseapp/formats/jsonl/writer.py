@@ -11,10 +11,7 @@ from typing import IO, Any
 import numpy as np
 
 from poseapp.errors import InputError
-from poseapp.formats.checks import (
-    frame_problems,
-    label_or_reason,
-)
+from poseapp.formats.checks import frame_problems, label_or_reason
 from poseapp.formats.jsonl.header import (
     _SHAPES,
     CONF_DECIMALS,
