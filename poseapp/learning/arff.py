@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import math
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -324,8 +325,10 @@ def _fast_columns(lines: list[str], attributes: list[Attribute]) -> list[np.ndar
         last = []
     n_numeric = d - 1 if tail else d
     try:
-        x = np.loadtxt(io.StringIO(heads.replace("?", "nan")), delimiter=",",
-                       dtype=np.float64, ndmin=2, comments=None)
+        with warnings.catch_warnings():  # an empty data section: the line-by-line path says so
+            warnings.simplefilter("ignore", UserWarning)
+            x = np.loadtxt(io.StringIO(heads.replace("?", "nan")), delimiter=",",
+                           dtype=np.float64, ndmin=2, comments=None)
     except ValueError:
         return None
     if x.shape != (len(rows), n_numeric) or np.isinf(x).any():

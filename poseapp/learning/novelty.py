@@ -11,6 +11,9 @@ those spreads, over the features it has (NaN features do not count). Frames scor
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,6 +22,14 @@ import numpy as np
 #: The threshold is this multiple of the training frames' 99.5th-percentile score.
 THRESHOLD_FACTOR = 2.0
 _QUANTILE = 99.5
+
+
+@contextmanager
+def _quiet_nan_statistics() -> Iterator[None]:
+    """All-missing feature columns are expected (position-only sources): no warnings."""
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
 
 
 @dataclass
@@ -33,7 +44,7 @@ class NoveltyModel:
         """From training features ``x``, class indices ``y`` and the tree's own answers."""
         x = np.asarray(x, dtype=np.float64)
         d = x.shape[1]
-        with np.errstate(all="ignore"):
+        with _quiet_nan_statistics():
             overall = np.nan_to_num(np.nanstd(x, axis=0), nan=1.0)
         floor = np.maximum(0.1 * overall, 1e-6)
         center = np.zeros((k, d))
@@ -42,7 +53,7 @@ class NoveltyModel:
             rows = x[y == c]
             if len(rows) == 0:
                 continue
-            with np.errstate(all="ignore"):
+            with _quiet_nan_statistics():
                 q1, med, q3 = np.nanpercentile(rows, [25, 50, 75], axis=0)
             center[c] = np.nan_to_num(med)
             scale[c] = np.maximum(np.nan_to_num((q3 - q1) / 1.349), floor)
