@@ -115,7 +115,45 @@ def bind_udp(host: str, port: int, what: str) -> socket.socket:
     return sock
 
 
-class UdpSource(_LineFrames):
+class DatagramListener:
+    """The UDP socket of a live source (``udp://``, ``osc://``): bound, read, woken to stop.
+
+    Mixed into a :class:`LiveSource`: ``_next_datagram`` gives each datagram (one byte over
+    ``max_datagram`` means oversized) with its arrival time on the session clock.
+    """
+
+    description: str
+    clock: SessionClock
+
+    def _listen(self, host: str, port: int, max_datagram: int) -> None:
+        self.max_datagram = max_datagram
+        self._sock = bind_udp(host, port, self.description)
+        self.address = self._sock.getsockname()[:2]
+        self._number = 0
+
+    def _next_datagram(self) -> tuple[bytes, float] | None:
+        """The next datagram and its arrival time, or None once the source is stopping."""
+        data = self._sock.recv(self.max_datagram + 1)
+        arrived = self.clock.now()
+        if self._stop.is_set():  # type: ignore[attr-defined]
+            return None
+        self._number += 1
+        return data, arrived
+
+    def _wake(self) -> None:
+        # A zero-length datagram to ourselves unblocks recv(); then the socket is closed.
+        try:
+            with socket.socket(self._sock.family, socket.SOCK_DGRAM) as poke:
+                poke.sendto(b"", self.address)
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        super().close()  # type: ignore[misc]
+        self._sock.close()
+
+
+class UdpSource(DatagramListener, _LineFrames):
     """One frame line per datagram on ``udp://HOST:PORT`` (loopback unless a host is given)."""
 
     kind = "udp"
@@ -125,17 +163,13 @@ class UdpSource(_LineFrames):
         max_datagram: int = MAX_DATAGRAM,
     ) -> None:
         super().__init__(f"udp://{host}:{port}", clock)
-        self.max_datagram = max_datagram
-        self._sock = bind_udp(host, port, self.description)
-        self.address = self._sock.getsockname()[:2]
-        self._number = 0
+        self._listen(host, port, max_datagram)
 
     def _receive(self) -> bool:
-        data = self._sock.recv(self.max_datagram + 1)
-        arrived = self.clock.now()
-        if self._stop.is_set():
+        got = self._next_datagram()
+        if got is None:
             return False
-        self._number += 1
+        data, arrived = got
         if len(data) > self.max_datagram:
             self.stats.received += 1
             self.skip(self._number, f"datagram over {self.max_datagram} bytes", oversized=True)
@@ -150,17 +184,5 @@ class UdpSource(_LineFrames):
             self._take(line + b"\n", self._number, arrived)
         return True
 
-    def _wake(self) -> None:
-        # A zero-length datagram to ourselves unblocks recv(); then the socket is closed.
-        try:
-            with socket.socket(self._sock.family, socket.SOCK_DGRAM) as poke:
-                poke.sendto(b"", self.address)
-        except OSError:
-            pass
 
-    def close(self) -> None:
-        super().close()
-        self._sock.close()
-
-
-__all__ = ["StdinSource", "UdpSource", "bind_udp"]
+__all__ = ["DatagramListener", "StdinSource", "UdpSource", "bind_udp"]

@@ -19,7 +19,7 @@ from poseapp.clock import SessionClock
 from poseapp.formats.jsonl import MIN_QUAT_NORM
 from poseapp.skeleton import N_JOINTS, Frame
 from poseapp.sources.base import MAX_DATAGRAM, LiveSource
-from poseapp.sources.lines import bind_udp
+from poseapp.sources.lines import DatagramListener
 
 FRAME_ADDRESS = "/poseapp/frame"
 _P, _Q, _C = 3 * N_JOINTS, 4 * N_JOINTS, N_JOINTS
@@ -60,7 +60,7 @@ def frame_from_args(args: list | tuple, t: float) -> Frame | str:
     return Frame(t=t, user=user, pos=pos, orient=orient, conf=conf)  # type: ignore[arg-type]
 
 
-class OscSource(LiveSource):
+class OscSource(DatagramListener, LiveSource):
     """Listen for ``/poseapp/frame`` messages (and bundles of them) on a UDP port."""
 
     kind = "osc"
@@ -73,17 +73,13 @@ class OscSource(LiveSource):
 
         super().__init__(f"osc://{host}:{port}", clock)
         self._packet, self._parse_error = OscPacket, ParseError
-        self.max_datagram = max_datagram
-        self._sock = bind_udp(host, port, self.description)
-        self.address = self._sock.getsockname()[:2]
-        self._number = 0
+        self._listen(host, port, max_datagram)
 
     def _receive(self) -> bool:
-        data = self._sock.recv(self.max_datagram + 1)
-        arrived = self.clock.now()
-        if self._stop.is_set():
+        got = self._next_datagram()
+        if got is None:
             return False
-        self._number += 1
+        data, arrived = got
         self.stats.received += 1
         if len(data) > self.max_datagram:
             self.skip(self._number, f"packet over {self.max_datagram} bytes", oversized=True)
@@ -104,19 +100,6 @@ class OscSource(LiveSource):
             else:
                 self._deliver(frame)
         return True
-
-    def _wake(self) -> None:
-        import socket
-
-        try:
-            with socket.socket(self._sock.family, socket.SOCK_DGRAM) as poke:
-                poke.sendto(b"", self.address)
-        except OSError:
-            pass
-
-    def close(self) -> None:
-        super().close()
-        self._sock.close()
 
 
 def frame_args(frame: Frame, orientations: bool = True) -> list:
