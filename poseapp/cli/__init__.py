@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+from types import FrameType
 
 from poseapp import __version__
 from poseapp.errors import PoseappError
@@ -46,7 +48,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt(signum: int, frame: FrameType | None) -> None:
+    """SIGTERM and SIGHUP end a command as Ctrl+C does: what was recorded is kept and the
+    command says how to go on (the TUI installs its own handlers that close the app)."""
+    raise KeyboardInterrupt
+
+
+def _stop_on_termination() -> None:
+    for name in ("SIGTERM", "SIGHUP"):
+        number = getattr(signal, name, None)  # SIGHUP does not exist on Windows
+        if number is not None and signal.getsignal(number) is signal.SIG_DFL:
+            signal.signal(number, _interrupt)
+
+
 def main(argv: list[str] | None = None) -> int:
+    _stop_on_termination()
     parser = build_parser()
     args = parser.parse_args(argv)
     func = getattr(args, "func", None)

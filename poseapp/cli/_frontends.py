@@ -360,7 +360,8 @@ def teach_tui(args: argparse.Namespace) -> int:
     except SessionFolderError as exc:
         raise CliError(str(exc)) from None
     if result is None or result.model_path is None:
-        notice(f"no model trained; the recording is kept in {out} (poseapp train {out})")
+        notice(f"no model trained; the recording is kept in {out}: continue it with "
+               f"poseapp teach --resume {out}, or train what it has with poseapp train {out}")
         return 1
     print(f"model: {result.model_path}")
     return 0

@@ -17,7 +17,9 @@ ready :class:`~poseapp.tui.drivers.SimulatorSource` / ``ReplaySource``. Speech f
 
 from __future__ import annotations
 
+import asyncio
 import shutil
+import signal
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,7 +87,21 @@ class PoseApp(App):
         self.language = getattr(self.studio.grammar, "language", "es")
 
     def on_mount(self) -> None:
+        self._exit_on_termination()
         self.push_screen(self._first_screen(self))
+
+    def _exit_on_termination(self) -> None:
+        """SIGTERM or SIGHUP (the terminal closed) close the app as Ctrl+Q does, so the
+        session keeps what it recorded and the terminal is restored."""
+        loop = asyncio.get_running_loop()
+        for name in ("SIGTERM", "SIGHUP"):
+            number = getattr(signal, name, None)
+            if number is None:
+                continue
+            try:
+                loop.add_signal_handler(number, self.exit)
+            except (NotImplementedError, RuntimeError, ValueError):
+                return  # not the main thread, or a loop without signal support
 
     def on_unmount(self) -> None:
         for driver in self.drivers:
