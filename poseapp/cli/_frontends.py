@@ -372,12 +372,26 @@ def recognize_tui(args: argparse.Namespace) -> int:
     from poseapp.tui.app import run_recognize_tui
 
     model = load_model(args.model)
+    sink = None
+    if getattr(args, "events_out", None):
+        from poseapp.live.events_out import open_events_out
+
+        sink = open_events_out(args.events_out)  # a bad value fails before the screen opens
     if frames_spec(args) or args.script:
         frames, _, _ = frames_from_args(args)
     else:
         frames = _live_simulator()
     teller = build_teller(model, voice_choice(args), args.voice_out)
-    events = run_recognize_tui(model, frames, teller=teller)
+    notices = [f"pose events also go to {sink.description}"] if sink is not None else []
+    try:
+        events = run_recognize_tui(model, frames, teller=teller, events_out=sink,
+                                   notices=notices, model_path=args.model)
+    finally:
+        if sink is not None:
+            sink.close()
+            if sink.stats.dropped or sink.stats.errors:
+                notice(f"events out {sink.description}: {sink.stats.dropped} dropped, "
+                       f"{sink.stats.errors} send errors")
     poses = [r for r in map(records.from_json, events) if isinstance(r, records.Pose)]
     print(f"{len(poses)} pose announcements")
     return 0

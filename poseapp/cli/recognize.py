@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--events-out", metavar="udp://HOST:PORT|osc://HOST:PORT",
         help="also send each pose event: a JSON record per UDP datagram, or OSC /poseapp/pose "
-        "(user, label, confidence, t) and /poseapp/lost (user); headless only",
+        "(user, label, confidence, t) and /poseapp/lost (user)",
     )
     p.set_defaults(func=run)
 

@@ -311,12 +311,21 @@ def run_teach_tui(out_dir: str | Path, grammar: Any, frames: Any, *, speech: Any
 def recognize_driver(model: Any, frames: Any, teller: Any = None, settings: Any = None,
                      speed: float = 1.0, manual_clock: bool = False,
                      score: bool = False,
-                     make_teller: Callable[[], Any] | None = None) -> RecognizeDriver:
-    """A RecognizeSession behind a driver; ``make_teller`` (optional) runs off the UI thread."""
+                     make_teller: Callable[[], Any] | None = None,
+                     events_out: Any = None) -> RecognizeDriver:
+    """A RecognizeSession behind a driver; ``make_teller`` (optional) runs off the UI thread;
+    ``events_out`` (an ``EventsOut``, optional) also gets every record, queued, never waited on."""
     from poseapp.session.recognize import RecognizeSession
 
     def make_session(emit: Callable[[dict], None]) -> Any:
         chosen = make_teller() if make_teller is not None else teller
+        if events_out is not None:
+            screen_emit = emit
+
+            def emit(record: dict) -> None:
+                events_out.send(record)
+                screen_emit(record)
+
         return RecognizeSession(model, teller=chosen, settings=settings, emit=emit)
 
     return RecognizeDriver(make_session, frame_source(frames),
@@ -353,14 +362,14 @@ def recognize_app(driver: RecognizeDriver, teller: Any = None,
 
 def run_recognize_tui(model: Any, frames: Any, *, teller: Any = None, settings: Any = None,
                       notices: Iterable[str] = (), speed: float = 1.0,
-                      model_path: Any = None) -> list[dict[str, Any]]:
+                      model_path: Any = None, events_out: Any = None) -> list[dict[str, Any]]:
     """Run the recognition TUI; returns the pose event records.
 
     ``model``: a loaded ``PoseModel``; ``frames``: BodySimulator(s) or frames; ``teller``: a
     ``Teller`` (its fallback notice is shown) or None for text only; ``settings``:
-    ``TrackerSettings``.
+    ``TrackerSettings``; ``events_out``: an ``EventsOut`` that also gets the records.
     """
-    driver = recognize_driver(model, frames, teller, settings, speed)
+    driver = recognize_driver(model, frames, teller, settings, speed, events_out=events_out)
     app = recognize_app(driver, teller, notices, model_path)
     app.run()
     driver.wait(timeout=30.0)

@@ -103,3 +103,40 @@ def test_tui_teach_killed_restores_the_terminal_and_says_how_to_go_on(tmp_path):
         assert len((out / "frames.jsonl").read_text(encoding="utf-8").splitlines()) >= 40
     finally:
         subprocess.run([tmux, "kill-session", "-t", name], capture_output=True, check=False)
+
+
+def test_tui_recognize_sends_pose_events_out_too(tmp_path, pose_model):
+    """`poseapp recognize --events-out udp://...` in a terminal: the screen says where the
+    events go and a real loopback socket receives the pose records the screen shows."""
+    import socket
+
+    tmux = require_program("tmux")
+    model_path = tmp_path / "model.json"
+    pose_model.save(model_path)
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    receiver.bind(("127.0.0.1", 0))
+    receiver.settimeout(20.0)
+    port = receiver.getsockname()[1]
+    name = f"poseapp-out-{uuid.uuid4().hex[:8]}"
+    command = (f"{shlex.quote(sys.executable)} -m poseapp recognize --no-voice "
+               f"--model {shlex.quote(str(model_path))} --events-out udp://127.0.0.1:{port}; "
+               f"echo EXIT=$?; sleep 20")
+    env = {**os.environ, "TERM": "xterm-256color"}
+    subprocess.run([tmux, "new-session", "-d", "-s", name, "-x", "120", "-y", "40",
+                    "-c", str(tmp_path), command], check=True, env=env)
+    try:
+        record = json.loads(receiver.recv(65536))
+        assert record["event"] == "pose" and record["label"] in pose_model.classes_
+        screen = subprocess.run([tmux, "capture-pane", "-p", "-J", "-t", name],
+                                capture_output=True, text=True, check=False).stdout
+        assert f"pose events also go to udp://127.0.0.1:{port}" in screen, screen
+        subprocess.run([tmux, "send-keys", "-t", name, "C-q"], check=True)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and "EXIT=" not in screen:
+            time.sleep(0.2)
+            screen = subprocess.run([tmux, "capture-pane", "-p", "-J", "-t", name],
+                                    capture_output=True, text=True, check=False).stdout
+        assert "EXIT=0" in screen and "Traceback" not in screen, screen
+    finally:
+        receiver.close()
+        subprocess.run([tmux, "kill-session", "-t", name], capture_output=True, check=False)
