@@ -72,7 +72,9 @@ class Command:
     """The labeler's reading of an utterance (after joining fragments).
 
     ``label`` is the full 18-way name for LABEL (position already filled in from the
-    session's last position when the speaker left it out); ``reason`` explains REJECT.
+    session's last position when the speaker left it out); ``reason`` explains REJECT in
+    words, ``reason_code`` and ``reason_args`` say it as data (``poseapp.speech.reasons``
+    renders them in the interface language).
     """
 
     kind: CommandKind
@@ -82,6 +84,9 @@ class Command:
     label: str | None = None
     reason: str = ""
     position_inferred: bool = False
+    # derived data of ``reason`` (which equality compares): not compared again
+    reason_code: str = field(default="", compare=False)
+    reason_args: dict = field(default_factory=dict, hash=False, compare=False)
 
 
 @dataclass(frozen=True, slots=True)

@@ -222,6 +222,10 @@ class Command(Record):
     label: str | None = None
     reason: str = ""
     position_inferred: bool = False
+    #: REJECT's reason as data: a code of ``poseapp.speech.reasons`` and its parameters
+    #: (``reason`` keeps the sentence for readers that do not know the codes).
+    reason_code: str = ""
+    reason_args: dict[str, Any] = field(default_factory=dict)
 
     def command(self) -> Any:
         """As the pipeline's :class:`poseapp.events.Command`."""
@@ -229,22 +233,28 @@ class Command(Record):
 
         return EventCommand(self.kind, self.start, self.end, self.text,  # type: ignore[arg-type]
                             label=self.label, reason=self.reason,
-                            position_inferred=self.position_inferred)
+                            position_inferred=self.position_inferred,
+                            reason_code=self.reason_code, reason_args=dict(self.reason_args))
 
     @classmethod
     def of(cls, cmd: Any) -> Command:
         return cls(t=cmd.end, kind=cmd.kind, start=cmd.start, end=cmd.end, text=cmd.text,
-                   label=cmd.label, reason=cmd.reason, position_inferred=cmd.position_inferred)
+                   label=cmd.label, reason=cmd.reason, position_inferred=cmd.position_inferred,
+                   reason_code=getattr(cmd, "reason_code", ""),
+                   reason_args=dict(getattr(cmd, "reason_args", None) or {}))
 
 
 @_frozen
 class Rejected(Record):
-    """An utterance that is not a command, and why."""
+    """An utterance that is not a command, and why (``reason_code`` and ``reason_args``
+    as data, rendered by every front end in the interface language; ``reason`` in words)."""
 
     KIND = "rejected"
     text: str = ""
     reason: str = ""
     start: float | None = None  # when the rejected speech began (``t`` is its end)
+    reason_code: str = ""
+    reason_args: dict[str, Any] = field(default_factory=dict)
 
 
 @_frozen

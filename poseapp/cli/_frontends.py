@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from poseapp import records
 from poseapp.cli import CliError
 from poseapp.cli._common import frames_spec, load_grammar, load_model, notice, open_frames
+from poseapp.speech.reasons import reason_of
 
 if TYPE_CHECKING:  # numpy: not loaded at import time
     from poseapp.skeleton import Frame
@@ -237,25 +238,31 @@ class DemoPrinter:
 
     def __init__(self, stream: Any = None) -> None:
         self.out = stream or sys.stdout
+        self.language = "es"  # the session's, from its first record
 
     def __call__(self, data: dict[str, Any]) -> None:
+        from poseapp.tui.phrases import label_phrase  # the TUI's wording of a pose
+
         r = records.from_json(data)
         t = f"[{r.t:6.1f}s]" if r is not None else ""
         line = None
         if isinstance(r, records.Session):
+            self.language = r.grammar
             line = f"Teaching: a simulated teacher; speech from {r.speech}"
         elif isinstance(r, records.Utterance):
             line = f"{t} heard  \u00ab{r.text}\u00bb"
         elif isinstance(r, records.Command):
             if r.kind == "LABEL":
                 extra = " (position kept from before)" if r.position_inferred else ""
-                line = f"{'':9} -> label {r.label}{extra}"
+                phrase = label_phrase(r.label, self.language)
+                line = f"{'':9} -> label {phrase} ({r.label}){extra}"
             elif r.kind in ("CHANGE", "STOP", "UNDO"):
                 line = f"{'':9} -> {r.kind}"
         elif isinstance(r, records.Rejected):
-            line = f"{'':9} -> not understood: {r.reason}"
+            line = f"{'':9} -> not understood: {reason_of(r)}"
         elif isinstance(r, records.SegmentDropped):
-            line = f"{'':9} -> {r.label} taken back ({r.why}): its frames are not used"
+            line = (f"{'':9} -> {label_phrase(r.label, self.language)} ({r.label}) taken back "
+                    f"({r.why}): its frames are not used")
         elif isinstance(r, records.Notice):
             line = f"note: {r.message}"
         elif isinstance(r, records.Warning):

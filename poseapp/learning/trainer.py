@@ -159,6 +159,15 @@ class StreamingTrainer:
             n += int(np.sum(self._segments.label_times(times) == label))
         return n
 
+    def pending_counts(self) -> Counter:
+        """Per label, the pending frames the rules already give it (not committed yet: a
+        screen shows them apart from ``counts``)."""
+        if not self._pending:
+            return Counter()
+        frames = [f for f in self._pending if f.conf[TORSO] > TRACKING_LOST_CONF]
+        times = np.fromiter((f.t for f in frames), dtype=np.float64, count=len(frames))
+        return Counter(label for label in self._segments.label_times(times) if label is not None)
+
     @property
     def segments(self) -> Segments:
         """The labelled intervals as the commands and drops so far define them."""

@@ -88,13 +88,16 @@ class TeachResult:
 @dataclass(frozen=True)
 class PoseCard:
     """One taught pose as the screen shows it: its label, the phrase that taught it last,
-    the frames it has now, and how many taught runs (segments) it has."""
+    the frames it has now (committed to the dataset), how many taught runs (segments) it
+    has, and ``pending``: its frames received but not committed yet (the segment being
+    recorded, for ``commit_delay`` seconds; they can still go if speech starts over them)."""
 
     label: str
     phrase: str
     frames: int
     runs: int
     current: bool
+    pending: int = 0
 
 
 @dataclass(frozen=True)
@@ -240,6 +243,8 @@ class TeachSession:
                     "label": reading.label,
                     "missing": list(reading.missing),
                     "reason": reading.reason,
+                    "reason_code": reading.reason_code,
+                    "reason_args": dict(reading.reason_args),
                 },
             )
         )
@@ -268,7 +273,8 @@ class TeachSession:
         self.trainer.add_command(cmd)
         if cmd.kind == "REJECT":
             self._record(records.Rejected(t=cmd.end, text=cmd.text, reason=cmd.reason,
-                                          start=cmd.start))
+                                          start=cmd.start, reason_code=cmd.reason_code,
+                                          reason_args=dict(cmd.reason_args)))
         if cmd.kind == "LABEL" and cmd.label:
             self._phrases[cmd.label] = cmd.text
         changes = self.timeline.add(cmd)
@@ -371,11 +377,13 @@ class TeachSession:
         """A consistent, immutable view for a screen (cheap: call it every refresh)."""
         counts = dict(self.trainer.counts)
         current = self.timeline.current if not self.finished else None
+        pending = self.trainer.pending_counts() if not self.finished else Counter()
         runs = Counter(str(label) for label, _s, _e in self.timeline.segments.used())
-        order = [label for label in self._phrases if counts.get(label) or label == current]
+        order = [label for label in self._phrases
+                 if counts.get(label) or pending.get(label) or label == current]
         cards = tuple(
             PoseCard(label, self._phrases.get(label, ""), counts.get(label, 0), runs[label],
-                     label == current)
+                     label == current, pending.get(label, 0))
             for label in order
         )
         return TeachSnapshot(now=self.now, frames_seen=self.frames_seen, counts=counts,

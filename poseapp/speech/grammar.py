@@ -34,6 +34,7 @@ from poseapp.speech.abnf import (
     parse,
     read_grammar_bytes,
 )
+from poseapp.speech.reasons import Reason
 from poseapp.text import label_problem
 
 __all__ = [
@@ -65,8 +66,6 @@ CONTROL_SLOTS = (STOP_SLOT, CHANGE_SLOT, UNDO_SLOT)
 LABEL_SLOT = "LABEL"
 _CONTROL_KIND = {STOP_SLOT: "STOP", CHANGE_SLOT: "CHANGE", UNDO_SLOT: "UNDO"}
 POSE_SLOTS = (POSITION, ACTION, DIRECTION)
-_SLOT_NOUN = {POSITION: ("position", "positions"), ACTION: ("action", "actions"),
-              DIRECTION: ("direction", "directions")}
 
 UNK = "[unk]"
 _TOKEN = re.compile(r"\[unk\]|[^\W_]+(?:'[^\W_]+)*")
@@ -102,7 +101,9 @@ class Interpretation:
     action: str | None = None
     direction: str | None = None
     value: str | None = None  # a whole label from a LABEL slot (a grammar's own vocabulary)
-    reason: str = ""
+    reason: str = ""  # REJECT: the reason in the interface language (from reason_code)
+    reason_code: str = ""  # REJECT: a code of poseapp.speech.reasons, rendered by front ends
+    reason_args: dict[str, Any] = field(default_factory=dict, hash=False)
     text: str = ""
     missing: tuple[str, ...] = ()
     heard: tuple[tuple[str, str, str], ...] = field(default=())
@@ -132,6 +133,8 @@ class Interpretation:
             "action": self.action,
             "direction": self.direction,
             "reason": self.reason,
+            "reason_code": self.reason_code,
+            "reason_args": dict(self.reason_args),
             "missing": list(self.missing),
             "heard": [{"slot": s, "value": v, "phrase": p} for s, v, p in self.heard],
             "text": self.text,
@@ -353,29 +356,31 @@ class Grammar:
             controls.append(m)
         heard = tuple((m.slot, m.value, m.phrase) for m in [*pose, *controls])
 
-        def result(kind: InterpretationKind, reason: str = "", missing: tuple[str, ...] = (),
-                   **slots: str | None) -> Interpretation:
-            return Interpretation(kind, reason=reason, text=text, missing=missing, heard=heard, **slots)
+        def result(kind: InterpretationKind, reason: Reason | None = None,
+                   missing: tuple[str, ...] = (), **slots: str | None) -> Interpretation:
+            why = {} if reason is None else {"reason": reason.text(), "reason_code": reason.code,
+                                             "reason_args": dict(reason.args)}
+            return Interpretation(kind, text=text, missing=missing, heard=heard, **why, **slots)
 
         kinds = {m.slot for m in controls}
         if len(kinds) > 1:
-            both = " and ".join(_CONTROL_KIND[k].lower() for k in CONTROL_SLOTS if k in kinds)
-            return result("REJECT", f"heard both {both} in '{text.strip()}'")
+            both = [_CONTROL_KIND[k].lower() for k in CONTROL_SLOTS if k in kinds]
+            return result("REJECT", Reason("two_commands",
+                                           {"commands": both, "text": text.strip()}))
         for slot in (STOP_SLOT, UNDO_SLOT):
             if slot in kinds:
                 if pose:
                     word = next(m.phrase for m in controls if m.slot == slot)
-                    return result("REJECT",
-                                  f"heard '{word}' together with pose words: say it on its own")
+                    return result("REJECT", Reason("command_with_pose", {"word": word}))
                 return result(_CONTROL_KIND[slot])  # type: ignore[arg-type]
 
         whole = {m.value: m for m in pose if m.slot == LABEL_SLOT}
         if whole:
             if len(whole) > 1 or len(pose) > len([m for m in pose if m.slot == LABEL_SLOT]):
-                names = " and ".join(m.phrase for m in pose)
-                return result("REJECT", f"heard two poses: {names}")
+                return result("REJECT", Reason("two_poses",
+                                               {"phrases": [m.phrase for m in pose]}))
             if CHANGE_SLOT in kinds:
-                return result("REJECT", f"heard both change and a pose in '{text.strip()}'")
+                return result("REJECT", Reason("change_with_pose", {"text": text.strip()}))
             return result("LABEL", value=next(iter(whole)))
 
         values: dict[str, list[_Match]] = {}
@@ -385,8 +390,8 @@ class Grammar:
                 values[m.slot].append(m)
         for slot in POSE_SLOTS:
             if len(values.get(slot, [])) > 1:
-                names = " and ".join(m.value.lower() for m in values[slot])
-                return result("REJECT", f"two {_SLOT_NOUN[slot][1]}: {names}")
+                return result("REJECT", Reason("two_values", {
+                    "slot": slot, "values": [m.value.lower() for m in values[slot]]}))
         position = values[POSITION][0] if POSITION in values else None
         action = values[ACTION][0] if ACTION in values else None
         direction = values[DIRECTION][0] if DIRECTION in values else None
@@ -403,15 +408,15 @@ class Grammar:
             # the pose may follow after a pause.
             return result("CHANGE", missing=missing if pose else (), **slots)
         if action:
-            reason = f"no direction heard for '{action.phrase}'"
+            reason = Reason("no_direction", {"phrase": action.phrase})
         elif direction:
-            reason = f"no action heard for '{direction.phrase}'"
+            reason = Reason("no_action", {"phrase": direction.phrase})
         elif position:
-            reason = f"no action or direction heard after '{position.phrase}'"
+            reason = Reason("no_action_or_direction_after", {"phrase": position.phrase})
         elif not tokens or all(t == UNK for t in tokens):
-            reason = "nothing recognizable heard"
+            reason = Reason("nothing_heard")
         elif any(t in self._known_words for t in tokens):
-            reason = f"no action or direction heard in '{text.strip()}'"
+            reason = Reason("no_action_or_direction", {"text": text.strip()})
         else:
-            reason = f"no pose or command words in '{text.strip()}'"
+            reason = Reason("no_pose_words", {"text": text.strip()})
         return result("REJECT", reason, missing, **slots)

@@ -17,8 +17,8 @@ interprets them:
   ("girado ... para la derecha"); after a complete pose it is STOP.
 
 A LABEL without a position takes the session's last position (``position_inferred``);
-with none yet it is REJECT, asking (in the grammar's language) to say sitting or
-standing first. Command times run from the first fragment's start to the last's end.
+with none yet it is REJECT (reason ``position_first``: say sitting or standing first,
+rendered in the interface language like every reason). Command times run from the first fragment's start to the last's end.
 """
 
 from __future__ import annotations
@@ -26,13 +26,10 @@ from __future__ import annotations
 from poseapp.defaults import JOIN_WINDOW_SECONDS
 from poseapp.events import Command, Utterance, label_name
 from poseapp.speech.grammar import Grammar, Interpretation, normalize
+from poseapp.speech.reasons import Reason
 
-#: Prompt when a label leaves out the position and no position was said before.
-POSITION_PROMPT = {
-    "es": "di primero si estás sentado o de pie",
-    "en": "say sitting or standing first",
-    "ko": "먼저 앉아 또는 일어서 라고 말하세요",
-}
+#: Why a label that leaves out the position is rejected when no position was said before.
+POSITION_FIRST = Reason("position_first")
 
 
 class Labeler:
@@ -54,10 +51,6 @@ class Labeler:
     def pending(self) -> tuple[Utterance, ...]:
         """Fragments waiting for more words."""
         return tuple(self._pending)
-
-    @property
-    def position_prompt(self) -> str:
-        return POSITION_PROMPT.get(self.grammar.language, POSITION_PROMPT["en"])
 
     def reset(self) -> None:
         """Forget pending fragments and the remembered position (a new session)."""
@@ -121,13 +114,15 @@ class Labeler:
             inferred = meaning.position is None
             position = self.last_position if inferred else meaning.position
             if position is None:
-                return Command("REJECT", start, end, text, reason=self.position_prompt)
+                return Command("REJECT", start, end, text, reason=POSITION_FIRST.text(),
+                               reason_code=POSITION_FIRST.code)
             self.last_position = position
             label = label_name(position, meaning.action, meaning.direction)
             return Command("LABEL", start, end, text, label=label, position_inferred=inferred)
         if meaning.kind in ("STOP", "CHANGE", "UNDO"):
             return Command(meaning.kind, start, end, text)
-        return Command("REJECT", start, end, text, reason=meaning.reason)
+        return Command("REJECT", start, end, text, reason=meaning.reason,
+                       reason_code=meaning.reason_code, reason_args=dict(meaning.reason_args))
 
 
 def _join_text(fragments: list[Utterance]) -> str:

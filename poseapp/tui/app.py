@@ -124,6 +124,23 @@ class PoseApp(App):
             return
         self.push_screen(ResultScreen(message.record, message.warnings, language=self.language))
 
+    def show_training(self, training: dict[str, Any], model_path: Any = None,
+                      tree: str | None = None) -> None:
+        """A training summary that arrived after the tree (its cross-validation): the cards
+        of the teach screen and the results screen of that model show it."""
+        for screen in self.screen_stack:
+            if isinstance(screen, ResultScreen):
+                path = screen.record["result"].model_path
+            elif isinstance(screen, TeachScreen):
+                path = screen.driver.session.model_path
+            else:
+                continue
+            if model_path is None or path is None or Path(path) == Path(model_path):
+                if isinstance(screen, ResultScreen):
+                    screen.show_training(training, tree)
+                else:
+                    screen.show_training(training)
+
     @on(ResultAction)
     def _result_action(self, message: ResultAction) -> None:
         if self.flow is not None:
@@ -183,7 +200,22 @@ class PoseApp(App):
             return
         self.drivers.append(driver)
         self.sub_title = str(out_dir)
-        self.push_screen(TeachScreen(driver, simulator_control(driver.frames)))
+        self.open_teach_screen(teach_screen(driver))
+
+    def open_teach_screen(self, screen: Screen) -> None:
+        """Show a new teaching screen in place of the finished ones under the current one
+        (a session that trained has nothing more to show: its results are in the folder)."""
+        while len(self.screen_stack) > 2 and self._finished_screen(self.screen):
+            self.pop_screen()
+        if self._finished_screen(self.screen):
+            self.switch_screen(screen)
+        else:
+            self.push_screen(screen)
+
+    @staticmethod
+    def _finished_screen(screen: Screen) -> bool:
+        return isinstance(screen, ResultScreen) or (isinstance(screen, TeachScreen)
+                                                    and screen.finished)
 
     def save_model_as(self, model_path: Any) -> None:
         def chosen(target: str | None) -> None:

@@ -67,7 +67,7 @@ class PoseCommands(Provider):
             return
         app.drivers.append(driver)
         app.sub_title = str(out)
-        app.push_screen(teach_screen(driver))
+        app.open_teach_screen(teach_screen(driver))
 
     def _open_model(self) -> None:
         from poseapp.tui.screens import PathPrompt

@@ -528,7 +528,9 @@ class TeachDriver(SessionDriver):
             self._publish()
 
     def _publish(self) -> None:
-        session = self.session
+        session = getattr(self, "session", None)
+        if session is None:  # records emitted while the session is built (a resume)
+            return
         snap = self.session_snapshot = session.snapshot()
         self.snapshot = Snapshot(
             now=float(snap.now),

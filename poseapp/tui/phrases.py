@@ -2,8 +2,10 @@
 glossary of the features a tree tests (from learning/features.py's docstring and
 docs/features.md, in a line each).
 
-The interface itself speaks English (as the grammar's rejection reasons do); the poses are
-shown the way the teacher says them, in the session's language, with the enum name beside.
+One interface language per session: the screens speak English
+(``poseapp.speech.reasons.INTERFACE_LANGUAGE``), rejection reasons included (they come as
+codes, rendered by ``poseapp.speech.reasons``); the poses are shown the way the teacher says
+them, in the session's language, with the enum name beside.
 """
 
 from __future__ import annotations

@@ -92,6 +92,17 @@ async def test_rejected_phrase_is_shown_with_its_reason(tmp_path, grammar):
         heard = log_text(app.screen.query_one("#heard"))
         assert "not understood" in heard
         assert "waiting for a pose name" in str(app.screen.query_one("#segment").render())
+        await type_phrase(pilot, "de pie girado a la derecha y a la izquierda")
+        driver.advance(2.0)
+        await pilot.pause()
+        heard = log_text(app.screen.query_one("#heard"))
+    # one interface language: the Spanish session's reasons are shown in English words
+    assert "not understood: say sitting or standing first" in heard
+    assert "not understood: two directions: right and left" in heard
+    assert "di primero" not in heard
+    rejected = [e for e in events(tmp_path / "s") if e["event"] == "rejected"]
+    assert [(e["reason_code"], e["reason_args"]) for e in rejected] == [
+        ("position_first", {}), ("two_values", {"slot": "DIRECTION", "values": ["right", "left"]})]
 
 
 async def test_keys_steer_the_simulated_body(tmp_path, grammar):
@@ -159,7 +170,8 @@ async def test_speech_that_cannot_start_falls_back_to_typing(tmp_path, grammar):
         driver.advance(0.2)
         await pilot.pause()
         notice = str(app.screen.query_one("#notice").render())
-        assert "speech recognition unavailable" in notice
+        assert notice.startswith("no speech recognition: press ⏎ and type")  # the action first
+        assert "is not a directory" in log_text(app.screen.query_one("#heard"))  # all of it
         await type_phrase(pilot, "de pie mirando al frente")
         driver.advance(2.0)
         assert driver.snapshot.frames_seen > 0

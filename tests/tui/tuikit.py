@@ -81,3 +81,14 @@ async def wait_for(pilot, condition, timeout: float = 30.0) -> None:
 def log_text(log) -> str:
     """A RichLog's text with its wrapped lines joined again."""
     return " ".join(" ".join(str(line.text) for line in log.lines).split())
+
+
+def shown(static, width: int = 120) -> str:
+    """What a Static shows, as plain text (also for Rich tables)."""
+    import io
+
+    from rich.console import Console
+
+    console = Console(width=width, file=io.StringIO(), record=True, color_system=None)
+    console.print(static.content)
+    return console.export_text()

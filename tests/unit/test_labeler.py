@@ -8,7 +8,8 @@ import pytest
 from poseapp.defaults import JOIN_WINDOW_SECONDS
 from poseapp.events import Command, Utterance
 from poseapp.speech.grammar import Grammar
-from poseapp.speech.labeler import POSITION_PROMPT, Labeler
+from poseapp.speech.labeler import Labeler
+from poseapp.speech.reasons import render
 
 
 @pytest.fixture(scope="module")
@@ -55,12 +56,14 @@ def test_fragment_after_the_window_is_not_joined(labeler: Labeler) -> None:
     assert labeler.feed(u(0.0, 0.5, "de pie")) == []
     out = labeler.feed(u(1.25, 2.0, "girado a la derecha"))  # gap 0.75 > 0.5
     assert out == [
-        Command("REJECT", 0.0, 0.5, "de pie", reason="no action or direction heard after 'de pie'")
+        Command("REJECT", 0.0, 0.5, "de pie", reason="no action or direction heard after 'de pie'",
+                reason_code="no_action_or_direction_after", reason_args={"phrase": "de pie"})
     ]
     # "girado a la derecha" has no position and none is known yet: it waits, then asks.
     assert labeler.flush(2.5) == []
     assert labeler.flush(2.5001) == [
-        Command("REJECT", 1.25, 2.0, "girado a la derecha", reason=POSITION_PROMPT["es"])
+        Command("REJECT", 1.25, 2.0, "girado a la derecha", reason="say sitting or standing first",
+                reason_code="position_first")
     ]
 
 
@@ -166,13 +169,16 @@ def test_position_memory_survives_rejects_and_controls(labeler: Labeler) -> None
 
 
 @pytest.mark.parametrize(
-    ("name", "text"), [("en", "turned to the left"), ("ko", "돌아서 왼쪽")]
+    ("name", "text"), [("es", "girado a la izquierda"), ("en", "turned to the left"),
+                       ("ko", "돌아서 왼쪽")]
 )
-def test_position_prompt_is_in_the_grammar_language(name: str, text: str) -> None:
+def test_position_prompt_is_a_code_shown_in_the_interface_language(name: str, text: str) -> None:
+    """Whatever the grammar's language, the reason is data, and its words are the interface's."""
     labeler = Labeler(Grammar.load(name))
     assert labeler.feed(u(0.0, 1.0, text)) == []
     (command,) = labeler.flush()
-    assert command.kind == "REJECT" and command.reason == POSITION_PROMPT[name]
+    assert command.kind == "REJECT" and command.reason_code == "position_first"
+    assert command.reason == render("position_first") == "say sitting or standing first"
 
 
 def test_korean_commands() -> None:

@@ -58,10 +58,17 @@ class ResultScreen(PoseScreen):
                  language: str = "es") -> None:
         super().__init__()
         self.record = record
-        self.warnings = list(dict.fromkeys(warnings or []))
         self.actions = actions
         self.language = language
         self.training = record.get("training") or {}
+        # the session's own warnings; the model's come with its training summary (and change
+        # when a cross-validation that ran after the tree arrives)
+        from_model = set(_model_warnings(self.training))
+        self.session_warnings = [w for w in dict.fromkeys(warnings or []) if w not in from_model]
+
+    @property
+    def warnings(self) -> list[str]:
+        return list(dict.fromkeys([*self.session_warnings, *_model_warnings(self.training)]))
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -69,9 +76,7 @@ class ResultScreen(PoseScreen):
             with TabPane("overview", id="tab-overview"), VerticalScroll():
                 yield Static(summary_text(self.record, self.warnings), id="summary")
                 yield Static(self._accuracy_table(), id="accuracy")
-                yield Static(Text.assemble(("the tree (← → switch views)\n", "dim"),
-                                           Text(self.record.get("tree") or "", no_wrap=True)),
-                             id="overview-tree")
+                yield Static(self._overview_tree(), id="overview-tree")
             with TabPane("tree", id="tab-tree"), VerticalScroll(id="tree-box"):
                 yield Static(Text(self.record.get("tree") or "no model was trained",
                                   no_wrap=True), id="tree")
@@ -80,6 +85,20 @@ class ResultScreen(PoseScreen):
             with TabPane("features", id="tab-features"), VerticalScroll():
                 yield Static(self._glossary(), id="glossary")
         yield Footer(compact=True)
+
+    def show_training(self, training: dict[str, Any], tree: str | None = None) -> None:
+        """A newer training summary for the same model (its cross-validation, which may
+        arrive after the tree; ``tree``: its text when the tree changed with it)."""
+        self.training = dict(training or {})
+        self.record = {**self.record, "training": self.training,
+                       **({"tree": tree} if tree is not None else {})}
+        self.query_one("#summary", Static).update(summary_text(self.record, self.warnings))
+        self.query_one("#accuracy", Static).update(self._accuracy_table())
+        self.query_one("#confusion", Static).update(self._confusion())
+        if tree is not None:
+            self.query_one("#tree", Static).update(Text(tree, no_wrap=True))
+            self.query_one("#overview-tree", Static).update(self._overview_tree())
+            self.query_one("#glossary", Static).update(self._glossary())
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         if action == "act" and parameters:
@@ -102,6 +121,10 @@ class ResultScreen(PoseScreen):
         self.action_act("next")
 
     # -- parts ---------------------------------------------------------------------------
+
+    def _overview_tree(self) -> Text:
+        return Text.assemble(("the tree (← → switch views)\n", "dim"),
+                             Text(self.record.get("tree") or "", no_wrap=True))
 
     def _accuracy_table(self) -> Any:
         accuracy = per_pose_accuracy(self.training)
@@ -149,6 +172,11 @@ class ResultScreen(PoseScreen):
             text.append(describe_feature(name) + "\n")
         text.rstrip()
         return text
+
+
+def _model_warnings(training: dict[str, Any]) -> list[str]:
+    return [str(w.get("message")) for w in training.get("warnings") or []
+            if isinstance(w, dict) and w.get("message")]
 
 
 def summary_text(record: dict[str, Any], warnings: list[str] | None = None) -> Text:

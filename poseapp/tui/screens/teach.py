@@ -12,6 +12,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Footer, Header, RichLog, Static
 
 from poseapp import records
+from poseapp.speech.reasons import reason_of
 from poseapp.tui.drivers import SimulatorControl, TeachDriver
 from poseapp.tui.messages import SessionRecord, TeachFinished
 from poseapp.tui.phrases import label_phrase
@@ -73,8 +74,9 @@ class TeachScreen(LiveScreen):
         self._snapshot: Any = None
         self._finished = False
         self.listening = False  # the microphone delivers audio
-        self._cards: dict[str, CardInfo] = {}
-        self._dropped: set[str] = set()
+        #: Cross-validated accuracy per pose, once trained.
+        self.accuracy: dict[str, float] = {}
+        self._final_counts: dict[str, int] | None = None
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -108,6 +110,11 @@ class TeachScreen(LiveScreen):
         if action in ("undo", "delete_card", "rerecord_card", "card"):
             return not self._finished and not self._box.is_open
         return super().check_action(action, parameters)
+
+    @property
+    def finished(self) -> bool:
+        """The session trained (or the frames ran out): nothing more is taught here."""
+        return self._finished
 
     @property
     def _box(self) -> PhraseBox:
@@ -145,10 +152,8 @@ class TeachScreen(LiveScreen):
         elif isinstance(rec, records.Command):
             self._on_command(rec, log, stamp)
         elif isinstance(rec, records.Rejected):
-            log.write(Text.assemble(stamp, ("not understood: ", "bold red"),
-                                    rec.reason or "not a command"))
+            log.write(Text.assemble(stamp, ("not understood: ", "bold red"), reason_of(rec)))
         elif isinstance(rec, records.SegmentDropped):
-            self._dropped.add(rec.label)
             log.write(Text.assemble(stamp, (f"dropped ({rec.why}) ", "bold yellow"),
                                     label_phrase(rec.label, self.language),
                                     f" · {rec.frames} frames, kept on disk" if rec.frames
@@ -167,8 +172,10 @@ class TeachScreen(LiveScreen):
             self.notice_bar.drop(LOADING_SPEECH)
         elif isinstance(rec, records.SpeechUnavailable):
             self.notice_bar.drop(LOADING_SPEECH)
-            self.notice_bar.add(f"speech recognition unavailable: {rec.message} "
-                                "(press Enter and type what you would say)")
+            self.notice_bar.add(f"no speech recognition: press ⏎ and type what you would say"
+                                f" · {rec.message}")
+            self.query_one("#heard", RichLog).write(Text.assemble(
+                stamp, ("speech recognition unavailable: ", "bold yellow"), rec.message))
         elif isinstance(rec, records.Notice):
             self.notice_bar.add(rec.message)
         elif isinstance(rec, records.Error):
@@ -176,11 +183,13 @@ class TeachScreen(LiveScreen):
 
     def _on_result(self, record: dict[str, Any]) -> None:
         self._finished = True
+        self._final_counts = dict(record["result"].counts)
         self._timer.stop()  # the session is over: stop pulling frames
         if self._box.is_open:
             self._box.close()
         self.refresh_bindings()
         self._show_segment()
+        self.show_training(record.get("training") or {})
         self.post_message(TeachFinished(record, list(self.warnings)))
 
     def _on_command(self, cmd: records.Command, log: RichLog, stamp: tuple[str, str]) -> None:
@@ -200,19 +209,25 @@ class TeachScreen(LiveScreen):
         log.write(Text.assemble(stamp, ("→ ", "bold"), what, extra))
 
     def _show_cards(self) -> None:
-        """The session's cards; a card stays while its frames wait to be committed (the
-        session counts committed frames only) and goes when its frames were dropped."""
+        """The session's cards: committed and pending frames, and once trained the
+        cross-validated accuracy (a card goes when all its frames were dropped)."""
         snap = self.driver.snapshot
-        infos = {card.label: CardInfo(card.label, card.frames, card.phrase, None,
-                                      card.current and not snap.finished)
+        final = self._final_counts  # trained: the dataset's counts (the snapshot may lag)
+        infos = {card.label: CardInfo(card.label, final.get(card.label, card.frames)
+                                      if final is not None else card.frames,
+                                      card.phrase, self.accuracy.get(card.label),
+                                      card.current and final is None,
+                                      pending=card.pending if final is None else 0)
                  for card in snap.cards}
-        for label in infos:
-            self._dropped.discard(label)
-        for label, info in self._cards.items():
-            if label not in infos and label not in self._dropped:
-                infos[label] = CardInfo(label, info.frames, info.said, None, False)
-        self._cards = infos
         self.query_one(PoseCards).show(infos)
+
+    def show_training(self, training: dict[str, Any]) -> None:
+        """The cross-validated accuracy of every pose on its card (when the tree is trained,
+        or later, when a cross-validation that runs after the tree arrives)."""
+        from poseapp.tui.screens.results import per_pose_accuracy
+
+        self.accuracy = per_pose_accuracy(training or {})
+        self._show_cards()
 
     def _show_level(self) -> None:
         """The microphone's level under the "now" panel (redrawn only when it changes)."""
@@ -228,8 +243,7 @@ class TeachScreen(LiveScreen):
         """Two lines: the state with the clock and frames, then the pose being recorded."""
         snap = self.driver.snapshot
         state = "finished" if self._finished else snap.state
-        clock = (f"  {snap.now:.1f} s · {snap.frames_seen} frames"
-                 + (f" · {snap.waiting} pending" if snap.waiting and not snap.finished else ""))
+        clock = f"  {snap.now:.1f} s · {snap.frames_seen} frames"  # pending ones: on the card
         if state == "recording" and snap.segment:
             text = Text.assemble(("● recording", "bold red"), (clock, "dim"), "\n",
                                  (label_phrase(snap.segment, self.language), "bold green"))

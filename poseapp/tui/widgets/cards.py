@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 from rich.text import Text
 from textual.containers import VerticalScroll
@@ -16,15 +18,18 @@ class CardInfo:
     """What one card shows."""
 
     label: str
-    frames: int = 0
+    frames: int = 0  # committed to the dataset
     said: str = ""  # the words that opened its last segment
     accuracy: float | None = None  # cross-validated, after training
     recording: bool = False
     selected: bool = False
+    pending: int = 0  # received, not committed yet (the last seconds of its segment)
 
 
 class PoseCard(Static):
-    """A taught pose: its phrase in the session's language, the enum name, its frames."""
+    """A taught pose: its phrase in the session's language, its frames (committed, and
+    apart the pending ones of the segment being recorded), its cross-validated accuracy
+    once the tree is trained, and the enum name."""
 
     def __init__(self, label: str, language: str) -> None:
         super().__init__(id=f"card-{label}", classes="pose-card", markup=False)
@@ -43,8 +48,11 @@ class PoseCard(Static):
         text.append(label_phrase(info.label, self.language), "bold")
         text.append("\n  ")
         text.append(f"{info.frames} frames", "bold" if info.recording else "")
+        if info.pending:
+            text.append(f" +{info.pending} pending", "italic yellow")
         if info.accuracy is not None:
-            text.append(f"  cv {info.accuracy:.0%}", "green" if info.accuracy >= 0.9 else "yellow")
+            text.append(f"  cv {info.accuracy:.0%}",
+                        "bold green" if info.accuracy >= 0.9 else "bold yellow")
         text.append(f"  {info.label}", "dim")
         self.update(text)
 
@@ -52,13 +60,28 @@ class PoseCard(Static):
 class PoseCards(VerticalScroll, can_focus=False):
     """The cards, in the order the poses were first taught."""
 
-    def __init__(self, language: str, *, id: str | None = "cards") -> None:
+    #: Shown while no pose is taught.
+    EMPTY = "none yet: take a pose and say it"
+
+    def __init__(self, language: str, *, id: str | None = "cards",
+                 empty: str | None = None) -> None:
         super().__init__(id=id)
         self.language = language
         self.order: list[str] = []
         self.selected: str | None = None
+        self._recording: str | None = None
+        self._empty = Static(Text(empty or self.EMPTY, "dim italic"), classes="cards-empty")
+
+    def compose(self) -> Any:
+        yield self._empty
 
     def show(self, infos: dict[str, CardInfo]) -> None:
+        """Show these cards (a new one is mounted, a missing one removed); the selection
+        follows the pose being recorded when a new recording starts."""
+        recording = next((label for label, info in infos.items() if info.recording), None)
+        if recording is not None and recording != self._recording:
+            self.selected = recording
+        self._recording = recording
         for label in infos:
             if label not in self.order:
                 self.order.append(label)
@@ -73,8 +96,8 @@ class PoseCards(VerticalScroll, can_focus=False):
             info = infos.get(card.label)
             if info is None:  # being removed
                 continue
-            card.show(CardInfo(info.label, info.frames, info.said, info.accuracy,
-                               info.recording, info.label == self.selected))
+            card.show(dataclasses.replace(info, selected=info.label == self.selected))
+        self._empty.display = not self.order
         self.border_subtitle = "[ ] choose · x delete · r re-record" if self.order else ""
 
     def move(self, step: int) -> str | None:

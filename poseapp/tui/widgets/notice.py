@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from rich.text import Text
 from textual.widgets import Static
 
 
 class NoticeBar(Static):
-    """One line of notices, newest first, each shown once."""
+    """A line per notice, newest first, each shown once; a line too long for the terminal
+    ends in "…" (screens put the action first and the details where there is room)."""
 
     def __init__(self, notices: list[str] | None = None, *, id: str | None = "notice") -> None:
         super().__init__(id=id, markup=False)
@@ -25,5 +27,5 @@ class NoticeBar(Static):
         self._show()
 
     def _show(self) -> None:
-        self.update(" · ".join(self.notices))
+        self.update(Text("\n".join(self.notices), no_wrap=True, overflow="ellipsis"))
         self.display = bool(self.notices)
