@@ -2,13 +2,14 @@
 and the columnar archives (Parquet, .npz) against JSON Lines with and without orjson.
 
     python bench/frames_io.py [--frames 100000] [--cad60 ../shared/data/cad60-subject1]
-    python bench/frames_io.py --archives [--people 6 --minutes 60]
+    python bench/frames_io.py --archives [--people 6 --minutes 60] [--formats parquet npz] [--repeats 3]
 
 The frames are a smooth synthetic 30 frames/s recording (a skeleton drifting and turning
 slowly, with sensor noise), so file sizes are like those of a real session. Targets: a
 100k-frame file reads in a few seconds; an hour of 6 people (648,000 frames) is read by any
 command in <= 3 s (issue 14): ``--archives`` times, side by side in one run, reading the
-same frames as .jsonl, .jsonl.gz (orjson on and off), .parquet and .npz, in process
+same frames as .jsonl, .jsonl.gz (orjson on and off), .parquet, .npz (uncompressed, memory-mapped)
+and the zlib .npz of earlier versions (``--formats`` picks some), in process
 (``read_frames`` -> one FrameBatch) and as a whole ``poseapp frames info`` process.
 """
 
@@ -63,9 +64,13 @@ def main() -> None:
     parser.add_argument("--people", type=int, default=6)
     parser.add_argument("--minutes", type=float, default=60.0)
     parser.add_argument("--tmp", type=Path, default=None, help="folder for the files (/tmp)")
+    parser.add_argument("--formats", nargs="+", default=list(ARCHIVE_FORMATS),
+                        choices=ARCHIVE_FORMATS, help="with --archives: the formats to time")
+    parser.add_argument("--repeats", type=int, default=1,
+                        help="with --archives: reads per columnar format (best and worst shown)")
     args = parser.parse_args()
     if args.archives:
-        archives(args.people, args.minutes, args.tmp)
+        archives(args.people, args.minutes, args.tmp, args.formats, args.repeats)
         return
 
     from poseapp.formats.cad60 import read_cad60
@@ -153,8 +158,16 @@ def _process(path: Path, orjson: bool = True) -> tuple[float, float]:
     return seconds, cpu
 
 
-def archives(people: int, minutes: float, tmp_root: Path | None) -> None:
-    from poseapp.formats.columnar import write_archive
+ARCHIVE_FORMATS = ("jsonl", "jsonl.gz", "parquet", "npz", "npz-zlib")
+
+
+def archives(people: int, minutes: float, tmp_root: Path | None,
+             formats: tuple[str, ...] | list[str] = ARCHIVE_FORMATS, repeats: int = 1) -> None:
+    """``npz`` is the uncompressed, memory-mapped layout written now; ``npz-zlib`` the
+    compressed one of earlier versions (still read)."""
+    import os
+
+    from poseapp.formats.columnar import write_archive, write_npz
     from poseapp.formats.jsonl import write_frames
     from poseapp.sources.files import read_frames
 
@@ -163,14 +176,18 @@ def archives(people: int, minutes: float, tmp_root: Path | None) -> None:
     print(f"{people} people x {minutes:g} min at 30 frames/s = {n:,} frames")
     rows: list[tuple[str, float, float, tuple[float, float], str]] = []
     with tempfile.TemporaryDirectory(dir=tmp_root) as tmp:
-        files = {name: Path(tmp) / f"hour.{name}" for name in ("jsonl", "jsonl.gz", "parquet", "npz")}
-        _, (wall, cpu) = timed(lambda: write_frames(files["jsonl"], batch))
-        print(f"  wrote jsonl in {wall:.1f} s")
-        # the same bytes FrameWriter's gzip level 6 makes, compressed by gzip(1) in parallel
-        with open(files["jsonl.gz"], "wb") as out:
-            subprocess.run(["gzip", "-6", "-c", "-n", str(files["jsonl"])], stdout=out, check=True)
-        reference = None
-        for name in ("jsonl", "jsonl.gz"):
+        files = {name: Path(tmp) / f"hour.{name.replace('-zlib', '.zlib.npz')}"
+                 for name in ARCHIVE_FORMATS}
+        reference = batch
+        if {"jsonl", "jsonl.gz"} & set(formats):
+            _, (wall, cpu) = timed(lambda: write_frames(files["jsonl"], batch))
+            print(f"  wrote jsonl in {wall:.1f} s")
+        if "jsonl.gz" in formats:
+            # the same bytes FrameWriter's gzip level 6 makes, compressed by gzip(1) in parallel
+            with open(files["jsonl.gz"], "wb") as out:
+                subprocess.run(["gzip", "-6", "-c", "-n", str(files["jsonl"])], stdout=out,
+                               check=True)
+        for name in [f for f in ("jsonl", "jsonl.gz") if f in formats]:
             for orjson in (True, False):
                 _orjson(orjson)
                 (got, skipped), (wall, cpu) = timed(lambda name=name: read_frames(files[name]))
@@ -181,16 +198,33 @@ def archives(people: int, minutes: float, tmp_root: Path | None) -> None:
                              f"{files[name].stat().st_size / n:.0f} B/frame"))
                 print("  ", rows[-1])
         _orjson(True)
-        for name in ("parquet", "npz"):
-            _, (wall, cpu) = timed(lambda name=name: write_archive(files[name], reference))
+        columnar = [f for f in ("parquet", "npz", "npz-zlib") if f in formats]
+        for name in columnar:
+            def write(name=name):
+                if name == "npz-zlib":
+                    return write_npz(files[name], reference, compressed=True)
+                return write_archive(files[name], reference)
+            _, (wall, cpu) = timed(write)
             print(f"  wrote {name} in {wall:.1f} s (cpu {cpu:.1f} s)")
-            (got, skipped), (wall, cpu) = timed(lambda name=name: read_frames(files[name]))
-            assert len(got) == n and not skipped
-            assert np.abs(got.pos - reference.pos).max() < 1e-6
-            assert list(got.labels[:1000]) == list(reference.labels[:1000])
-            rows.append((name, wall, cpu, _process(files[name]),
-                         f"{files[name].stat().st_size / n:.0f} B/frame"))
-            print("  ", rows[-1])
+        # interleaved, so that every format sees the same load
+        timings: dict[str, list] = {name: [] for name in columnar}
+        for _ in range(repeats):
+            for name in columnar:
+                (got, skipped), took = timed(lambda name=name: read_frames(files[name]))
+                assert len(got) == n and not skipped
+                assert np.abs(got.pos - reference.pos).max() < 1e-6
+                assert list(got.labels[:1000]) == list(reference.labels[:1000])
+                del got
+                timings[name].append((took, _process(files[name])))
+                print(f"   {name}: read {took[0]:.2f} s wall, {took[1]:.2f} s cpu; frames info "
+                      f"{timings[name][-1][1][0]:.2f} s wall, {timings[name][-1][1][1]:.2f} s "
+                      f"cpu (load {os.getloadavg()[0]:.1f})", flush=True)
+        for name in columnar:
+            size = f"{files[name].stat().st_size / n:.0f} B/frame"
+            for (wall, cpu), proc in sorted(timings[name], key=lambda r: r[0][1]):
+                rows.append((name, wall, cpu, proc, size))
+    if not any(r[0] == "jsonl.gz, orjson on" for r in rows):
+        rows.append(("jsonl.gz, orjson on", float("nan"), float("nan"), (np.nan, np.nan), "-"))
     base = next(r for r in rows if r[0] == "jsonl.gz, orjson on")[2]
     print(f"\n{'format':<22} {'read wall s':>11} {'read cpu s':>10} {'frames/s cpu':>13} "
           f"{'x gz':>6} {'info wall s':>11} {'info cpu s':>10}  size")

@@ -106,13 +106,16 @@ def recorded_file(n_frames: int, seed: int, directory: Path) -> Path:
     return path
 
 
-def best_of(fn, repeats: int = 3) -> float:
-    best = float("inf")
+def best_of(fn, repeats: int = 3) -> tuple[float, float]:
+    """Best (wall, CPU) seconds of ``repeats`` calls: CPU (this thread) is the work itself,
+    wall also counts the other processes of a shared machine."""
+    wall, cpu = float("inf"), float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        w0, c0 = time.perf_counter(), time.thread_time()
         fn()
-        best = min(best, time.perf_counter() - start)
-    return best
+        cpu = min(cpu, time.thread_time() - c0)
+        wall = min(wall, time.perf_counter() - w0)
+    return wall, cpu
 
 
 def main() -> None:
@@ -159,27 +162,41 @@ def main() -> None:
         batch, skipped = read_batch(path)
         read_s = time.perf_counter() - start
     n = len(batch)
-    predict_s = best_of(lambda: model.predict_proba(batch))
-    tracker_s = best_of(lambda: PoseTracker(model).update_batch(batch), repeats=1)
+    from poseapp.learning.features import compute_features
+
+    x = compute_features(model.feature_set, batch)
     probs = np.zeros((n, len(model.classes_)))
     probs[batch.tracked] = model.predict_proba(batch.select(batch.tracked))
-    vector_s = best_of(lambda: PoseTracker(model).update_batch(batch, probs), repeats=3)
-    loop_s = best_of(lambda: PoseTracker(model)._update_loop(
-        batch.t, batch.user, batch.tracked, probs), repeats=1)
-    print(f"batch classification of a recording: {n} frames, 6 users ({size / 1e6:.1f} MB .jsonl.gz)")
-    print(f"{'step':<48} {'seconds':>8} {'frames/s':>11}  target")
-    rate = n / predict_s
-    ok = "ok" if rate >= BATCH_TARGET else "MISSED"
-    print(f"{'read_batch (jsonl.gz parse)':<48} {read_s:>8.3f} {n / read_s:>11,.0f}")
-    print(f"{'PoseModel.predict_proba (features + tree)':<48} {predict_s:>8.3f} {rate:>11,.0f}"
-          f"  >= {BATCH_TARGET:,}: {ok}")
-    print(f"{'PoseTracker.update_batch (+ smoothing, events)':<48} {tracker_s:>8.3f} "
-          f"{n / tracker_s:>11,.0f}")
-    ok = "ok" if n / vector_s >= TRACK_TARGET else "MISSED"
-    print(f"{'  of which tracking (given probabilities)':<48} {vector_s:>8.3f} "
-          f"{n / vector_s:>11,.0f}  >= {TRACK_TARGET:,}: {ok}")
-    print(f"{'  the same, per-frame loop (the reference)':<48} {loop_s:>8.3f} "
-          f"{n / loop_s:>11,.0f}  (x{loop_s / vector_s:.1f} slower)")
+    # side by side, interleaved so that each sees the same load: (name, fn, repeats)
+    cases = [
+        ("features", lambda: compute_features(model.feature_set, batch), 3),
+        ("tree", lambda: model.tree_.predict_proba(x), 3),
+        ("predict", lambda: model.predict_proba(batch), 3),
+        ("update_batch", lambda: PoseTracker(model).update_batch(batch), 3),
+        ("tracking", lambda: PoseTracker(model).update_batch(batch, probs), 5),
+        ("loop", lambda: PoseTracker(model)._update_loop(batch.t, batch.user, batch.tracked,
+                                                         probs), 1),
+    ]
+    took = {name: best_of(fn, repeats) for name, fn, repeats in cases}
+    events = len(PoseTracker(model).update_batch(batch, probs))
+    print(f"batch classification of a recording: {n} frames, 6 users ({size / 1e6:.1f} MB "
+          f".jsonl.gz), {events} events")
+    print(f"{'step':<50} {'wall s':>7} {'cpu s':>7} {'frames/s cpu':>13}  target")
+
+    def line(label: str, name: str, target: int = 0, note: str = "") -> None:
+        wall, cpu = took[name]
+        verdict = f">= {target:,}: {'ok' if n / cpu >= target else 'MISSED'}" if target else ""
+        print(f"{label:<50} {wall:>7.3f} {cpu:>7.3f} {n / cpu:>13,.0f}  {verdict}{note}")
+
+    print(f"{'read_batch (jsonl.gz parse)':<50} {read_s:>7.3f} {'':>7} {'':>13}")
+    line("  features (compute_features)", "features")
+    line("  tree (TreeArrays.predict_proba)", "tree")
+    line("PoseModel.predict_proba (features + tree)", "predict", BATCH_TARGET)
+    line("PoseTracker.update_batch (+ smoothing, events)", "update_batch")
+    line("  of which tracking (given probabilities)", "tracking", TRACK_TARGET)
+    ratio = took["loop"][1] / took["tracking"][1]
+    line("  the same, per-frame loop (the reference)", "loop",
+         note=f"(x{ratio:.1f} the vectorised CPU time)")
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
 
 

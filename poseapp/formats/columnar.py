@@ -1,5 +1,5 @@
 """Columnar frame archives: Parquet (through pyarrow, the optional extra ``poseapp[parquet]``)
-and compressed NumPy ``.npz`` (always available).
+and NumPy ``.npz`` (always available).
 
 JSON Lines stays the live and session format (append-safe, one flushed line per frame); these
 archives are for reading a long recording fast (an hour of 6 people, 650k frames, in about a
@@ -12,7 +12,9 @@ DuckDB read it as a plain table; the poseapp header is kept as JSON in the schem
 quaternion, well inside float32's precision); ``t`` is float64; a position-only frame has
 NaN orientations. ``.npz``: the arrays ``t``, ``user``, ``pos`` (n, 15, 3), ``orient``
 (n, 15, 4), ``conf`` (n, 15), label codes ``label`` (-1 = none) with their names ``labels``,
-and the header as JSON in ``header``; loaded without pickle.
+and the header as JSON in ``header``; loaded without pickle. Written uncompressed (zip
+"stored"), so the arrays are memory-mapped, not inflated; zlib-compressed files of earlier
+versions read the same, slower.
 
 Readers stream fixed-size batches and skip (and report) rows the JSON Lines reader would
 refuse: non-finite positions or confidences, confidences outside [0, 1], negative users.
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+import zlib
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -31,6 +34,7 @@ import numpy as np
 from poseapp.errors import InputError
 from poseapp.formats.jsonl import FORMAT_NAME, FrameFileError, header_dict
 from poseapp.skeleton import JOINTS, N_JOINTS, FrameBatch
+from poseapp.text import safe
 
 #: Rows handed over per batch when streaming an archive.
 BATCH_ROWS = 65_536
@@ -117,6 +121,7 @@ def _valid_rows(
     n = len(batch)
     if n == 0:
         return batch
+    flat_pos = batch.pos.reshape(n, -1)  # max and min: no |pos| temporary (NaN fails both)
     with np.errstate(invalid="ignore"):
         squares = np.einsum("ijk,ijk->ij", batch.orient, batch.orient)  # NaN: position-only
         oriented = ~np.isnan(squares).all(axis=1)
@@ -124,7 +129,8 @@ def _valid_rows(
         ok = (
             (np.abs(batch.t) <= checks.MAX_ABS_TIME)
             & (batch.user >= 0) & (batch.user <= checks.MAX_USER)
-            & (np.abs(batch.pos).max(axis=(1, 2)) <= checks.MAX_ABS_POSITION)
+            & (flat_pos.max(axis=1) <= checks.MAX_ABS_POSITION)
+            & (flat_pos.min(axis=1) >= -checks.MAX_ABS_POSITION)
             & (batch.conf.min(axis=1) >= 0.0) & (batch.conf.max(axis=1) <= 1.0)
             & (~oriented | ((lo >= checks.MIN_QUAT_NORM**2) & (hi <= checks.MAX_QUAT_NORM**2)))
         )
@@ -284,32 +290,97 @@ def _numpy(column: Any) -> np.ndarray:
 
 # -- npz -------------------------------------------------------------------------------------
 
+#: Arrays read straight from the file (memory-mapped) when stored uncompressed.
+_MAPPED = ("t", "user", "pos", "orient", "conf", "label")
+#: Rows converted and checked at once by ``NpzReader.read_all``: small enough (~8 MB of
+#: float64) that the checks find the converted rows still in the CPU cache.
+_CACHED_ROWS = 8192
+_KINDS = {"t": "f", "pos": "f", "orient": "f", "conf": "f", "user": "iu", "label": "iu"}
+
 
 def write_npz(
-    path: str | Path, frames: FrameBatch | Iterable[FrameBatch], meta: dict[str, Any] | None = None
+    path: str | Path, frames: FrameBatch | Iterable[FrameBatch], meta: dict[str, Any] | None = None,
+    compressed: bool = False,
 ) -> int:
-    """Write frames as one compressed ``.npz`` (loaded without pickle); returns the rows."""
-    batch = frames if isinstance(frames, FrameBatch) else FrameBatch.concat(list(frames))
-    names = sorted({label for label in batch.labels if label is not None})
+    """Write frames as one ``.npz`` (loaded without pickle); returns the rows.
+
+    One array per field, float32 joint values, uncompressed by default so that reading
+    memory-maps the arrays instead of inflating them (an hour of 6 people reads in well under
+    a second of CPU; zlib took 1.7 s of the 3.7-5.1 s). ``compressed=True`` writes the
+    earlier zlib layout (about 40 % smaller, read the same way but slower).
+    """
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "user", "pos", "orient", "conf")}
+    labels: list[np.ndarray] = []
+    for batch in _batches_of(frames):  # float32 per batch: half the memory of a concat
+        parts["t"].append(batch.t.astype(np.float64))
+        parts["user"].append(batch.user.astype(np.int32))
+        for name in ("pos", "orient", "conf"):
+            parts[name].append(getattr(batch, name).astype(np.float32))
+        labels.append(batch.labels)
+    empty = FrameBatch.empty()
+    arrays = {k: np.concatenate(v) if v else getattr(empty, k).astype(
+        np.float64 if k == "t" else np.int32 if k == "user" else np.float32)
+        for k, v in parts.items()}
+    label_array = np.concatenate(labels) if labels else np.empty(0, dtype=object)
+    names = sorted({label for label in label_array if label is not None})
     index = {name: i for i, name in enumerate(names)}
-    codes = np.array([-1 if lab is None else index[lab] for lab in batch.labels], dtype=np.int32)
+    codes = np.fromiter((-1 if lab is None else index[lab] for lab in label_array),
+                        dtype=np.int32, count=len(label_array))
+    save = np.savez_compressed if compressed else np.savez
     with open(path, "wb") as out:
-        np.savez_compressed(
-            out,
-            t=batch.t.astype(np.float64),
-            user=batch.user.astype(np.int32),
-            pos=batch.pos.astype(np.float32),
-            orient=batch.orient.astype(np.float32),
-            conf=batch.conf.astype(np.float32),
-            label=codes,
-            labels=np.array(names, dtype=str),
-            header=np.array(json.dumps(header_dict(meta))),
-        )
-    return len(batch)
+        save(out, **arrays, label=codes, labels=np.array(names, dtype=str),
+             header=np.array(json.dumps(header_dict(meta))))
+    return len(codes)
+
+
+def _mapped_member(buffer: Any, info: zipfile.ZipInfo) -> np.ndarray | None:
+    """The array of an uncompressed .npz member as a read-only view of the mapped file
+    (``buffer``), its CRC checked; None when it is not a plain stored array (then the
+    member is read the ordinary way).
+
+    Written here because ``np.load(mmap_mode=...)`` ignores the mode for .npz members; a
+    stored member is the .npy bytes at an offset given by its zip local header.
+    """
+    if info.compress_type != zipfile.ZIP_STORED or info.flag_bits & 0x1:
+        return None
+    fixed = bytes(buffer[info.header_offset:info.header_offset + 30])
+    if len(fixed) < 30 or fixed[:4] != b"PK\x03\x04":
+        raise ValueError(f"member {info.filename} has no local header")
+    name_len = int.from_bytes(fixed[26:28], "little")
+    extra_len = int.from_bytes(fixed[28:30], "little")
+    begin = info.header_offset + 30 + name_len + extra_len
+    end = begin + info.file_size
+    if end > len(buffer):
+        raise ValueError(f"member {info.filename} runs past the end of the file")
+    data = buffer[begin:end]
+    if zlib.crc32(data) != info.CRC:
+        raise ValueError(f"member {info.filename} is damaged (CRC mismatch)")
+    import io
+
+    probe = io.BytesIO(bytes(data[: min(len(data), 1 << 16)]))
+    version = np.lib.format.read_magic(probe)
+    if version == (1, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_1_0(probe)
+    elif version == (2, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_2_0(probe)
+    else:
+        return None
+    if fortran or dtype.hasobject:
+        return None
+    count = int(np.prod(shape, dtype=np.int64))
+    offset = probe.tell()
+    if offset + count * dtype.itemsize != len(data):
+        raise ValueError(f"member {info.filename} has {len(data) - offset} data bytes, "
+                         f"expected {count * dtype.itemsize}")
+    return np.frombuffer(data, dtype=dtype, count=count, offset=offset).reshape(shape)
 
 
 class NpzReader:
-    """Read a ``.npz`` frame archive (streamed in batches; ``skipped``: bad rows)."""
+    """Read a ``.npz`` frame archive (streamed in batches; ``skipped``: bad rows).
+
+    Uncompressed archives (what :func:`write_npz` writes) are memory-mapped, each array's
+    CRC checked once; compressed ones (earlier poseapp versions) are inflated by ``np.load``.
+    """
 
     _KEYS = ("t", "user", "pos", "orient", "conf", "label", "labels", "header")
 
@@ -322,43 +393,73 @@ class NpzReader:
         self.rows = len(self._arrays["t"])
 
     def _load(self) -> dict[str, np.ndarray]:
+        import mmap
+
         try:
-            with np.load(self.path, allow_pickle=False) as data:
-                missing = [k for k in self._KEYS if k not in data.files]
+            arrays: dict[str, np.ndarray] = {}
+            with open(self.path, "rb") as raw, zipfile.ZipFile(raw) as archive:
+                members = {i.filename[:-4]: i for i in archive.infolist()
+                           if i.filename.endswith(".npy")}
+                missing = [k for k in self._KEYS if k not in members]
                 if missing:
                     raise FrameFileError(
                         f"{self.path}: .npz lacks the frame array(s) {', '.join(missing)}"
                     )
-                arrays = {k: data[k] for k in self._KEYS}
+                buffer = None
+                if any(members[k].compress_type == zipfile.ZIP_STORED for k in _MAPPED):
+                    buffer = memoryview(mmap.mmap(raw.fileno(), 0, access=mmap.ACCESS_READ))
+                for key in self._KEYS:
+                    array = (_mapped_member(buffer, members[key])
+                             if buffer is not None and key in _MAPPED else None)
+                    if array is None:
+                        with archive.open(members[key]) as member:
+                            array = np.lib.format.read_array(member, allow_pickle=False)
+                    arrays[key] = array
         except FileNotFoundError:
             raise FrameFileError(f"{self.path}: no such file") from None
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-            raise FrameFileError(f"{self.path}: not a readable .npz frame archive ({exc})") from None
-        n = len(arrays["t"])
-        shapes = {"user": (n,), "pos": (n, N_JOINTS, 3), "orient": (n, N_JOINTS, 4),
+        except FrameFileError:
+            raise
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError, TypeError, zlib.error,
+                NotImplementedError, RuntimeError) as exc:  # zipfile: unknown method, encrypted
+            reason = safe(" ".join(str(exc).split())[:200])
+            raise FrameFileError(
+                f"{self.path}: not a readable .npz frame archive ({reason})") from None
+        n = len(arrays["t"]) if arrays["t"].ndim else -1
+        shapes = {"t": (n,), "user": (n,), "pos": (n, N_JOINTS, 3), "orient": (n, N_JOINTS, 4),
                   "conf": (n, N_JOINTS), "label": (n,)}
         for key, shape in shapes.items():
             if arrays[key].shape != shape:
                 raise FrameFileError(
                     f"{self.path}: .npz array {key!r} has shape {arrays[key].shape}, expected {shape}"
                 )
+            if arrays[key].dtype.kind not in _KINDS[key]:
+                raise FrameFileError(
+                    f"{self.path}: .npz array {key!r} has type {arrays[key].dtype}, expected "
+                    f"{'floats' if _KINDS[key] == 'f' else 'integers'}"
+                )
+        if arrays["labels"].ndim != 1 or arrays["labels"].dtype.kind != "U":
+            raise FrameFileError(f"{self.path}: .npz array 'labels' is not a list of names")
+        if arrays["header"].ndim != 0 or arrays["header"].dtype.kind != "U":
+            raise FrameFileError(f"{self.path}: .npz array 'header' is not one string")
         return arrays
 
-    def _slice(self, s: slice) -> tuple[FrameBatch, np.ndarray | None]:
+    def _fill(self, out: FrameBatch, s: slice) -> np.ndarray | None:
+        """Convert rows ``s`` into ``out`` (arrays of their length); returns the label
+        reasons (see ``_decode_labels``)."""
         a = self._arrays
         codes = a["label"][s].astype(np.int64)
         if len(codes) and (codes.max() >= len(a["labels"]) or codes.min() < -1):
             raise FrameFileError(f"{self.path}: .npz label codes out of range")
         labels, bad = _decode_labels(a["labels"].tolist(), codes)
-        batch = FrameBatch(
-            t=a["t"][s].astype(np.float64),
-            user=a["user"][s].astype(np.int64),
-            pos=a["pos"][s].astype(np.float64),
-            orient=a["orient"][s].astype(np.float64),
-            conf=a["conf"][s].astype(np.float64),
-            labels=labels,
-        )
-        return batch, bad
+        out.labels[:] = labels
+        for name in ("t", "user", "pos", "orient", "conf"):
+            np.copyto(getattr(out, name), a[name][s], casting="unsafe")
+        return bad
+
+    def _slice(self, s: slice) -> tuple[FrameBatch, np.ndarray | None]:
+        n = len(range(*s.indices(self.rows)))
+        batch = _empty_batch(n)
+        return batch, self._fill(batch, s)
 
     def batches(self) -> Iterator[FrameBatch]:
         self.skipped = []
@@ -369,12 +470,39 @@ class NpzReader:
                 yield batch
 
     def read_all(self) -> FrameBatch:
-        """Every frame as one batch (streamed into arrays of the final size: no concatenation)."""
-        return _gather(self.batches(), self.rows)
+        """Every frame as one batch: each chunk is converted straight into its place in the
+        final arrays and checked there (bad rows close up behind it)."""
+        self.skipped = []
+        out = _empty_batch(self.rows)
+        filled = 0
+        step = min(self.batch_rows, _CACHED_ROWS)
+        for start in range(0, self.rows, step):
+            s = slice(start, min(start + step, self.rows))
+            view = out.select(s)
+            bad = self._fill(view, s)
+            kept = _valid_rows(view, start + 1, self.skipped, bad)
+            if kept is not view or filled != start:
+                _put(out, filled, kept)
+            filled += len(kept)
+        return out if filled == self.rows else out.select(slice(0, filled))
 
     def __iter__(self):
         for batch in self.batches():
             yield from batch
+
+
+def _empty_batch(rows: int) -> FrameBatch:
+    return FrameBatch(
+        t=np.empty(rows), user=np.empty(rows, dtype=np.int64), pos=np.empty((rows, N_JOINTS, 3)),
+        orient=np.empty((rows, N_JOINTS, 4)), conf=np.empty((rows, N_JOINTS)),
+        labels=np.empty(rows, dtype=object),
+    )
+
+
+def _put(out: FrameBatch, at: int, batch: FrameBatch) -> None:
+    end = at + len(batch)
+    for name in ("t", "user", "pos", "orient", "conf", "labels"):
+        getattr(out, name)[at:end] = getattr(batch, name)
 
 
 def _gather(batches: Iterable[FrameBatch], rows: int) -> FrameBatch:
@@ -383,17 +511,11 @@ def _gather(batches: Iterable[FrameBatch], rows: int) -> FrameBatch:
     Converting and validating 65k rows at a time and copying them into place costs half
     the CPU of converting the whole archive at once (measured on 648k frames: the whole-file
     temporaries, ~1.5 GB, are page-faulted in fresh)."""
-    out = FrameBatch(
-        t=np.empty(rows), user=np.empty(rows, dtype=np.int64), pos=np.empty((rows, N_JOINTS, 3)),
-        orient=np.empty((rows, N_JOINTS, 4)), conf=np.empty((rows, N_JOINTS)),
-        labels=np.empty(rows, dtype=object),
-    )
+    out = _empty_batch(rows)
     filled = 0
     for batch in batches:
-        end = filled + len(batch)
-        for name in ("t", "user", "pos", "orient", "conf", "labels"):
-            getattr(out, name)[filled:end] = getattr(batch, name)
-        filled = end
+        _put(out, filled, batch)
+        filled += len(batch)
     return out if filled == rows else out.select(slice(0, filled))
 
 

@@ -10,6 +10,7 @@ may differ from the per-frame path in the last bits (sums in another order).
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import Any
 
@@ -213,38 +214,45 @@ def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np
     lead = (top_p - second) >= cfg.margin
     code = np.where(confident, np.where(lead, top, -1), -2)
     change = np.flatnonzero(code[1:] != code[:-1]) + 1
-    starts = [0, *change.tolist(), len(code)]
+    starts = [0, *change.tolist()]
+    stops = [*starts[1:], len(code)]
     classes = tracker.classes
+    times = t.tolist()  # plain floats: the same arithmetic as the per-frame path
 
     def emit(i: int, label: str) -> None:
         row = s[i]
         keyed.append((int(rows[i]), 1, key, PoseEvent(
-            t=float(t[i]), user=user, label=label, confidence=float(top_p[i]),
-            probabilities={c: float(v) for c, v in zip(classes, row, strict=True)})))
+            t=times[i], user=user, label=label, confidence=float(top_p[i]),
+            probabilities={c: float(v) for c, v in zip(classes, row.tolist(), strict=True)})))
 
-    for r0, r1 in zip(starts[:-1], starts[1:], strict=True):
-        c = int(code[r0])
+    def first(r0: int, r1: int, since: float, wait: float) -> int:
+        """First frame of the run with ``t - since >= wait`` (times are sorted, so the test
+        is monotone; the exact per-frame comparison), r1 if none."""
+        return bisect.bisect_left(times, True, r0, r1, key=lambda v: v - since >= wait)
+
+    # the hysteresis once per run of frames with one verdict (plain Python: a few per second)
+    for r0, r1, c in zip(starts, stops, code[starts].tolist(), strict=True):
         if c == -2:  # not confident
             state.candidate = -1
             if state.unconfident_since is None:
-                state.unconfident_since = float(t[r0])
+                state.unconfident_since = times[r0]
             if state.current != UNKNOWN:
-                hit = np.flatnonzero(t[r0:r1] - state.unconfident_since >= cfg.unknown_after)
-                if len(hit):
+                hit = first(r0, r1, state.unconfident_since, cfg.unknown_after)
+                if hit < r1:
                     state.current, state.current_index = UNKNOWN, -1
-                    emit(r0 + int(hit[0]), UNKNOWN)
+                    emit(hit, UNKNOWN)
             continue
         state.unconfident_since = None
         if c == -1 or c == state.current_index:
             state.candidate = -1
             continue
         if state.candidate != c:
-            state.candidate, state.candidate_since = c, float(t[r0])
-        hit = np.flatnonzero(t[r0:r1] - state.candidate_since >= cfg.dwell)
-        if len(hit):
+            state.candidate, state.candidate_since = c, times[r0]
+        hit = first(r0, r1, state.candidate_since, cfg.dwell)
+        if hit < r1:
             state.current, state.current_index = classes[c], c
             state.candidate = -1
-            emit(r0 + int(hit[0]), state.current)
+            emit(hit, state.current)
     state.smoothed = s[-1].copy()
     state.last_t = max(state.last_t, float(t[-1]))
     if math.isnan(state.last_t):  # pragma: no cover - times are finite

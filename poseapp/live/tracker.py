@@ -239,11 +239,13 @@ class PoseTracker:
         """
         tracked = np.asarray(batch.tracked, dtype=bool)
         if probs is None:
-            probs = np.zeros((len(batch), len(self.classes)))
-            if tracked.any():
-                live = (self.model.predict_proba_live if self._reject
-                        else self.model.predict_proba)
-                probs[tracked] = live(batch.select(tracked))
+            live = self.model.predict_proba_live if self._reject else self.model.predict_proba
+            if tracked.all():  # the usual case: no copy of the batch
+                probs = live(batch) if len(batch) else np.zeros((0, len(self.classes)))
+            else:
+                probs = np.zeros((len(batch), len(self.classes)))
+                if tracked.any():
+                    probs[tracked] = live(batch.select(tracked))
         probs = np.asarray(probs, dtype=np.float64)
         times = np.asarray(batch.t, dtype=np.float64)
         users = np.asarray(batch.user)

@@ -167,6 +167,12 @@ def seeds(loader: str) -> tuple[bytes, ...]:
 
         plain = _written(lambda p: write_frames(p, _small_batch(8)), ".jsonl")
         return plain, gzip.compress(plain, mtime=0)
+    if loader == "npz":
+        from poseapp.formats.columnar import write_npz
+
+        batch = _small_batch(8)
+        return (_written(lambda p: write_npz(p, batch), ".npz"),  # memory-mapped
+                _written(lambda p: write_npz(p, batch, compressed=True), ".npz"))  # older
     if loader == "csv":
         from poseapp.formats.csv import write_csv
 
@@ -215,6 +221,13 @@ def _load_frames(path: Path) -> str | None:
     from poseapp.formats.jsonl import read_batch
 
     batch, _ = read_batch(path)
+    return frame_violation(batch)
+
+
+def _load_npz(path: Path) -> str | None:
+    from poseapp.sources.files import read_frames
+
+    batch, _ = read_frames(path)
     return frame_violation(batch)
 
 
@@ -288,6 +301,7 @@ def _load_model(path: Path) -> str | None:
 
 LOADERS: dict[str, tuple[str, Callable[[Path], str | None]]] = {
     "frames": (".jsonl", _load_frames),
+    "npz": (".npz", _load_npz),
     "csv": (".csv", _load_csv),
     "arff": (".arff", _load_arff),
     "cad60": (".txt", _load_cad60),

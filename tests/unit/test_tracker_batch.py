@@ -79,3 +79,42 @@ def test_out_of_order_times_take_the_per_frame_path():
     expected = PoseTracker(_Classes(), cfg)._update_loop(t, np.ones(4, int), np.ones(4, bool),
                                                          probs)
     assert _key(got) == _key(expected) and _key(got)[0] == (0.0, 1, "A")
+
+
+@pytest.fixture(scope="module")
+def taught():
+    """A real model (features + tree + novelty) taught 4 of the 18 poses by one person, and a
+    stream of 3 other people showing 6 poses (2 untaught), with lost-tracking glitches."""
+    from poseapp.learning.tree import PoseModel
+    from poseapp.sim.simulator import simulate_batch
+
+    poses = ["STAND_TURNED_LEFT", "STAND_TURNED_RIGHT", "SIT_LOOKING_FORWARD",
+             "STAND_POINTING_LEFT"]
+    model = PoseModel("body").fit(simulate_batch(1, poses, 3.0, seed=11))
+    stream = simulate_batch(3, [*poses, "SIT_POINTING_RIGHT", "STAND_LOOKING_LEFT"], 2.0,
+                            seed=12, together=True, shuffle=True, glitch_rate=2.0, wander=True)
+    return model, stream
+
+
+@pytest.mark.parametrize("reject", [False, True])
+@pytest.mark.parametrize("parts", [1, 3])
+def test_a_real_model_gives_the_same_events_per_frame_and_in_batch(taught, reject, parts):
+    """The whole live path: per-frame features and tree walk (``update``) against batch
+    features and the vectorised tree (``update_batch``), untaught rejection on and off."""
+    model, stream = taught
+    cfg = TrackerSettings(reject_untaught=reject)
+    one = PoseTracker(model, cfg)
+    expected = [e for i in range(len(stream)) for e in one.update(stream.frame(i))]
+    many = PoseTracker(model, cfg)
+    got = []
+    for chunk in np.array_split(np.arange(len(stream)), parts):
+        got += many.update_batch(stream.select(chunk))
+    assert len(expected) > 10 and (~stream.tracked).any()
+    assert _key(got) == _key(expected)
+    for a, b in zip(got, expected, strict=True):
+        assert a.confidence == pytest.approx(b.confidence, abs=1e-9)
+        assert a.probabilities.keys() == b.probabilities.keys()
+    assert many.users == one.users
+    if reject:  # rejection changed something here, or the test proves nothing about it
+        plain = PoseTracker(model, TrackerSettings())
+        assert _key(plain.update_batch(stream)) != _key(got)
