@@ -37,7 +37,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from poseapp import defaults  # noqa: E402
 from poseapp.events import SpeechStart, Utterance  # noqa: E402
 from poseapp.speech.asr import EndpointDelays, SpeechModel, VoskRecognizer  # noqa: E402
 from poseapp.speech.grammar import Grammar  # noqa: E402
@@ -58,6 +57,8 @@ COMMANDS = [
     ("정지", "STOP", None),
 ]
 CHUNK = 0.1
+#: Endpoint rules compared by default ("model": the model's own 0.5/1/2).
+GRID = ["model", "0.3,0.8,1.5", "0.2,0.7,1.2", "0.15,0.65,1.15", "0.1,0.6,1.1"]
 
 
 def korean_model_dir() -> str:
@@ -92,10 +93,10 @@ def complete(grammar: Grammar, text: str) -> bool:
 
 
 def run_once(model: SpeechModel, grammar: Grammar, pcm: bytes, early: bool,
-             stable: float) -> Run:
+             stable: float, join_window: float) -> Run:
     """Feed ``pcm`` piece by piece; the labeler decides (from finals, or early partials)."""
     recognizer = VoskRecognizer(model, grammar, track_partials=early)
-    labeler = Labeler(grammar, join_window=defaults.JOIN_WINDOW_SECONDS)
+    labeler = Labeler(grammar, join_window=join_window)
     run = Run()
     committed: str | None = None  # text committed early, waiting for its final result
     speech_start = early_end = 0.0
@@ -109,6 +110,7 @@ def run_once(model: SpeechModel, grammar: Grammar, pcm: bytes, early: bool,
         for event in events:
             if isinstance(event, SpeechStart):
                 speech_start = event.t
+                labeler.speech_started(event.t)
             elif committed is not None and event.text:
                 run.mismatches += int(event.text != committed)  # reconcile with the final
                 run.end_errors.append(early_end - event.end)
@@ -152,67 +154,89 @@ def median(values: list[float]) -> float:
     return statistics.median(values) if values else float("nan")
 
 
+def quantile(values: list[float], q: float) -> float:
+    """The ``q`` quantile (nearest rank) of ``values``; nan when empty."""
+    if not values:
+        return float("nan")
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, max(0, int(round(q * len(ordered) + 0.5)) - 1))]
+
+
+def join_window_for(delays: EndpointDelays | None) -> float:
+    """The labeler's join window a session would use with these rules (defaults.py)."""
+    return (EndpointDelays(0.5, 1.0, 2.0) if delays is None else delays).join_window
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=2)
     parser.add_argument("--pause", type=float, default=1.5, help="silence between commands (s)")
-    parser.add_argument("--stable", type=float, nargs="+", default=[0.1, 0.2, 0.3],
+    parser.add_argument("--stable", type=float, nargs="*", default=[0.1, 0.2, 0.3],
                         help="early commit: seconds the partial must stay unchanged")
+    parser.add_argument("--delays", nargs="+", default=GRID,
+                        help="endpoint rules 2/3/4 to compare ('model' = the model's own)")
+    parser.add_argument("--word-gap", type=float, default=0.1,
+                        help="silence between the words of a command (s)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0],
+                        help="noise seeds of the rendered session (one session per seed)")
     args = parser.parse_args()
 
     grammar = Grammar.load("ko")
-    samples, truth = render_timeline(
-        sequence_timeline([c[0] for c in COMMANDS], "ko", pause=args.pause), "ko")
-    pcm = samples.tobytes()
-    duration = len(samples) / 16000
+    timeline = sequence_timeline([c[0] for c in COMMANDS], "ko", pause=args.pause,
+                                 word_gap=args.word_gap)
+    sessions = [render_timeline(timeline, "ko", seed=seed, word_gap=args.word_gap)
+                for seed in args.seeds]
+    duration = sum(len(samples) for samples, _ in sessions) / 16000
     poseapp_delays = EndpointDelays()
-    configs = [
-        ("Vosk's own 0.5/1.0/2.0", None, False),
-        (f"poseapp {poseapp_delays.rule2:g}/{poseapp_delays.rule3:g}/{poseapp_delays.rule4:g}",
-         poseapp_delays, False),
-        ("shorter 0.1/0.6/1.1", EndpointDelays(0.1, 0.6, 1.1), False),
-    ]
-    configs += [(f"poseapp + early {stable:g} s", poseapp_delays, stable)
+    configs: list[tuple[str, EndpointDelays | None, float | bool]] = []
+    for text in args.delays:
+        delays = None if text == "model" else EndpointDelays.parse(text)
+        shown = "0.5/1/2" if delays is None else f"{delays.rule2:g}/{delays.rule3:g}/{delays.rule4:g}"
+        tag = " (model's)" if delays is None else " (default)" if delays == poseapp_delays else ""
+        configs.append((f"{shown}{tag}", delays, False))
+    configs += [(f"default + early {stable:g} s", poseapp_delays, stable)
                 for stable in args.stable]
-    print(f"audio: {duration:.1f} s, {len(COMMANDS)} commands, pauses {args.pause} s; "
-          f"join window {defaults.JOIN_WINDOW_SECONDS:g} s; {args.runs} runs each; "
-          "early commit after the given seconds of unchanged partial")
-    header = (f"{'configuration':<30}{'right':>7}{'median':>8}{'max':>7}{'complete':>10}"
-              f"{'no-position':>13}{'mismatch':>10}{'end err':>9}{'RTF':>7}{'p99 ms':>8}")
+    print(f"{len(sessions)} session(s) (noise seeds {args.seeds}), {duration:.1f} s of audio, "
+          f"{len(COMMANDS)} commands each, pauses {args.pause} s, word gaps {args.word_gap} s; {args.runs} run(s) each; "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    header = (f"{'endpoint rules 2/3/4':<26}{'right':>8}{'join':>6}{'median':>8}{'p90':>6}"
+              f"{'max':>6}{'complete':>10}{'no-pos':>8}{'mismatch':>10}{'end err':>9}"
+              f"{'RTF':>7}{'p99 ms':>8}")
     print(header)
     print("-" * len(header))
     models: dict[object, SpeechModel] = {}
     for name, delays, early in configs:
-        key = delays
-        if key not in models:
-            models[key] = SpeechModel.load(korean_model_dir(), endpoint=delays)
-        runs = [run_once(models[key], grammar, pcm, bool(early), float(early or 0.0))
-                for _ in range(args.runs)]
-        scored = [score(r, truth) for r in runs]
-        right = min(s[0] for s in scored)
-        fast = [x for s in scored for x in s[1]]
-        waiting = [x for s in scored for x in s[2]]
+        if delays not in models:
+            models[delays] = SpeechModel.load(korean_model_dir(), endpoint=delays)
+        window = join_window_for(delays)
+        runs, right, every, fast, waiting = [], 0, [], [], []
+        for samples, truth in sessions:
+            mine = [run_once(models[delays], grammar, samples.tobytes(), bool(early),
+                             float(early or 0.0), window) for _ in range(args.runs)]
+            scored = [score(r, truth) for r in mine]
+            right += min(s[0] for s in scored)
+            fast += scored[0][1]
+            waiting += scored[0][2]
+            runs += mine
         every = fast + waiting
         computes = sorted(d.compute for r in runs for d in r.decided)
-        p99 = computes[min(len(computes) - 1, int(len(computes) * 0.99))] if computes else 0.0
         errors = [abs(e) for r in runs for e in r.end_errors]
         print(
-            f"{name:<30}{right:>4}/{len(COMMANDS):<2}"
-            f"{median(every):>8.2f}"
-            f"{max(every) if every else float('nan'):>7.2f}"
-            f"{median(fast):>10.2f}"
-            f"{median(waiting):>13.2f}"
-            f"{max(r.mismatches for r in runs):>10}"
-            f"{median(errors):>9.2f}"
-            f"{statistics.median(r.decode for r in runs) / duration:>7.3f}"
-            f"{p99 * 1000:>8.1f}"
+            f"{name:<26}{right:>5}/{len(COMMANDS) * len(sessions):<3}{window:>6.2f}"
+            f"{median(every):>8.2f}{quantile(every, 0.9):>6.2f}"
+            f"{max(every) if every else float('nan'):>6.2f}"
+            f"{median(fast):>10.2f}{median(waiting):>8.2f}"
+            f"{max(r.mismatches for r in runs):>10}{median(errors):>9.2f}"
+            f"{sum(r.decode for r in runs) / (duration * args.runs):>7.3f}"
+            f"{quantile(computes, 0.99) * 1000:>8.1f}"
         )
-    print("\nright: commands decided with the right kind and label (worst run); median/max: "
-          "seconds of audio after the end of speech until the label event, all right commands; "
-          "complete / no-position: medians for commands with / without a position (these wait "
-          "the join window); mismatch: early commits the final result contradicted (worst run); "
-          "end err: median |early end - final result's end| (s); RTF: decode time "
-          "/ audio; p99 ms: compute of the piece that decided a command.")
+    print("\nright: commands decided with the right kind and label (worst run, all sessions); "
+          "join: the labeler's join window for those rules (s); median / p90 / max: seconds of "
+          "audio after the end of speech until the label event, right commands; complete / "
+          "no-pos: medians for commands with / without a position (these wait the join "
+          "window); mismatch: early commits the final result contradicted (worst run); "
+          "end err: median |early end - final result's end| (s); RTF: decode time / audio; "
+          "p99 ms: compute of the piece that decided a command.")
     return 0
 
 

@@ -10,15 +10,30 @@ FRAME_RATE = 30.0
 
 #: Seconds of trailing silence after which Vosk ends an utterance, for Kaldi's endpoint
 #: rules 2, 3 and 4 (confident end, fairly confident, always). Vosk's models ship
-#: 0.5 / 1.0 / 2.0; these are shorter: end of speech -> label event 1.07 s -> 0.74 s median
-#: (commands with a position 0.99 -> 0.68 s), the ten Korean test commands still all right
-#: (bench/asr_latency.py, BENCHMARKS.md).
-ENDPOINT_DELAYS = (0.2, 0.7, 1.2)
+#: 0.5 / 1.0 / 2.0. Measured on the Korean test session (bench/asr_latency.py, BENCHMARKS.md):
+#: end of speech -> final result's label event 0.95 s median with the model's rules,
+#: 0.74 s at 0.2 / 0.7 / 1.2, 0.68 s at these, every command still right (30 of 30, also
+#: with 0.3 s pauses between words). Below about 0.6 s the decoder's own lag (its partial
+#: result trails the audio by 0.1-0.5 s) dominates, whatever the rules say.
+ENDPOINT_DELAYS = (0.1, 0.6, 1.1)
 
-#: Seconds: speech fragments whose gap is at most this form one command. A pause longer
-#: than the last endpoint delay always splits an utterance, so fragments of one command
-#: are at most about that far apart, plus the margin of a word's edges.
-JOIN_WINDOW_SECONDS = ENDPOINT_DELAYS[2] + 0.3
+#: Seconds added to the last endpoint delay to make the join window (word edges' margin).
+JOIN_MARGIN_SECONDS = 0.3
+
+
+def join_window_for(rule4: float) -> float:
+    """The join window that goes with endpoint rule 4's delay ``rule4`` (seconds).
+
+    A pause shorter than rule 4's delay may or may not split an utterance (that depends on
+    how sure the decoder is that a phrase ended); one longer always does. Fragments at most
+    ``rule4`` plus a margin apart are joined, so a command with a pause in it reads the same
+    whichever way Vosk cut it.
+    """
+    return round(rule4 + JOIN_MARGIN_SECONDS, 6)
+
+
+#: Seconds: speech fragments whose gap is at most this form one command (see above).
+JOIN_WINDOW_SECONDS = join_window_for(ENDPOINT_DELAYS[2])
 
 #: The user area in front of the sensor, metres: x from..to (sideways), z from..to (away).
 USER_AREA_X = (-0.9, 0.9)

@@ -128,15 +128,24 @@ def session_folder(args: argparse.Namespace) -> str | None:
     return resume or args.out
 
 
+def teach_settings(args: argparse.Namespace) -> Any:
+    """TeachSettings from the options; the join window follows --endpoint-delays."""
+    from poseapp.session.teach import TeachSettings
+
+    delays = getattr(args, "endpoint_delays", None)
+    extra = {} if delays is None else {"join_window": delays.join_window}
+    return TeachSettings(settle=args.settle, features=args.features, **extra)
+
+
 def teach_headless(args: argparse.Namespace) -> int:
     from poseapp.session.runner import json_printer, run_teach
     from poseapp.session.store import SessionFolderError
-    from poseapp.session.teach import TeachSession, TeachSettings
+    from poseapp.session.teach import TeachSession
 
     out = session_folder(args)
     if out is None:
         raise CliError("headless teaching needs -o SESSION_DIR (or --resume SESSION_DIR)")
-    settings = TeachSettings(settle=args.settle, features=args.features)
+    settings = teach_settings(args)
     grammar = load_grammar(args.grammar)
     frames, reader, script = frames_from_args(args)
     feed, how = speech_from_args(args, grammar, script)
@@ -340,11 +349,10 @@ def _live_simulator(seed: int = 0) -> Any:
 
 def teach_tui(args: argparse.Namespace) -> int:
     from poseapp.session.store import SessionFolderError
-    from poseapp.session.teach import TeachSettings
     from poseapp.tui.app import run_teach_tui
     from poseapp.tui.drivers import mic_speech
 
-    settings = TeachSettings(settle=args.settle, features=args.features)  # checked first
+    settings = teach_settings(args)  # checked first
     grammar = load_grammar(args.grammar)
     if frames_spec(args) or args.script:
         frames, _, script = frames_from_args(args)

@@ -226,6 +226,7 @@ class TeachSession:
             event = _shifted(event, self.offset)
         if isinstance(event, SpeechStart):
             self.trainer.speech_started(event.t)
+            self.labeler.speech_started(event.t)
             return
         if isinstance(event, AudioStarted):
             self._record(records.Listening(t=event.t, device=event.device))

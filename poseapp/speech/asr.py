@@ -124,6 +124,11 @@ class EndpointDelays:
             raise ValueError(f"endpoint delays must be three numbers like 0.2,0.7,1.2: {text!r}")
         return cls(*values)
 
+    @property
+    def join_window(self) -> float:
+        """The labeler's join window that goes with these delays (``defaults.join_window_for``)."""
+        return defaults.join_window_for(self.rule4)
+
     def options(self) -> dict[str, str]:
         return {
             f"--endpoint.rule{n}.min-trailing-silence": f"{v:g}"

@@ -10,7 +10,10 @@ interprets them:
 * an incomplete fragment (a pose without its action or direction, a LABEL without a
   position, CHANGE followed by part of a pose) waits: the next fragment is joined to it
   when it comes within the window, and :meth:`Labeler.flush` gives it out once the window
-  has passed (``now > end + join_window``);
+  has passed (``now > end + join_window``) and no speech is in progress: speech that began
+  (:meth:`Labeler.speech_started`) before the window closed may be the rest of the command,
+  and only its result's word times say how far apart the two are (Vosk ends an utterance
+  0.6-0.8 s after its last word, so a second fragment's result often comes after the window);
 * a fragment that is a command of its own (STOP, CHANGE, UNDO) after a pause is never glued to
   the words before it, except a bare weak control ("para") after a pose fragment that
   still lacks its action or direction: there it is the preposition it then is
@@ -43,6 +46,7 @@ class Labeler:
         self.last_position: str | None = None
         self._pending: list[Utterance] = []
         self._pending_meaning: Interpretation | None = None
+        self._speaking = False  # speech began and its result has not come yet
         #: What the grammar read in the last fragment fed, on its own (None for an empty
         #: one): the session logs it with the utterance, so each text is interpreted once.
         self.last_reading: Interpretation | None = None
@@ -56,11 +60,18 @@ class Labeler:
         """Forget pending fragments and the remembered position (a new session)."""
         self._pending.clear()
         self._pending_meaning = None
+        self._speaking = False
         self.last_position = None
+
+    def speech_started(self, t: float) -> None:
+        """The recognizer heard speech begin (``SpeechStart``): a waiting fragment is not
+        given out by :meth:`flush` before that speech's result is fed."""
+        self._speaking = True
 
     def feed(self, utterance: Utterance) -> list[Command]:
         """Take one recognizer result; return the commands now decided (often none or one)."""
         commands: list[Command] = []
+        self._speaking = False
         if self._pending and utterance.start - self._pending[-1].end > self.join_window:
             commands += self._finish_pending()
         self.last_reading = None
@@ -80,8 +91,13 @@ class Labeler:
         return commands + self._settle(alone)
 
     def flush(self, now: float | None = None) -> list[Command]:
-        """Give out a waiting fragment whose window has passed (all of them when ``now`` is None)."""
-        if self._pending and (now is None or now > self._pending[-1].end + self.join_window):
+        """Give out a waiting fragment whose window has passed and after which no speech is
+        in progress (all of them when ``now`` is None or infinite: the end of the input)."""
+        if not self._pending:
+            return []
+        if now is None or now == float("inf"):
+            return self._finish_pending()
+        if not self._speaking and now > self._pending[-1].end + self.join_window:
             return self._finish_pending()
         return []
 

@@ -8,6 +8,7 @@ as possible, not in real time.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -209,8 +210,9 @@ def test_vosk_never_writes_to_the_terminal(korean_model, tmp_path):
         print(json.dumps(model.load_seconds))
         """
     )
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")}  # not the user's cache
     done = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, env=env
     )
     assert done.returncode == 0, done.stdout
     assert done.stderr == ""

@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 from conftest import require_program
 
-from poseapp.events import Utterance
-from poseapp.speech.asr import SpeechModel, VoskRecognizer
+from poseapp import defaults
+from poseapp.events import SpeechStart, Utterance
+from poseapp.speech.asr import EndpointDelays, SpeechModel, VoskRecognizer
 from poseapp.speech.grammar import Grammar
+from poseapp.speech.labeler import Labeler
 from poseapp.speech.synth import render_timeline, sequence_timeline
 
 TEXTS = ["일어서 돌아서 왼쪽", "변경", "앉아 가리켜 전방", "정지"]
@@ -36,6 +38,50 @@ def test_shorter_endpoint_delays_end_the_utterances_sooner(korean_model, korean_
     fast_lag = np.array([t for t, _ in fast]) - ends
     assert np.all(fast_lag > 0) and np.all(fast_lag <= slow_lag)
     assert np.median(slow_lag) - np.median(fast_lag) >= 0.2, (slow_lag, fast_lag)
+
+
+def stream(model: SpeechModel, pcm: bytes, labeler: Labeler, tell_speech: bool = True):
+    """Feed 0.1 s pieces as a session does (``flush(now)`` after each); returns the
+    utterances and (audio time fed when decided, command)."""
+    recognizer = VoskRecognizer(model, labeler.grammar)
+    heard, decided = [], []
+    for offset in range(0, len(pcm), 3200):
+        for event in recognizer.feed(pcm[offset : offset + 3200]):
+            if isinstance(event, SpeechStart) and tell_speech:
+                labeler.speech_started(event.t)
+            elif isinstance(event, Utterance):
+                heard.append(event)
+                decided += [(recognizer.time, c) for c in labeler.feed(event)]
+        decided += [(recognizer.time, c) for c in labeler.flush(recognizer.time)]
+    for event in recognizer.finish():
+        if isinstance(event, Utterance):
+            decided += [(recognizer.time, c) for c in labeler.feed(event)]
+    return heard, decided + [(recognizer.time, c) for c in labeler.flush()]
+
+
+def test_a_command_cut_in_two_joins_with_the_default_window(korean_speech_model):
+    """0.3 s between words: the default endpointer cuts "앉아 가리켜 | 전방" (its result
+    comes 0.6-0.8 s after the last word, past the join window measured from the first
+    fragment's end); the labeler holds the fragment while speech is in progress and joins."""
+    require_program("espeak-ng")
+    grammar = Grammar.load("ko")
+    texts = ["앉아 가리켜 전방", "돌아서 오른쪽", "정지"]
+    timeline = sequence_timeline(texts, "ko", pause=1.5, word_gap=0.3)
+    samples, truth = render_timeline(timeline, "ko", word_gap=0.3)
+    assert korean_speech_model.endpoint == EndpointDelays(*defaults.ENDPOINT_DELAYS)
+    window = korean_speech_model.endpoint.join_window
+    assert window == defaults.JOIN_WINDOW_SECONDS
+    heard, decided = stream(korean_speech_model, samples.tobytes(), Labeler(grammar, window))
+    assert len(heard) > len(texts)  # really cut: the test exercises the join
+    assert [(c.kind, c.label) for _, c in decided] == [
+        ("LABEL", "SIT_POINTING_FORWARD"), ("LABEL", "SIT_TURNED_RIGHT"), ("STOP", None)]
+    for (at, command), said in zip(decided, truth, strict=True):
+        assert abs(command.start - said.start) < 0.3 and abs(command.end - said.end) < 0.3
+        assert said.end < at < said.end + window + 0.8  # decided soon after the end
+    # Without the hold the first fragment is given out alone before its rest's result.
+    _, unheld = stream(korean_speech_model, samples.tobytes(), Labeler(grammar, window),
+                       tell_speech=False)
+    assert unheld[0][1].kind == "REJECT"
 
 
 def test_teach_takes_the_endpoint_delays_option(korean_model, tmp_path):

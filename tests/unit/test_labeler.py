@@ -194,3 +194,32 @@ def test_default_window_and_validation(es: Grammar) -> None:
     assert Labeler(es).join_window == JOIN_WINDOW_SECONDS  # one value for every front end
     with pytest.raises(ValueError):
         Labeler(es, join_window=-1)
+
+
+def test_speech_in_progress_holds_a_waiting_fragment(labeler: Labeler) -> None:
+    """The rest of a command may be spoken within the window while its result comes only
+    after it (Vosk's endpointer): flush waits for that result, the word times decide."""
+    assert labeler.feed(u(0.0, 1.0, "de pie girado")) == []
+    labeler.speech_started(1.45)  # the next speech began inside the window (gap 0.3 s)
+    assert labeler.flush(1.6) == [] and labeler.flush(3.0) == []  # window passed: still held
+    out = labeler.feed(u(1.3, 2.0, "a la derecha"))
+    assert out == [Command("LABEL", 0.0, 2.0, "de pie girado a la derecha",
+                           label="STAND_TURNED_RIGHT")]
+
+
+def test_speech_after_the_window_is_not_joined_even_when_held(labeler: Labeler) -> None:
+    labeler.feed(u(0.0, 1.0, "de pie girado"))
+    labeler.speech_started(1.4)  # began before the window closed, but the words say 0.9 s gap
+    assert labeler.flush(2.0) == []
+    out = labeler.feed(u(1.9, 2.5, "cambio"))
+    assert [c.kind for c in out] == ["REJECT", "CHANGE"]
+
+
+def test_an_empty_result_releases_the_hold(labeler: Labeler) -> None:
+    labeler.feed(u(0.0, 1.0, "girado a la derecha"))
+    labeler.speech_started(1.2)
+    assert labeler.flush(2.0) == []
+    assert labeler.feed(u(1.2, 1.9, "")) == []  # noise: nothing was said
+    assert [c.kind for c in labeler.flush(2.0)] == ["REJECT"]  # no position known yet
+    labeler.speech_started(3.0)
+    assert labeler.flush(float("inf")) == []  # nothing waits; the end gives out everything
