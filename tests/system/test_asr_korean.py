@@ -89,15 +89,18 @@ def test_spoken_session_gives_the_exact_commands_and_times(model, grammar, sessi
         assert command.start == pytest.approx(said.start, abs=TOLERANCE), command
         assert command.end == pytest.approx(said.end, abs=TOLERANCE), command
     assert commands[2].position_inferred and not commands[0].position_inferred
-    # One SpeechStart before each utterance, all on one clock in time order.
+    # One SpeechStart before each utterance, all on one clock in time order. The short
+    # endpoint rules may cut a command in two ("오른쪽 | 봐"): the labeler joined it above.
     kinds = [type(e) for e in events]
-    assert kinds == [SpeechStart, Utterance] * len(SCRIPT)
+    assert kinds == [SpeechStart, Utterance] * (len(kinds) // 2)
+    assert len(SCRIPT) <= len(kinds) // 2 <= len(SCRIPT) + 2
     starts = [e.t for e in events[::2]]
     assert starts == sorted(starts)
-    for start, said in zip(starts, truth, strict=True):
+    for start, heard in zip(starts, events[1::2], strict=True):
+        said = next(u for u in truth if u.start - TOLERANCE <= heard.start <= u.end)
         # Heard once a first word shows in the partial result: before Vosk's endpointer
-        # (0.5 s of trailing silence at the least) can have finished the utterance.
-        assert said.start < start < said.end + 0.5
+        # can have finished the utterance.
+        assert said.start - TOLERANCE < start < heard.end + 0.5
 
 
 def test_fragments_split_by_a_pause_are_joined(model, grammar):
