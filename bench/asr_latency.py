@@ -37,7 +37,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from poseapp.events import SpeechStart, Utterance  # noqa: E402
+from poseapp.events import Command, Hypothesis, SpeechStart, Utterance  # noqa: E402
 from poseapp.speech.asr import EndpointDelays, SpeechModel, VoskRecognizer  # noqa: E402
 from poseapp.speech.grammar import Grammar  # noqa: E402
 from poseapp.speech.labeler import Labeler  # noqa: E402
@@ -73,81 +73,79 @@ class Decided:
     label: str | None
     at: float  # audio time fed when it was decided
     compute: float  # seconds of compute of the piece that decided it
-    early: bool = False
+    early: bool = False  # an early command (from a stable partial), not a final one
 
 
 @dataclass
 class Run:
     decided: list[Decided] = field(default_factory=list)
-    mismatches: int = 0  # early commits the final result contradicted
+    corrected: int = 0  # early commands the final result did not confirm
     end_errors: list[float] = field(default_factory=list)  # early end - the final's end
     decode: float = 0.0
 
 
-def complete(grammar: Grammar, text: str) -> bool:
-    """True when ``text`` is a whole command that nothing said after it could change."""
-    meaning = grammar.interpret(text)
-    if meaning.kind not in ("LABEL", "STOP", "CHANGE") or meaning.extendable:
-        return False
-    return meaning.kind != "LABEL" or meaning.label is not None
-
-
-def run_once(model: SpeechModel, grammar: Grammar, pcm: bytes, early: bool,
-             stable: float, join_window: float) -> Run:
-    """Feed ``pcm`` piece by piece; the labeler decides (from finals, or early partials)."""
-    recognizer = VoskRecognizer(model, grammar, track_partials=early)
+def run_once(model: SpeechModel, grammar: Grammar, pcm: bytes, stable: float | None,
+             join_window: float) -> Run:
+    """Feed ``pcm`` piece by piece as a session does; the labeler decides from the final
+    results, and (``stable`` seconds) gives commands out early from stable partials."""
+    recognizer = VoskRecognizer(model, grammar, stable_partial=stable)
     labeler = Labeler(grammar, join_window=join_window)
     run = Run()
-    committed: str | None = None  # text committed early, waiting for its final result
-    speech_start = early_end = 0.0
     step = int(16000 * CHUNK) * 2
     started = time.perf_counter()
+
+    def decide(events: list, now: float, t0: float, final: bool = False) -> None:
+        decided: list[tuple[Command, bool]] = []
+        for event in events:
+            if isinstance(event, SpeechStart):
+                labeler.speech_started(event.t)
+            elif isinstance(event, Hypothesis):
+                decided += [(c, True) for c in labeler.hypothesis(event)]
+            else:
+                decided += [(c, False) for c in labeler.feed(event)]
+        decided += [(c, False) for c in labeler.flush(None if final else now)]
+        for done in labeler.take_reconciled():
+            run.corrected += int(not done.agreed)
+            if done.final is not None:
+                run.end_errors.append(done.early.end - done.final.end)
+        compute = time.perf_counter() - t0
+        run.decided += [Decided(c.kind, c.label, now, compute, early) for c, early in decided]
+
     for offset in range(0, len(pcm), step):
         t0 = time.perf_counter()
         events = recognizer.feed(pcm[offset : offset + step])
-        now = recognizer.time
-        commands = []
-        for event in events:
-            if isinstance(event, SpeechStart):
-                speech_start = event.t
-                labeler.speech_started(event.t)
-            elif committed is not None and event.text:
-                run.mismatches += int(event.text != committed)  # reconcile with the final
-                run.end_errors.append(early_end - event.end)
-                committed = None
-            else:
-                commands += labeler.feed(event)
-        commands += labeler.flush(now)
-        partial = recognizer.partial
-        if (early and committed is None and partial and not labeler.pending
-                and now - recognizer.partial_since >= stable - 1e-9
-                and complete(grammar, partial)):
-            committed = partial
-            early_end = recognizer.partial_since
-            commands += labeler.feed(Utterance(min(speech_start, early_end), early_end, partial))
-        compute = time.perf_counter() - t0
-        run.decided += [Decided(c.kind, c.label, now, compute, early=c.text == committed)
-                        for c in commands]
-    tail = [c for e in recognizer.finish() if isinstance(e, Utterance) for c in labeler.feed(e)]
-    run.decided += [Decided(c.kind, c.label, recognizer.time, 0.0)
-                    for c in tail + labeler.flush()]
+        decide(events, recognizer.time, t0)
+    decide(recognizer.finish(), recognizer.time, time.perf_counter(), final=True)
     run.decode = time.perf_counter() - started
     return run
 
 
-def score(run: Run, truth: list[Utterance]) -> tuple[int, list[float], list[float]]:
-    """(commands right, latencies of complete commands, latencies of position-less ones)."""
-    right, fast, waiting = 0, [], []
-    for (text, kind, label), said in zip(COMMANDS, truth, strict=True):
-        after = [d for d in run.decided if d.at >= said.end - 0.05]
-        nxt = truth[truth.index(said) + 1].start if said is not truth[-1] else float("inf")
-        match = next((d for d in after if d.at < nxt + 0.5), None)
-        if match is None or (match.kind, match.label) != (kind, label):
+@dataclass
+class Score:
+    right: int = 0  # the first label event of the command was right
+    final_right: int = 0  # the final result's command (the one training uses) was right
+    fast: list[float] = field(default_factory=list)  # latencies, commands with a position
+    waiting: list[float] = field(default_factory=list)  # latencies, position-less commands
+    final: list[float] = field(default_factory=list)  # latencies of the final commands
+
+
+def score(run: Run, truth: list[Utterance]) -> Score:
+    """Each command's decisions are those made from its start to 0.5 s after the next one's
+    start; latency: audio fed after its true end until its first label event."""
+    out = Score()
+    for i, ((text, kind, label), said) in enumerate(zip(COMMANDS, truth, strict=True)):
+        until = truth[i + 1].start + 0.5 if i + 1 < len(truth) else float("inf")
+        mine = [d for d in run.decided if said.start <= d.at < until]
+        finals = [d for d in mine if not d.early]
+        if finals and (finals[0].kind, finals[0].label) == (kind, label):
+            out.final_right += 1
+            out.final.append(finals[0].at - said.end)
+        if not mine or (mine[0].kind, mine[0].label) != (kind, label):
             continue
-        right += 1
-        (waiting if text.split()[0] not in ("일어서", "앉아") and kind == "LABEL" else fast).append(
-            match.at - said.end)
-    return right, fast, waiting
+        out.right += 1
+        positionless = kind == "LABEL" and text.split()[0] not in ("일어서", "앉아")
+        (out.waiting if positionless else out.fast).append(mine[0].at - said.end)
+    return out
 
 
 def median(values: list[float]) -> float:
@@ -173,6 +171,8 @@ def main() -> int:
     parser.add_argument("--pause", type=float, default=1.5, help="silence between commands (s)")
     parser.add_argument("--stable", type=float, nargs="*", default=[0.1, 0.2, 0.3],
                         help="early commit: seconds the partial must stay unchanged")
+    parser.add_argument("--early-only", action="store_true",
+                        help="only the early commit configurations")
     parser.add_argument("--delays", nargs="+", default=GRID,
                         help="endpoint rules 2/3/4 to compare ('model' = the model's own)")
     parser.add_argument("--word-gap", type=float, default=0.1,
@@ -196,12 +196,14 @@ def main() -> int:
         configs.append((f"{shown}{tag}", delays, False))
     configs += [(f"default + early {stable:g} s", poseapp_delays, stable)
                 for stable in args.stable]
+    if args.early_only:
+        configs = [c for c in configs if c[2]]
     print(f"{len(sessions)} session(s) (noise seeds {args.seeds}), {duration:.1f} s of audio, "
           f"{len(COMMANDS)} commands each, pauses {args.pause} s, word gaps {args.word_gap} s; {args.runs} run(s) each; "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    header = (f"{'endpoint rules 2/3/4':<26}{'right':>8}{'join':>6}{'median':>8}{'p90':>6}"
-              f"{'max':>6}{'complete':>10}{'no-pos':>8}{'mismatch':>10}{'end err':>9}"
-              f"{'RTF':>7}{'p99 ms':>8}")
+    header = (f"{'endpoint rules 2/3/4':<26}{'right':>8}{'final':>8}{'join':>6}{'median':>8}"
+              f"{'p90':>6}{'max':>6}{'complete':>10}{'no-pos':>8}{'final':>7}{'corr':>6}"
+              f"{'end err':>9}{'RTF':>7}{'p99 ms':>8}")
     print(header)
     print("-" * len(header))
     models: dict[object, SpeechModel] = {}
@@ -209,34 +211,41 @@ def main() -> int:
         if delays not in models:
             models[delays] = SpeechModel.load(korean_model_dir(), endpoint=delays)
         window = join_window_for(delays)
-        runs, right, every, fast, waiting = [], 0, [], [], []
+        stable = float(early) if early else None
+        runs: list[Run] = []
+        total = Score()
+        right = final_right = 0
         for samples, truth in sessions:
-            mine = [run_once(models[delays], grammar, samples.tobytes(), bool(early),
-                             float(early or 0.0), window) for _ in range(args.runs)]
-            scored = [score(r, truth) for r in mine]
-            right += min(s[0] for s in scored)
-            fast += scored[0][1]
-            waiting += scored[0][2]
+            mine = [run_once(models[delays], grammar, samples.tobytes(), stable, window)
+                    for _ in range(args.runs)]
+            scores = [score(r, truth) for r in mine]
+            right += min(sc.right for sc in scores)
+            final_right += min(sc.final_right for sc in scores)
+            total.fast += scores[0].fast
+            total.waiting += scores[0].waiting
+            total.final += scores[0].final
             runs += mine
-        every = fast + waiting
+        every = total.fast + total.waiting
         computes = sorted(d.compute for r in runs for d in r.decided)
-        errors = [abs(e) for r in runs for e in r.end_errors]
+        errors = [e for r in runs for e in r.end_errors]
+        n = len(COMMANDS) * len(sessions)
         print(
-            f"{name:<26}{right:>5}/{len(COMMANDS) * len(sessions):<3}{window:>6.2f}"
+            f"{name:<26}{right:>5}/{n:<3}{final_right:>5}/{n:<3}{window:>6.2f}"
             f"{median(every):>8.2f}{quantile(every, 0.9):>6.2f}"
             f"{max(every) if every else float('nan'):>6.2f}"
-            f"{median(fast):>10.2f}{median(waiting):>8.2f}"
-            f"{max(r.mismatches for r in runs):>10}{median(errors):>9.2f}"
+            f"{median(total.fast):>10.2f}{median(total.waiting):>8.2f}{median(total.final):>7.2f}"
+            f"{max(r.corrected for r in runs):>6}{median(errors):>+9.2f}"
             f"{sum(r.decode for r in runs) / (duration * args.runs):>7.3f}"
             f"{quantile(computes, 0.99) * 1000:>8.1f}"
         )
-    print("\nright: commands decided with the right kind and label (worst run, all sessions); "
-          "join: the labeler's join window for those rules (s); median / p90 / max: seconds of "
-          "audio after the end of speech until the label event, right commands; complete / "
-          "no-pos: medians for commands with / without a position (these wait the join "
-          "window); mismatch: early commits the final result contradicted (worst run); "
-          "end err: median |early end - final result's end| (s); RTF: decode time / audio; "
-          "p99 ms: compute of the piece that decided a command.")
+    print("\nright: commands whose first label event was right (worst run, all sessions); final: "
+          "commands the final result got right (what training uses); join: the labeler's join "
+          "window for those rules (s); median / p90 / max: seconds of audio after the end of "
+          "speech until the first label event, right commands; complete / no-pos: medians for "
+          "commands with / without a position (these wait the join window); final: median "
+          "until the final result's command; corr: early commands the final result did not "
+          "confirm (worst run); end err: median early end - final result's end (s); RTF: "
+          "decode time / audio; p99 ms: compute of the piece that decided a command.")
     return 0
 
 

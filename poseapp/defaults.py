@@ -17,6 +17,11 @@ FRAME_RATE = 30.0
 #: result trails the audio by 0.1-0.5 s) dominates, whatever the rules say.
 ENDPOINT_DELAYS = (0.1, 0.6, 1.1)
 
+#: Early commit: seconds of audio the recognizer's partial result must stay unchanged before
+#: the labeler may take a complete command from it, ahead of the endpointer (None: off).
+#: The final result then confirms or corrects it; the dataset uses the final's word times.
+EARLY_COMMIT_SECONDS: float | None = 0.2
+
 #: Seconds added to the last endpoint delay to make the join window (word edges' margin).
 JOIN_MARGIN_SECONDS = 0.3
 

@@ -47,6 +47,20 @@ class SpeechStart:
 
 
 @dataclass(frozen=True, slots=True)
+class Hypothesis:
+    """The recognizer's partial result ``text`` has not changed since ``since`` and it is
+    now ``t`` (reported once per text, after the recognizer's ``stable_partial`` seconds).
+
+    A partial result has no word times: ``since`` (the audio time it last changed) stands
+    for the end of its last word. The final result (an ``Utterance``) follows.
+    """
+
+    t: float
+    text: str
+    since: float
+
+
+@dataclass(frozen=True, slots=True)
 class AudioStarted:
     """The microphone delivered its first audio at ``t``: speech from here on is heard."""
 

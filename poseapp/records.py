@@ -245,6 +245,37 @@ class Command(Record):
 
 
 @_frozen
+class EarlyCommand(Record):
+    """A command taken from the recognizer's stable partial result (early commit), before
+    the endpointer ended the utterance: what the user is shown at once. ``t``: when it was
+    decided; ``start``/``end``: estimates. The ``command`` record of the final result follows
+    (exact times: the one training uses), and ``early_corrected`` when it differs."""
+
+    KIND = "early_command"
+    kind: str
+    start: float
+    end: float
+    text: str = ""
+    label: str | None = None
+    position_inferred: bool = False
+
+
+@_frozen
+class EarlyCorrected(Record):
+    """The final result did not confirm an early command: ``early_*`` is what was given out
+    early, ``kind``/``label``/``text`` what the final result gave (``kind`` None: no command,
+    the result was empty or joined into no command)."""
+
+    KIND = "early_corrected"
+    early_kind: str
+    early_label: str | None = None
+    early_text: str = ""
+    kind: str | None = None
+    label: str | None = None
+    text: str = ""
+
+
+@_frozen
 class Rejected(Record):
     """An utterance that is not a command, and why (``reason_code`` and ``reason_args``
     as data, rendered by every front end in the interface language; ``reason`` in words)."""

@@ -64,7 +64,7 @@ def speech_from_args(args: argparse.Namespace, grammar: Any, script: Any) -> tup
         try:
             delays = getattr(args, "endpoint_delays", None)
             model = model_path if delays is None else SpeechModel.load(model_path, endpoint=delays)
-            recognizer = VoskRecognizer(model, grammar)
+            recognizer = VoskRecognizer(model, grammar, **early_commit(args))
         except AsrError as exc:
             raise CliError(str(exc)) from None
         for word in recognizer.grammar_check.missing_words:
@@ -87,6 +87,13 @@ def speech_from_args(args: argparse.Namespace, grammar: Any, script: Any) -> tup
     if script is not None:
         return TranscriptFeed(script.transcript()), "the script's transcript"
     raise CliError("no speech: give --audio WAV, --transcript TSV or --mic")
+
+
+def early_commit(args: argparse.Namespace) -> dict[str, Any]:
+    """The recognizer's ``stable_partial`` from --early-commit (absent: the default)."""
+    if not hasattr(args, "early_commit"):
+        return {}
+    return {"stable_partial": args.early_commit}
 
 
 def resolve_asr_model(explicit: str | None, grammar: Any) -> Path:

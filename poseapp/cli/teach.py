@@ -6,7 +6,7 @@ import argparse
 
 from poseapp.cli._common import FRAMES_HELP, add_camera_options, add_grammar_option
 from poseapp.cli._dispatch import run_front_end
-from poseapp.defaults import SETTLE_SECONDS
+from poseapp.defaults import EARLY_COMMIT_SECONDS, SETTLE_SECONDS
 
 
 def _endpoint_delays(text: str):
@@ -16,6 +16,16 @@ def _endpoint_delays(text: str):
         return EndpointDelays.parse(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _early_commit(text: str) -> float | None:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a number of seconds, not {text!r}") from None
+    if not 0.0 <= value <= 5.0:
+        raise argparse.ArgumentTypeError(f"seconds from 0 (off) to 5, not {text}")
+    return value or None
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -42,6 +52,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--endpoint-delays", metavar="R2,R3,R4", type=_endpoint_delays,
         help="seconds of silence that end an utterance, for Kaldi's endpoint rules 2-4 "
         "(confident, fairly confident, always; default 0.2,0.7,1.2; the model's own: 0.5,1,2)",
+    )
+    p.add_argument(
+        "--early-commit", metavar="SECONDS", type=_early_commit, default=EARLY_COMMIT_SECONDS,
+        help="show a command once the recognizer's partial result has held it this long, "
+        f"before the utterance ends; the final result confirms or corrects it (default "
+        f"{EARLY_COMMIT_SECONDS}; 0: off)",
     )
     add_grammar_option(p)
     p.add_argument("-o", "--out", metavar="SESSION_DIR", help="session folder to create")

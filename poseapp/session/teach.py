@@ -31,7 +31,7 @@ from typing import Any
 from poseapp import records
 from poseapp.defaults import FRAME_RATE, JOIN_WINDOW_SECONDS, SETTLE_SECONDS
 from poseapp.errors import OutputError
-from poseapp.events import AudioStarted, Command, SpeechStart, Utterance
+from poseapp.events import AudioStarted, Command, Hypothesis, SpeechStart, Utterance
 from poseapp.formats.jsonl import T_DECIMALS
 from poseapp.session import store
 from poseapp.skeleton import Frame
@@ -219,11 +219,17 @@ class TeachSession:
         self.trainer.add_frame(frame)
         self._tick(frame.t)
 
-    def on_speech(self, event: SpeechStart | Utterance | AudioStarted) -> None:
+    def on_speech(self, event: SpeechStart | Hypothesis | Utterance | AudioStarted) -> None:
         if self.finished:
             return
         if self.offset:
             event = _shifted(event, self.offset)
+        if isinstance(event, Hypothesis):  # early commit: shown now, the final decides
+            for cmd in self.labeler.hypothesis(event):
+                self._record(records.EarlyCommand(
+                    t=event.t, kind=cmd.kind, start=cmd.start, end=cmd.end, text=cmd.text,
+                    label=cmd.label, position_inferred=cmd.position_inferred))
+            return
         if isinstance(event, SpeechStart):
             self.trainer.speech_started(event.t)
             self.labeler.speech_started(event.t)
@@ -232,6 +238,7 @@ class TeachSession:
             self._record(records.Listening(t=event.t, device=event.device))
             return
         commands = self.labeler.feed(event)
+        self._early_corrections(event.end)
         reading = self.labeler.last_reading
         self._record(
             records.Utterance(
@@ -260,12 +267,25 @@ class TeachSession:
         if self.finished:
             return
         self.now = max(self.now, now)
-        for cmd in self.labeler.flush(now):
+        commands = self.labeler.flush(now)
+        self._early_corrections(now)
+        for cmd in commands:
             self._on_command(cmd)
         if not self.finished:
             self._guard_write(self.trainer.advance, now)
 
     # -- commands ------------------------------------------------------------------------
+
+    def _early_corrections(self, t: float) -> None:
+        """Say so when a final result did not confirm a command given out early."""
+        for done in self.labeler.take_reconciled():
+            if not done.agreed:
+                final = done.final
+                self._record(records.EarlyCorrected(
+                    t=t, early_kind=done.early.kind, early_label=done.early.label,
+                    early_text=done.early.text, kind=None if final is None else final.kind,
+                    label=None if final is None else final.label,
+                    text="" if final is None else final.text))
 
     def _on_command(self, cmd: Command) -> None:
         if self.finished:
@@ -329,7 +349,9 @@ class TeachSession:
         """Close the dataset, train and save the model (STOP, or the end of the input)."""
         if self.finished:
             return self.result()
-        for cmd in self.labeler.flush(float("inf")):
+        leftover = self.labeler.flush(float("inf"))
+        self._early_corrections(self.now)
+        for cmd in leftover:
             if cmd.kind == "STOP":
                 break
             self._on_command(cmd)
@@ -482,6 +504,8 @@ class TeachSession:
 def _shifted(event: Any, offset: float) -> Any:
     if isinstance(event, SpeechStart):
         return SpeechStart(event.t + offset)
+    if isinstance(event, Hypothesis):
+        return Hypothesis(event.t + offset, event.text, event.since + offset)
     if isinstance(event, AudioStarted):
         return AudioStarted(event.t + offset, event.device)
     words = tuple((w, s + offset, e + offset) for w, s, e in event.words)

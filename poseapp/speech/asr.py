@@ -13,6 +13,11 @@ the exact start and end from Vosk's word times.
 Vosk's C-level log goes straight to file descriptor 2; ``silence_vosk_logs()`` runs
 before any model is created so it never reaches the terminal or the TUI.
 
+``Hypothesis(t, text, since)`` comes once per partial text that has stayed the same for
+``stable_partial`` seconds of audio (the early commit: the labeler may take a command from
+it before the endpointer ends the utterance). Partial results have no word times; ``since``,
+the audio time the partial last changed, stands in for the end of its last word.
+
 Endpointing (when Vosk decides an utterance is over) is a setting, ``EndpointDelays``:
 vosk 0.3.45 has no ``SetEndpointerDelays``; Kaldi's endpoint rules are read from the
 model's ``conf/model.conf``. ``SpeechModel.load`` therefore loads a *tuned view* of the
@@ -35,7 +40,7 @@ from typing import Any
 
 from poseapp import defaults
 from poseapp.errors import PoseappError
-from poseapp.events import SpeechStart, Utterance
+from poseapp.events import Hypothesis, SpeechStart, Utterance
 
 #: Kaldi severities: warning -1, error -2, assert -3. Below all of them = silent.
 VOSK_SILENT_LEVEL = -10
@@ -44,7 +49,7 @@ BYTES_PER_SAMPLE = 2
 #: per call (a long buffer would merge utterances), and its results depend on the split.
 PIECE_SECONDS = 0.1
 
-SpeechEvent = SpeechStart | Utterance
+SpeechEvent = SpeechStart | Hypothesis | Utterance
 
 
 class AsrError(PoseappError):
@@ -307,14 +312,21 @@ class VoskRecognizer:
         strict: bool = False,
         t0: float = 0.0,
         track_partials: bool = False,
+        stable_partial: float | None = defaults.EARLY_COMMIT_SECONDS,
     ) -> None:
         self.model = _as_speech_model(model)
+        if stable_partial is not None and not 0.0 < stable_partial <= 5.0:
+            raise ValueError(f"stable_partial must be seconds in (0, 5], got {stable_partial}")
+        #: Seconds a partial result must stay unchanged to be reported as a ``Hypothesis``
+        #: (None: never; the early commit is off).
+        self.stable_partial = stable_partial
         #: Keep ``partial`` (Vosk's current hypothesis) and ``partial_since`` (audio time it
         #: last changed) up to date after every piece; otherwise partials are read only
         #: until speech starts (each read costs a traceback in Vosk).
-        self.track_partials = track_partials
+        self.track_partials = track_partials or stable_partial is not None
         self.partial = ""
         self.partial_since = 0.0
+        self._reported = False  # the current partial was reported as a Hypothesis
         if not self.model.grammar_capable:
             raise GrammarNotSupported(_static_graph_message(self.model.path))
         phrases = _phrases_of(grammar)
@@ -374,21 +386,29 @@ class VoskRecognizer:
     def _accept(self, chunk: bytes) -> list[SpeechEvent]:
         self._samples += len(chunk) // BYTES_PER_SAMPLE
         if self._recognizer.AcceptWaveform(chunk):
-            self.partial = ""
+            self.partial, self._reported = "", False
             return self._final(self._recognizer.Result())
         if self._in_speech and not self.track_partials:
             return []  # already announced: no need for Vosk to trace back a partial
         return self._partial(self._recognizer.PartialResult())
 
     def _partial(self, raw: str) -> list[SpeechEvent]:
-        """SpeechStart at the audio time the first partial word shows up (once per utterance)."""
+        """SpeechStart at the audio time the first partial word shows up (once per utterance);
+        Hypothesis once a partial text has stayed ``stable_partial`` seconds."""
         text = " ".join(json.loads(raw).get("partial", "").split())
         if text != self.partial:
-            self.partial, self.partial_since = text, self.time
-        if not text or self._in_speech:
+            self.partial, self.partial_since, self._reported = text, self.time, False
+        if not text:
             return []
-        self._in_speech, self._speech_start = True, self.time
-        return [SpeechStart(self._speech_start)]
+        events: list[SpeechEvent] = []
+        if not self._in_speech:
+            self._in_speech, self._speech_start = True, self.time
+            events.append(SpeechStart(self._speech_start))
+        if (self.stable_partial is not None and not self._reported
+                and self.time - self.partial_since >= self.stable_partial - 1e-9):
+            self._reported = True
+            events.append(Hypothesis(self.time, text, self.partial_since))
+        return events
 
     def _final(self, raw: str) -> list[SpeechEvent]:
         result = json.loads(raw)

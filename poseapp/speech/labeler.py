@@ -22,17 +22,44 @@ interprets them:
 A LABEL without a position takes the session's last position (``position_inferred``);
 with none yet it is REJECT (reason ``position_first``: say sitting or standing first,
 rendered in the interface language like every reason). Command times run from the first fragment's start to the last's end.
+
+Early commit (:meth:`Labeler.hypothesis`): a partial result that has stopped changing is
+tried as if it were the final result; when that gives one command at once (nothing waiting,
+nothing that more words could change, not a REJECT), the command is given out early, with
+estimated times (start: when speech was heard to begin; end: when the partial last changed).
+It changes nothing in the labeler: the final results are read exactly as without it, and
+each early command is then *reconciled* with the command that holds its speech
+(:meth:`Labeler.take_reconciled`): agreed, or corrected (another command, or none).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from poseapp.defaults import JOIN_WINDOW_SECONDS
-from poseapp.events import Command, Utterance, label_name
+from poseapp.events import Command, Hypothesis, Utterance, label_name
 from poseapp.speech.grammar import Grammar, Interpretation, normalize
 from poseapp.speech.reasons import Reason
 
 #: Why a label that leaves out the position is rejected when no position was said before.
 POSITION_FIRST = Reason("position_first")
+
+
+@dataclass(frozen=True)
+class Reconciled:
+    """An early command and the command the final result gave for its speech (None: none:
+    the final result was empty, or it waits for more words and was then given out as no
+    command at all)."""
+
+    early: Command
+    final: Command | None
+
+    @property
+    def agreed(self) -> bool:
+        """The final result confirmed the early command (same kind and label)."""
+        final = self.final
+        return final is not None and (final.kind, final.label) == (self.early.kind,
+                                                                     self.early.label)
 
 
 class Labeler:
@@ -47,6 +74,9 @@ class Labeler:
         self._pending: list[Utterance] = []
         self._pending_meaning: Interpretation | None = None
         self._speaking = False  # speech began and its result has not come yet
+        self._speech_start: float | None = None  # when it was heard to begin
+        self._early: Command | None = None  # given out early, not reconciled yet
+        self._reconciled: list[Reconciled] = []
         #: What the grammar read in the last fragment fed, on its own (None for an empty
         #: one): the session logs it with the utterance, so each text is interpreted once.
         self.last_reading: Interpretation | None = None
@@ -61,15 +91,58 @@ class Labeler:
         self._pending.clear()
         self._pending_meaning = None
         self._speaking = False
+        self._speech_start = self._early = None
+        self._reconciled.clear()
         self.last_position = None
 
     def speech_started(self, t: float) -> None:
         """The recognizer heard speech begin (``SpeechStart``): a waiting fragment is not
         given out by :meth:`flush` before that speech's result is fed."""
         self._speaking = True
+        self._speech_start = t
+
+    def hypothesis(self, hyp: Hypothesis) -> list[Command]:
+        """Early commit: ``[command]`` when the stable partial ``hyp``, read as the final
+        result would be, already decides one command (see the module doc); else ``[]``.
+        At most one early command per stretch of speech until it is reconciled."""
+        if self._early is not None or not normalize(hyp.text):
+            return []
+        start = hyp.since if self._speech_start is None else min(self._speech_start, hyp.since)
+        saved = (list(self._pending), self._pending_meaning, self.last_position,
+                 self.last_reading, self._speaking)
+        try:
+            commands = self._decide(Utterance(start, hyp.since, hyp.text))
+            waiting = bool(self._pending)
+        finally:
+            (self._pending, self._pending_meaning, self.last_position, self.last_reading,
+             self._speaking) = saved
+        if waiting or len(commands) != 1 or commands[0].kind in ("REJECT", "RESUME"):
+            return []
+        self._early = commands[0]
+        return [self._early]
+
+    def take_reconciled(self) -> list[Reconciled]:
+        """Early commands reconciled since the last call, with what the final result gave."""
+        out, self._reconciled = self._reconciled, []
+        return out
 
     def feed(self, utterance: Utterance) -> list[Command]:
         """Take one recognizer result; return the commands now decided (often none or one)."""
+        commands = self._decide(utterance)
+        if self._early is not None:
+            holding = [c for c in commands if c.end >= utterance.end]
+            if holding:
+                self._reconcile(holding[-1])
+            elif not self._pending:  # nothing heard, nothing waiting: no command for it
+                self._reconcile(None)
+        return commands
+
+    def _reconcile(self, final: Command | None) -> None:
+        assert self._early is not None
+        self._reconciled.append(Reconciled(self._early, final))
+        self._early = None
+
+    def _decide(self, utterance: Utterance) -> list[Command]:
         commands: list[Command] = []
         self._speaking = False
         if self._pending and utterance.start - self._pending[-1].end > self.join_window:
@@ -95,10 +168,12 @@ class Labeler:
         in progress (all of them when ``now`` is None or infinite: the end of the input)."""
         if not self._pending:
             return []
-        if now is None or now == float("inf"):
-            return self._finish_pending()
-        if not self._speaking and now > self._pending[-1].end + self.join_window:
-            return self._finish_pending()
+        if (now is None or now == float("inf")
+                or not self._speaking and now > self._pending[-1].end + self.join_window):
+            commands = self._finish_pending()
+            if self._early is not None:
+                self._reconcile(commands[-1])
+            return commands
         return []
 
     # -- internals -------------------------------------------------------------------------

@@ -19,7 +19,7 @@ from conftest import require_program
 from scipy.io import wavfile
 from scipy.signal import resample_poly
 
-from poseapp.events import SpeechStart, Utterance
+from poseapp.events import Hypothesis, SpeechStart, Utterance
 from poseapp.speech.asr import (
     AsrError,
     GrammarNotSupported,
@@ -91,6 +91,12 @@ def test_spoken_session_gives_the_exact_commands_and_times(model, grammar, sessi
     assert commands[2].position_inferred and not commands[0].position_inferred
     # One SpeechStart before each utterance, all on one clock in time order. The short
     # endpoint rules may cut a command in two ("오른쪽 | 봐"): the labeler joined it above.
+    # Hypothesis events (stable partials, for the early commit) come only inside a stretch.
+    inside = False
+    for event in events:
+        assert not isinstance(event, Hypothesis) or inside, event
+        inside = isinstance(event, (SpeechStart, Hypothesis))
+    events = [e for e in events if not isinstance(e, Hypothesis)]
     kinds = [type(e) for e in events]
     assert kinds == [SpeechStart, Utterance] * (len(kinds) // 2)
     assert len(SCRIPT) <= len(kinds) // 2 <= len(SCRIPT) + 2
@@ -136,7 +142,7 @@ def test_chunking_does_not_change_results(model, grammar, session_audio):
 def test_speech_start_comes_while_speaking_and_finish_flushes(model, grammar):
     require_program("espeak-ng")
     samples, truth = render_timeline([(0.3, "앉아 가리켜 전방")], "ko", tail=0.0)
-    recognizer = VoskRecognizer(model, grammar, t0=100.0)
+    recognizer = VoskRecognizer(model, grammar, t0=100.0, stable_partial=None)
     pcm = samples.tobytes()
     seen = []
     for offset in range(0, len(pcm), 3200):

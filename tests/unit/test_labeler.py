@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from poseapp.defaults import JOIN_WINDOW_SECONDS
-from poseapp.events import Command, Utterance
+from poseapp.events import Command, Hypothesis, Utterance
 from poseapp.speech.grammar import Grammar
 from poseapp.speech.labeler import Labeler
 from poseapp.speech.reasons import render
@@ -223,3 +223,69 @@ def test_an_empty_result_releases_the_hold(labeler: Labeler) -> None:
     assert [c.kind for c in labeler.flush(2.0)] == ["REJECT"]  # no position known yet
     labeler.speech_started(3.0)
     assert labeler.flush(float("inf")) == []  # nothing waits; the end gives out everything
+
+
+# -- early commit ------------------------------------------------------------------------
+
+
+def h(t: float, text: str, since: float) -> Hypothesis:
+    return Hypothesis(t, text, since)
+
+
+def test_a_stable_complete_partial_is_given_out_early_and_confirmed(labeler: Labeler) -> None:
+    labeler.speech_started(1.2)
+    (early,) = labeler.hypothesis(h(2.9, "de pie girado a la derecha", 2.7))
+    assert early == Command("LABEL", 1.2, 2.7, "de pie girado a la derecha",
+                            label="STAND_TURNED_RIGHT")
+    assert labeler.last_position is None and labeler.pending == ()  # nothing changed
+    assert labeler.hypothesis(h(3.0, "de pie girado a la derecha", 2.7)) == []  # once
+    final = labeler.feed(u(1.0, 2.5, "de pie girado a la derecha"))
+    assert final[0].start == 1.0 and final[0].end == 2.5  # the final's own times
+    (done,) = labeler.take_reconciled()
+    assert done.agreed and done.early == early and done.final == final[0]
+    assert labeler.take_reconciled() == []
+
+
+def test_what_more_words_could_change_is_not_given_out_early(labeler: Labeler) -> None:
+    labeler.speech_started(1.0)
+    for text in ("girado a la derecha", "de pie girado", "de pie", "hola", "para la"):
+        assert labeler.hypothesis(h(3.0, text, 2.8)) == [], text
+    assert labeler.feed(u(1.0, 2.5, "girado a la derecha")) == []
+    assert labeler.take_reconciled() == []
+
+
+def test_a_final_that_differs_corrects_the_early_command(labeler: Labeler) -> None:
+    labeler.speech_started(1.0)
+    (early,) = labeler.hypothesis(h(2.9, "sentado mirando a la izquierda", 2.7))
+    out = labeler.feed(u(0.9, 3.4, "sentado mirando a la izquierda derecha"))
+    assert [c.kind for c in out] == ["REJECT"]
+    (done,) = labeler.take_reconciled()
+    assert not done.agreed and done.early == early and done.final == out[0]
+
+
+def test_an_empty_or_waiting_final_withdraws_or_defers(labeler: Labeler) -> None:
+    labeler.speech_started(1.0)
+    labeler.hypothesis(h(2.0, "cambio", 1.8))
+    assert labeler.feed(u(1.0, 1.0, "")) == []  # noise after all
+    (done,) = labeler.take_reconciled()
+    assert done.final is None and not done.agreed
+    # A final that waits for more words: reconciled when the command is given out.
+    labeler.speech_started(5.0)
+    labeler.hypothesis(h(6.9, "de pie girado a la derecha", 6.7))
+    assert labeler.feed(u(5.0, 6.0, "de pie girado")) == []
+    assert labeler.take_reconciled() == []
+    assert labeler.flush(6.6)[0].kind == "REJECT"
+    (done,) = labeler.take_reconciled()
+    assert done.final is not None and done.final.kind == "REJECT" and not done.agreed
+
+
+def test_a_partial_completing_a_waiting_fragment_is_given_out_early(labeler: Labeler) -> None:
+    assert labeler.feed(u(0.0, 1.0, "de pie girado")) == []
+    labeler.speech_started(1.5)
+    (early,) = labeler.hypothesis(h(2.2, "a la derecha", 2.0))
+    assert (early.kind, early.label, early.start) == ("LABEL", "STAND_TURNED_RIGHT", 0.0)
+    assert labeler.pending == (u(0.0, 1.0, "de pie girado"),)  # still waiting for the final
+    out = labeler.feed(u(1.2, 1.9, "a la derecha"))
+    assert out == [Command("LABEL", 0.0, 1.9, "de pie girado a la derecha",
+                           label="STAND_TURNED_RIGHT")]
+    assert [d.agreed for d in labeler.take_reconciled()] == [True]
