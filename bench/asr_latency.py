@@ -171,6 +171,8 @@ def main() -> int:
     parser.add_argument("--pause", type=float, default=1.5, help="silence between commands (s)")
     parser.add_argument("--stable", type=float, nargs="*", default=[0.1, 0.2, 0.3],
                         help="early commit: seconds the partial must stay unchanged")
+    parser.add_argument("--join", type=float, default=None,
+                        help="one join window for every row (default: each rules' own)")
     parser.add_argument("--early-only", action="store_true",
                         help="only the early commit configurations")
     parser.add_argument("--delays", nargs="+", default=GRID,
@@ -210,7 +212,7 @@ def main() -> int:
     for name, delays, early in configs:
         if delays not in models:
             models[delays] = SpeechModel.load(korean_model_dir(), endpoint=delays)
-        window = join_window_for(delays)
+        window = join_window_for(delays) if args.join is None else args.join
         stable = float(early) if early else None
         runs: list[Run] = []
         total = Score()

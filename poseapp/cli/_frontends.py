@@ -371,7 +371,8 @@ def teach_tui(args: argparse.Namespace) -> int:
         def speech() -> Any:
             return speech_from_args(args, grammar, script)[0]
     else:
-        speech = mic_speech(grammar, args.asr_model)  # no mic/model: a notice, typing works
+        speech = mic_speech(grammar, args.asr_model,  # no mic/model: a notice, typing works
+                            endpoint=getattr(args, "endpoint_delays", None), **early_commit(args))
     out = Path(session_folder(args) or f"sessions/teach-{time.strftime('%Y%m%d-%H%M%S')}")
     try:
         result = run_teach_tui(

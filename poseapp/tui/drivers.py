@@ -180,20 +180,25 @@ class SimulatorControl:
 # -- live speech -----------------------------------------------------------------------------
 
 
-def mic_speech(grammar: Any, model_path: Any = None, device: int | str | None = None
-               ) -> Callable[[], MicFeed]:
+def mic_speech(grammar: Any, model_path: Any = None, device: int | str | None = None,
+               **recognizer: Any) -> Callable[[], MicFeed]:
     """A factory of :class:`~poseapp.session.runner.MicFeed` for :class:`TeachDriver`: finding and loading the Vosk
     model (``model_path`` None: the installed one for the grammar's language) and opening the
-    microphone happen in the session thread; a failure becomes a notice, typing still works."""
+    microphone happen in the session thread; a failure becomes a notice, typing still works.
+    ``recognizer``: ``endpoint`` (EndpointDelays) and the recognizer's options (``stable_partial``)."""
 
     def make() -> MicFeed:
         from poseapp.speech.asr import VoskRecognizer
         from poseapp.speech.audio import MicSource
         from poseapp.speech.vosk_models import resolve_model
 
-        path = resolve_model(model_path, language=grammar.language)
-        recognizer = VoskRecognizer(path, grammar)
-        return MicFeed(recognizer, MicSource(device).open())
+        path: Any = resolve_model(model_path, language=grammar.language)
+        if recognizer.get("endpoint") is not None:  # teach --endpoint-delays
+            from poseapp.speech.asr import SpeechModel
+
+            path = SpeechModel.load(path, endpoint=recognizer["endpoint"])
+        options = {k: v for k, v in recognizer.items() if k != "endpoint"}
+        return MicFeed(VoskRecognizer(path, grammar, **options), MicSource(device).open())
 
     return make
 

@@ -77,6 +77,7 @@ class TeachScreen(LiveScreen):
         #: Cross-validated accuracy per pose, once trained.
         self.accuracy: dict[str, float] = {}
         self._final_counts: dict[str, int] | None = None
+        self._early: tuple[str, str | None] | None = None  # shown early, final not in yet
 
     def compose(self) -> ComposeResult:
         yield Header()
@@ -149,8 +150,20 @@ class TeachScreen(LiveScreen):
         stamp = (f"{float(rec.t or 0.0):6.1f} ", "dim")
         if isinstance(rec, records.Utterance):
             log.write(Text.assemble(stamp, ("heard ", "dim"), (f"“{rec.text}”", "bold")))
-        elif isinstance(rec, records.Command):
+        elif isinstance(rec, records.EarlyCommand):  # early commit: shown now
+            self._early = (rec.kind, rec.label)
             self._on_command(rec, log, stamp)
+        elif isinstance(rec, records.EarlyCorrected):
+            self._early = None
+            log.write(Text.assemble(stamp, ("corrected: ", "bold yellow"),
+                                    f"not {rec.early_label or rec.early_kind.lower()}"))
+        elif isinstance(rec, records.Command):
+            if self._early is not None and self._early == (rec.kind, rec.label):
+                self._early = None  # the final result confirmed what is shown
+                if rec.label:
+                    self.said[rec.label] = rec.text
+            else:
+                self._on_command(rec, log, stamp)
         elif isinstance(rec, records.Rejected):
             log.write(Text.assemble(stamp, ("not understood: ", "bold red"), reason_of(rec)))
         elif isinstance(rec, records.SegmentDropped):
@@ -192,7 +205,8 @@ class TeachScreen(LiveScreen):
         self.show_training(record.get("training") or {})
         self.post_message(TeachFinished(record, list(self.warnings)))
 
-    def _on_command(self, cmd: records.Command, log: RichLog, stamp: tuple[str, str]) -> None:
+    def _on_command(self, cmd: records.Command | records.EarlyCommand, log: RichLog,
+                    stamp: tuple[str, str]) -> None:
         if cmd.kind == "REJECT":
             return  # the "rejected" record says why
         if cmd.kind == "LABEL":
