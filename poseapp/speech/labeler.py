@@ -47,9 +47,8 @@ POSITION_FIRST = Reason("position_first")
 
 @dataclass(frozen=True)
 class Reconciled:
-    """An early command and the command the final result gave for its speech (None: none:
-    the final result was empty, or it waits for more words and was then given out as no
-    command at all)."""
+    """An early command and the command that holds its speech once the final result came
+    (``final`` None: the final result was empty, nothing was said after all)."""
 
     early: Command
     final: Command | None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import require_program
 
 from poseapp import defaults
@@ -10,7 +11,7 @@ from poseapp.events import SpeechStart, Utterance
 from poseapp.speech.asr import EndpointDelays, SpeechModel, VoskRecognizer
 from poseapp.speech.grammar import Grammar
 from poseapp.speech.labeler import Labeler
-from poseapp.speech.synth import render_timeline, sequence_timeline
+from poseapp.speech.synth import render_timeline, sequence_timeline, synthesize_phrase
 
 TEXTS = ["일어서 돌아서 왼쪽", "변경", "앉아 가리켜 전방", "정지"]
 
@@ -82,6 +83,24 @@ def test_a_command_cut_in_two_joins_with_the_default_window(korean_speech_model)
     _, unheld = stream(korean_speech_model, samples.tobytes(), Labeler(grammar, window),
                        tell_speech=False)
     assert unheld[0][1].kind == "REJECT"
+
+
+@pytest.mark.parametrize("pause", [0.6, 1.0])
+def test_a_pause_mid_command_joins_within_the_default_window(korean_speech_model, pause):
+    """A person stops mid-command ("일어서 돌아서 ... 왼쪽"): the endpointer ends the first
+    part, the default join window (rule 4 + 0.3 s) joins the second, streamed as live."""
+    require_program("espeak-ng")
+    first, _ = synthesize_phrase("일어서 돌아서", "ko")
+    second = 0.5 + len(first) / 16000 + pause
+    samples, truth = render_timeline([(0.5, "일어서 돌아서"), (second, "왼쪽")], "ko")
+    grammar = Grammar.load("ko")
+    heard, decided = stream(korean_speech_model, samples.tobytes(),
+                            Labeler(grammar, defaults.JOIN_WINDOW_SECONDS))
+    assert [u.text for u in heard] == ["일어서 돌아서", "왼쪽"]
+    assert [(c.kind, c.label) for _, c in decided] == [("LABEL", "STAND_TURNED_LEFT")]
+    (at, command), = decided
+    assert abs(command.start - truth[0].start) < 0.3 and abs(command.end - truth[1].end) < 0.3
+    assert at < truth[1].end + 1.0  # decided when the second part's result came
 
 
 def test_teach_takes_the_endpoint_delays_option(korean_model, tmp_path):
