@@ -204,3 +204,37 @@ async def test_continue_from_the_results_teaches_another_pose_and_retrains(tmp_p
     assert dict(saved.training_summary["frames_per_label"]) == per_pose
     kinds = [e["event"] for e in map(json.loads, (out / "events.jsonl").read_text().splitlines())]
     assert kinds.count("session") == 2 and kinds.count("trained") == 2
+
+
+async def test_keys_sent_in_one_burst_around_the_phrase_box_go_where_they_were_typed(
+        tmp_path, grammar):
+    """A body key right before Enter, a phrase, Enter and a body key right after, all
+    queued at once (machine typing speed): the body turns left, the phrase is sent whole,
+    then the body turns right; an undo key before Enter is not lost either."""
+    from textual import events
+
+    app, driver = studio_app(tmp_path / "s", grammar)
+    sim = driver.frames.sims[0]
+
+    def burst(*keys: str) -> None:
+        for key in keys:
+            char = {"enter": "\r", "space": " "}.get(key, key)
+            app.post_message(events.Key(key, char))
+
+    async with app.run_test(size=SMALL) as pilot:
+        driver.advance(0.5)
+        burst("j", "enter", *[("space" if c == " " else c) for c in "de pie girado a la"],
+              "space", *"izquierda", "enter", "l")
+        await pilot.pause(0.5)
+        assert sim.pose == "STAND_TURNED_RIGHT"  # j, then l: both reached the body
+        driver.advance(6.0)
+        assert [c.label for c in driver.snapshot.cards] == ["STAND_TURNED_LEFT"]
+        burst("u", "enter", *"cambio", "enter")
+        await pilot.pause(0.5)
+        driver.advance(1.0)
+    kinds = [(e["event"], e.get("kind"), e.get("text")) for e in map(
+        json.loads, (tmp_path / "s" / "events.jsonl").read_text().splitlines())
+        if e["event"] in ("command", "segment_dropped")]
+    assert kinds == [("command", "LABEL", "de pie girado a la izquierda"),
+                     ("command", "UNDO", ""), ("segment_dropped", None, None),
+                     ("command", "CHANGE", "cambio")]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from rich.text import Text
-from textual import on
+from textual import events, on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -50,7 +50,7 @@ class TeachScreen(LiveScreen):
             "tree. u (or saying 'borra eso') drops the last segment; a card can be deleted (x) "
             "or recorded again (r).")
     BINDINGS = [
-        Binding("enter", "open_box", "say", key_display="⏎", priority=True),
+        Binding("enter", "open_box", "say", key_display="⏎"),
         Binding("enter", "send", "send", key_display="⏎"),  # shown while typing
         Binding("escape", "cancel", "cancel", key_display="esc"),  # (the box does both)
         Binding("u", "undo", "undo"),
@@ -104,13 +104,39 @@ class TeachScreen(LiveScreen):
         self._start_driver()
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        typing = self._box.is_open
         if action == "open_box":
-            return self.typing and not self._box.is_open and not self._finished
+            return self.typing and not typing and not self._finished
         if action in ("send", "cancel"):
-            return self._box.is_open
+            return typing
         if action in ("undo", "delete_card", "rerecord_card", "card"):
-            return not self._finished and not self._box.is_open
+            return not self._finished and not typing
         return super().check_action(action, parameters)
+
+    async def on_key(self, event: events.Key) -> None:
+        """Every key, in the order typed (nothing has the focus: see widgets/phrase_box.py).
+        While the box is open the keys are its; otherwise this screen's bindings run here
+        at once rather than after the key went back through the app's queue, where a key
+        typed later could overtake it (a body key typed just before Enter is the body's,
+        an undo typed just before Enter runs before the box opens)."""
+        box = self._box
+        if box.is_open:
+            if await box.feed(event):
+                event.stop()
+                event.prevent_default()
+                if not box.is_open:
+                    self.refresh_bindings()
+            return
+        for binding in self._bindings.key_to_bindings.get(event.key, ()):
+            if not binding.priority and await self.app.run_action(binding.action, self):
+                event.stop()
+                event.prevent_default()
+                return
+
+    def on_paste(self, event: events.Paste) -> None:
+        if self._box.is_open:
+            event.stop()
+            self._box.paste(event.text)
 
     @property
     def finished(self) -> bool:
@@ -278,9 +304,6 @@ class TeachScreen(LiveScreen):
     @on(PhraseBox.Sent)
     def _sent(self, message: PhraseBox.Sent) -> None:
         self.driver.say(message.text)
-        self.refresh_bindings()
-
-    def on_descendant_blur(self) -> None:
         self.refresh_bindings()
 
     def action_send(self) -> None:
