@@ -1,5 +1,6 @@
 """The TUI in a real terminal (tmux), keys sent at machine speed: teach -> undo -> para ->
-results -> recognize, checking what the screen shows (capture-pane) and the session folder.
+results -> continue -> teach another pose -> para -> results -> recognize, checking what the
+screen shows (capture-pane) and the session folder (which `poseapp train` agrees with).
 
 Textual draws on the terminal (its stderr): nothing is redirected. The frames come from the
 steerable simulator, speech is typed (no Vosk model for Spanish here: the notice says so).
@@ -43,14 +44,15 @@ class Tmux:
                              check=False, capture_output=True, text=True)
         return out.stdout
 
-    def wait_for(self, needle: str, timeout: float = 30.0) -> str:
+    def wait_for(self, *needles: str, timeout: float = 30.0) -> str:
+        """The screen once it shows every one of ``needles``."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             shown = self.screen()
-            if needle in shown:
+            if all(needle in shown for needle in needles):
                 return shown
             time.sleep(0.2)
-        raise AssertionError(f"{needle!r} never appeared; the screen:\n{self.screen()}")
+        raise AssertionError(f"{needles!r} never appeared; the screen:\n{self.screen()}")
 
     def alive(self) -> bool:
         return subprocess.run([self.tmux, "has-session", "-t", self.name],
@@ -109,9 +111,23 @@ def test_teach_undo_stop_results_recognize_in_a_terminal(tmux_teach):
     assert "sentado y mirando al frente" in results
     assert "de pie y girado a la derecha" not in results  # undone
 
+    term.keys("c")  # continue teaching this session: the cards of the poses taught are back
+    term.wait_for("waiting for a pose name", "de pie y girado a la izquierda",
+                  "sentado y mirando al frente")
+    term.keys("t", "3", "j")  # stand, pointing, left
+    time.sleep(1.0)
+    say(term, "de pie apuntando a la izquierda")
+    term.wait_for("de pie y señalando a la izquierda")  # the teller says pointing so
+    time.sleep(5.0)
+    say(term, "para")
+    retrained = term.wait_for("what was learnt", "STAND_POINTING_LEFT", "recognize now",
+                              timeout=60)
+    assert "de pie y señalando a la izquierda" in retrained, retrained
+    assert "sentado y mirando al frente" in retrained
+
     term.keys("g")  # recognize now with this model
     recognizing = term.wait_for("none of the taught")
-    assert "person 1" in recognizing and "2 poses" in recognizing and "model.json" in recognizing
+    assert "person 1" in recognizing and "3 poses" in recognizing and "model.json" in recognizing
     term.wait_for("person 1: ")  # the announcement names the same person
     term.keys("C-q")
     deadline = time.monotonic() + 10
@@ -121,12 +137,22 @@ def test_teach_undo_stop_results_recognize_in_a_terminal(tmux_teach):
     events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
     heard = [e["text"] for e in events if e["event"] == "utterance"]
     assert heard == ["de pie girado a la izquierda", "cambio", "girado a la derecha",
-                     "sentado mirando al frente", "para"]  # every key, in order
+                     "sentado mirando al frente", "para", "de pie apuntando a la izquierda",
+                     "para"]  # every key, in order
     dropped = [(e["label"], e["why"]) for e in events if e["event"] == "segment_dropped"]
     assert dropped == [("STAND_TURNED_RIGHT", "undo")]
+    assert [e["resumed"] for e in events if e["event"] == "session"] == [False, True]
     model = json.loads((out / "model.json").read_text())
-    assert sorted(model["payload"]["classes"]) == ["SIT_LOOKING_FORWARD", "STAND_TURNED_LEFT"]
+    classes = ["SIT_LOOKING_FORWARD", "STAND_POINTING_LEFT", "STAND_TURNED_LEFT"]
+    assert sorted(model["payload"]["classes"]) == classes
     assert (out / "frames.jsonl").stat().st_size > 0  # the dropped frames stay on disk
+    # the folder agrees with the screen: `poseapp train SESSION_DIR` learns the same tree
+    again = out.parent / "again.json"
+    subprocess.run([sys.executable, "-m", "poseapp", "train", str(out), "-o", str(again)],
+                   check=True, capture_output=True)
+    retrained = json.loads(again.read_text())
+    assert sorted(retrained["payload"]["classes"]) == classes
+    assert retrained["payload"]["tree"] == model["payload"]["tree"]
 
 
 def test_demo_json_in_a_terminal_prints_json_lines(tmp_path):
