@@ -150,7 +150,7 @@ class PoseApp(App):
         if message.action == "recognize":
             self.recognize_model(result.model_path)
         elif message.action == "continue":
-            self.continue_teaching(result.out_dir)
+            self.continue_teaching(result.out_dir, message.record.get("training"))
         elif message.action == "save_as":
             self.save_model_as(result.model_path)
 
@@ -185,8 +185,9 @@ class PoseApp(App):
         notices = [] if make else ["no voice output: announcements are shown as text only"]
         self.push_screen(recognize_screen(driver, notices, model_path=model_path))
 
-    def continue_teaching(self, out_dir: Any) -> None:
-        """Teach more in a session folder on disk (the session resumes and retrains)."""
+    def continue_teaching(self, out_dir: Any, training: dict[str, Any] | None = None) -> None:
+        """Teach more in a session folder on disk (the session resumes and retrains); the
+        cards show the last training's accuracy (``training``, else the folder's model's)."""
         studio = self.studio
         if studio.grammar is None or studio.live_frames is None:
             self.notify("nothing to teach with here", severity="warning")
@@ -200,7 +201,9 @@ class PoseApp(App):
             return
         self.drivers.append(driver)
         self.sub_title = str(out_dir)
-        self.open_teach_screen(teach_screen(driver))
+        screen = teach_screen(driver)
+        screen.show_training(training if training is not None else _last_training(out_dir))
+        self.open_teach_screen(screen)
 
     def open_teach_screen(self, screen: Screen) -> None:
         """Show a new teaching screen in place of the finished ones under the current one
@@ -238,6 +241,21 @@ class PoseApp(App):
 
 
 # -- building blocks --------------------------------------------------------------------------
+
+
+def _last_training(out_dir: Any) -> dict[str, Any]:
+    """The training summary of the model in a session folder ({} when there is none)."""
+    from poseapp.errors import PoseappError
+    from poseapp.learning.tree import PoseModel
+    from poseapp.session import store
+
+    path = Path(out_dir) / store.MODEL
+    if not path.is_file():
+        return {}
+    try:
+        return dict(PoseModel.load(path).training_summary)
+    except (PoseappError, OSError, ValueError):
+        return {}
 
 
 def frame_source(frames: Any) -> SimulatorSource | ReplaySource:

@@ -61,6 +61,54 @@ def test_teach_screen_typing(tmp_path, grammar, snap_compare, size):
     assert snap_compare(app, terminal_size=size, run_before=run_before)
 
 
+def taught_folder(out: Path, grammar) -> Path:
+    """A session folder with two poses taught and trained (the seeded simulator, a manual
+    clock: the same folder every run)."""
+    from tuikit import simulator
+
+    from poseapp.tui.app import teach_driver
+
+    sim = simulator(seed=3)
+    driver = teach_driver(out, grammar, sim, manual_clock=True)
+    driver.advance(0.5)
+    for phrase, label in (("de pie girado al frente", "STAND_TURNED_FORWARD"),
+                          ("sentado girado a la izquierda", "SIT_TURNED_LEFT")):
+        sim.set_pose(label)
+        driver.advance(1.5)
+        driver.say(phrase)
+        driver.advance(6.0)
+        driver.say("cambio")
+    driver.say("para")
+    driver.advance(1.0)
+    driver.wait()
+    driver.close()
+    assert (out / "model.json").exists()
+    return out
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_teach_screen_continued(tmp_path, grammar, snap_compare, size):
+    """Continuing a session: the cards of the poses taught, with their cross-validated
+    accuracy, and a new pose being recorded (its frames pending)."""
+    from poseapp.tui.app import _last_training, teach_app, teach_driver
+    from poseapp.tui.drivers import ReplaySource
+
+    out = taught_folder(tmp_path / "s", grammar)
+    frames = ReplaySource([stick_figure(i / 30) for i in range(60 * 30)])
+    driver = teach_driver(out, grammar, frames, manual_clock=True, resume=True)
+    app = teach_app(driver)
+
+    async def run_before(pilot) -> None:
+        app.sub_title = "SESSION_DIR"
+        app.screen.show_training(_last_training(out))
+        driver.advance(0.5)
+        driver.say("de pie mirando a la derecha")
+        driver.advance(4.0)
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
 @pytest.mark.parametrize("tab", ["overview", "tree", "confusion", "features"])
 @pytest.mark.parametrize("size", SIZES)
 def test_result_screen(model, snap_compare, size, tab):

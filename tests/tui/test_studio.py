@@ -142,7 +142,7 @@ async def test_continue_from_the_results_teaches_another_pose_and_retrains(tmp_p
     the folder trains to the same classes and tree with `poseapp train SESSION_DIR`."""
     from poseapp.cli import main
     from poseapp.learning.tree import PoseModel
-    from poseapp.tui.screens import ResultScreen, TeachScreen
+    from poseapp.tui.screens import ResultScreen, TeachScreen, per_pose_accuracy
 
     out = tmp_path / "session"
     app, driver = studio_app(out, grammar)
@@ -170,8 +170,11 @@ async def test_continue_from_the_results_teaches_another_pose_and_retrains(tmp_p
         assert len(app.screen_stack) == 2  # the finished screens made way
         assert app.sub_title == str(out)
         await pilot.pause()
-        # the poses taught before are on their cards, the new body is steered by the keys
+        # the poses taught before are on their cards with the last training's accuracy
         assert screen.query_one("#cards").order == ["STAND_TURNED_LEFT", "STAND_TURNED_RIGHT"]
+        before = per_pose_accuracy(first.training)
+        for label in ("STAND_TURNED_LEFT", "STAND_TURNED_RIGHT"):
+            assert f"cv {before[label]:.0%}" in card_text(app, label)
         await pilot.press("s", "2", "k")
         second.advance(1.0)
         await type_phrase(pilot, "sentado mirando al frente")
@@ -187,8 +190,6 @@ async def test_continue_from_the_results_teaches_another_pose_and_retrains(tmp_p
         cv = results.training["cross_validation"]
         cards = {label: str(screen.query_one(f"#card-{label}").render()) for label in per_pose}
     assert set(per_pose) == {"STAND_TURNED_LEFT", "STAND_TURNED_RIGHT", "SIT_LOOKING_FORWARD"}
-    from poseapp.tui.screens import per_pose_accuracy
-
     (row,) = [line for line in accuracy.splitlines() if "SIT_LOOKING_FORWARD" in line]
     new = per_pose_accuracy(results.training)["SIT_LOOKING_FORWARD"]
     assert "sentado y mirando al frente" in row and row.rstrip().endswith(f"{new:.0%}")
@@ -238,3 +239,35 @@ async def test_keys_sent_in_one_burst_around_the_phrase_box_go_where_they_were_t
     assert kinds == [("command", "LABEL", "de pie girado a la izquierda"),
                      ("command", "UNDO", ""), ("segment_dropped", None, None),
                      ("command", "CHANGE", "cambio")]
+
+
+async def test_from_the_results_recognize_then_come_back_and_continue(tmp_path, grammar):
+    """results -> recognize now -> esc -> the same results -> continue teaching."""
+    from poseapp.tui.screens import RecognizeScreen, ResultScreen, TeachScreen
+
+    app, driver = studio_app(tmp_path / "s", grammar)
+    async with app.run_test(size=SMALL) as pilot:
+        driver.advance(0.5)
+        await type_phrase(pilot, "de pie girado al frente")
+        driver.advance(6.0)
+        await type_phrase(pilot, "cambio")
+        await pilot.press("s")
+        driver.advance(1.5)
+        await type_phrase(pilot, "sentado girado al frente")
+        driver.advance(6.0)
+        await type_phrase(pilot, "para")
+        driver.advance(1.0)
+        await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
+        results = app.screen
+        await pilot.press("g")
+        await wait_for(pilot, lambda: isinstance(app.screen, RecognizeScreen))
+        recognizing = app.screen
+        footer = " ".join(str(b.binding.description) for b in app.active_bindings.values()
+                          if b.binding.show)
+        assert "back to the results" in footer and "quit" in footer and "help" in footer
+        await pilot.press("escape")
+        await wait_for(pilot, lambda: app.screen is results)
+        assert recognizing.driver.closed
+        await pilot.press("c")
+        await wait_for(pilot, lambda: isinstance(app.screen, TeachScreen))
+        assert app.screen.driver is not driver and len(app.screen_stack) == 2

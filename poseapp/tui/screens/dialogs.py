@@ -3,6 +3,7 @@ the demo's last page."""
 
 from __future__ import annotations
 
+from rich.table import Table
 from rich.text import Text
 from textual import on
 from textual.app import ComposeResult
@@ -17,8 +18,10 @@ from poseapp.tui.screens.common import PoseScreen
 class PathPrompt(ModalScreen[str | None]):
     """Ask for a path; dismissed with the text (Enter) or None (Escape)."""
 
-    BINDINGS = [Binding("escape", "dismiss(None)", "cancel"),
-                Binding("ctrl+q", "app.quit", "quit", priority=True)]
+    BINDINGS = [Binding("ctrl+q", "app.quit", "quit", priority=True),
+                Binding("f1", "app.help", "help", priority=True),
+                Binding("escape", "dismiss(None)", "cancel")]
+    HELP = "Type a path (a folder or a file), then Enter; Esc goes back without one."
 
     def __init__(self, title: str, value: str = "", placeholder: str = "") -> None:
         super().__init__()
@@ -50,10 +53,23 @@ class DemoEndScreen(PoseScreen):
         super().__init__()
         self.lines = lines
 
+    #: What a user can do after the demo.
+    NEXT = [("poseapp teach -o SESSION_DIR", "teach your own poses, by voice or typed"),
+            ("poseapp recognize --model SESSION_DIR/model.json", "recognize them live"),
+            ("poseapp demo -o DIR", "run the demo again and keep its folder"),
+            ("q, esc or ctrl+q", "leave")]
+
     def compose(self) -> ComposeResult:
         yield Header()
         with VerticalScroll(id="demo-end"):
             yield Static("\n".join(self.lines), id="demo-lines", markup=False)
+        next_steps = Table(box=None, pad_edge=False, show_header=False, title="next",
+                           title_justify="left", title_style="bold")
+        next_steps.add_column(style="bold", no_wrap=True)
+        next_steps.add_column()
+        for command, what in self.NEXT:
+            next_steps.add_row(command, what)
+        yield Static(next_steps, id="demo-next")
         yield Footer(compact=True)
 
     def on_mount(self) -> None:

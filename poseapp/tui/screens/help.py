@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from rich.table import Table
 from rich.text import Text
+from textual.actions import parse as parse_action
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import VerticalScroll
@@ -42,9 +43,10 @@ def keys_table(screen: Screen) -> Table:
                 if not isinstance(b, Binding) or not b.description or b.description in seen \
                         or b.key in _TEXTUAL_KEYS:
                     continue
-                if node is screen and "(" not in b.action \
-                        and screen.check_action(b.action, ()) is False:
-                    continue
+                if node is screen:
+                    namespace, name, params = parse_action(b.action)
+                    if not namespace and screen.check_action(name, params) is False:
+                        continue  # not available on this screen now
                 seen.add(b.description)
                 table.add_row(b.key_display or screen.app.get_key_display(b), b.description)
     return table
@@ -53,8 +55,8 @@ def keys_table(screen: Screen) -> Table:
 class HelpScreen(ModalScreen[None]):
     """Shown over any screen (F1 or ?); Escape, F1 or q closes it."""
 
-    BINDINGS = [Binding("escape,f1,q,question_mark", "dismiss", "close help"),
-                Binding("ctrl+q", "app.quit", "quit", priority=True)]
+    BINDINGS = [Binding("ctrl+q", "app.quit", "quit", priority=True),
+                Binding("escape,f1,q,question_mark", "dismiss", "close help")]
 
     def __init__(self, under: Screen, language: str = "es") -> None:
         super().__init__()

@@ -9,6 +9,7 @@ from typing import Any
 from rich.text import Text
 from textual import on
 from textual.app import ComposeResult
+from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.widgets import Footer, Header, RichLog, Static
 
@@ -34,7 +35,7 @@ class RecognizeScreen(LiveScreen):
     HELP = ("Every frame of every person is classified; a pose is announced when it has "
             "won for a moment. The bars show how sure the model is of each taught pose "
             "right now; 'none of the taught poses' grows when no pose is likely.")
-    BINDINGS = [*SIMULATOR_BINDINGS]
+    BINDINGS = [Binding("escape", "back", "back to the results"), *SIMULATOR_BINDINGS]
 
     def __init__(self, driver: RecognizeDriver, control: SimulatorControl | None = None,
                  notices: list[str] | None = None, teller: Any = None,
@@ -65,6 +66,19 @@ class RecognizeScreen(LiveScreen):
                 log.can_focus = False
                 yield log
         yield Footer(compact=True)
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "back":  # recognizing with a model just trained: its results are under
+            stack = self.app.screen_stack
+            return len(stack) > 2 and stack[-1] is self and \
+                "recognize" in getattr(stack[-2], "actions", ())  # not the demo's results
+        return super().check_action(action, parameters)
+
+    def action_back(self) -> None:
+        """Stop recognizing (the announcements end) and show the results again."""
+        self._timer.stop()
+        self.driver.close()
+        self.app.pop_screen()
 
     def _model_line(self) -> Text:
         poses = ", ".join(label_phrase(c, self.language) for c in self.poses)

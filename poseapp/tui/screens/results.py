@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 from textual.app import ComposeResult
@@ -77,6 +78,8 @@ class ResultScreen(PoseScreen):
                 yield Static(summary_text(self.record, self.warnings), id="summary")
                 yield Static(self._accuracy_table(), id="accuracy")
                 yield Static(self._overview_tree(), id="overview-tree")
+                yield Static(self._confusion(), id="overview-confusion")
+                yield Static(self._glossary(), id="overview-glossary")
             with TabPane("tree", id="tab-tree"), VerticalScroll(id="tree-box"):
                 yield Static(Text(self.record.get("tree") or "no model was trained",
                                   no_wrap=True), id="tree")
@@ -94,11 +97,13 @@ class ResultScreen(PoseScreen):
                        **({"tree": tree} if tree is not None else {})}
         self.query_one("#summary", Static).update(summary_text(self.record, self.warnings))
         self.query_one("#accuracy", Static).update(self._accuracy_table())
-        self.query_one("#confusion", Static).update(self._confusion())
+        for part in ("#confusion", "#overview-confusion"):
+            self.query_one(part, Static).update(self._confusion())
         if tree is not None:
             self.query_one("#tree", Static).update(Text(tree, no_wrap=True))
             self.query_one("#overview-tree", Static).update(self._overview_tree())
-            self.query_one("#glossary", Static).update(self._glossary())
+            for part in ("#glossary", "#overview-glossary"):
+                self.query_one(part, Static).update(self._glossary())
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         if action == "act" and parameters:
@@ -123,16 +128,16 @@ class ResultScreen(PoseScreen):
     # -- parts ---------------------------------------------------------------------------
 
     def _overview_tree(self) -> Text:
-        return Text.assemble(("the tree (← → switch views)\n", "dim"),
-                             Text(self.record.get("tree") or "", no_wrap=True))
+        return Text.assemble(("the tree ", "bold"), ("(← → a view of each part)\n", "dim"),
+                             Text((self.record.get("tree") or "").strip("\n"), no_wrap=True))
 
     def _accuracy_table(self) -> Any:
         accuracy = per_pose_accuracy(self.training)
         counts = dict(self.training.get("frames_per_label") or self.record["result"].counts)
         if not counts:
             return Text("")
-        table = Table(title="per pose", title_justify="left", box=None, pad_edge=False,
-                      expand=False)
+        table = Table(title="per pose", title_justify="left", title_style="bold", box=None,
+                      pad_edge=False, expand=False)
         table.add_column("pose")
         table.add_column("frames", justify="right")
         table.add_column("cv accuracy", justify="right")
@@ -149,29 +154,32 @@ class ResultScreen(PoseScreen):
         if not confusion or not classes:
             return Text("no cross-validation: too little data", "italic")
         short = [f"{chr(ord('a') + i)}" for i in range(len(classes))]
-        table = Table(title="cross-validated: rows are the taught pose, columns what the tree "
-                      "said", title_justify="left", box=None, pad_edge=False)
+        table = Table(box=None, pad_edge=False)
         table.add_column("")
         for s in short:
             table.add_column(s, justify="right")
-        table.add_column("")
+        table.add_column("", overflow="ellipsis", no_wrap=True)
         for i, (s, row) in enumerate(zip(short, confusion, strict=True)):
             cells = [Text(str(v), "bold green" if i == j else ("red" if v else "dim"))
                      for j, v in enumerate(row)]
-            table.add_row(s, *cells, Text(f"{classes[i]}", "dim"))
-        return table
+            table.add_row(s, *cells, Text.assemble(label_phrase(str(classes[i]), self.language),
+                                                   (f"  {classes[i]}", "dim")))
+        title = Text.assemble(("confusion", "bold"), (" (cross-validated): a row is the pose "
+                                                      "taught, a column what the tree said",
+                                                      "dim"))
+        return Group(title, table)
 
-    def _glossary(self) -> Text:
+    def _glossary(self) -> Any:
         names = tree_features(self.record.get("tree") or "")
         if not names:
             return Text("the tree tests no feature", "italic")
-        text = Text()
-        width = min(max(len(n) for n in names), 34)
+        table = Table(title="the features the tree tests", title_justify="left",
+                      title_style="bold", box=None, pad_edge=False, show_header=False)
+        table.add_column(style="bold", no_wrap=True, max_width=34, overflow="ellipsis")
+        table.add_column(ratio=1)
         for name in names:
-            text.append(f"{name:<{width}} ", "bold")
-            text.append(describe_feature(name) + "\n")
-        text.rstrip()
-        return text
+            table.add_row(name, describe_feature(name))
+        return table
 
 
 def _model_warnings(training: dict[str, Any]) -> list[str]:

@@ -76,6 +76,7 @@ class TeachScreen(LiveScreen):
         self.listening = False  # the microphone delivers audio
         #: Cross-validated accuracy per pose, once trained.
         self.accuracy: dict[str, float] = {}
+        self._trained_counts: dict[str, int] = {}  # the frames the accuracy was measured on
         self._final_counts: dict[str, int] | None = None
         self._early: tuple[str, str | None] | None = None  # shown early, final not in yet
 
@@ -213,8 +214,8 @@ class TeachScreen(LiveScreen):
             self.notice_bar.drop(LOADING_SPEECH)
             self.notice_bar.add(f"no speech recognition: press ⏎ and type what you would say"
                                 f" · {rec.message}")
-            self.query_one("#heard", RichLog).write(Text.assemble(
-                stamp, ("speech recognition unavailable: ", "bold yellow"), rec.message))
+            log.write(Text.assemble(("speech recognition unavailable: ", "bold yellow"),
+                                    rec.message))
         elif isinstance(rec, records.Notice):
             self.notice_bar.add(rec.message)
         elif isinstance(rec, records.Error):
@@ -242,9 +243,9 @@ class TeachScreen(LiveScreen):
                                  (f"  {label}", "dim"))
         else:
             what = Text({"CHANGE": "change: a transition", "STOP": "stop: training…",
-                         "UNDO": "undo: the last segment is dropped"}.get(cmd.kind,
-                                                                          cmd.kind.lower()),
-                        "bold green")
+                         "UNDO": "undo: the last segment is dropped",
+                         "RESUME": "continuing the session: say the next pose"}.get(
+                             cmd.kind, cmd.kind.lower()), "bold green")
         extra = " (position kept from before)" if cmd.position_inferred else ""
         log.write(Text.assemble(stamp, ("→ ", "bold"), what, extra))
 
@@ -253,21 +254,30 @@ class TeachScreen(LiveScreen):
         cross-validated accuracy (a card goes when all its frames were dropped)."""
         snap = self.driver.snapshot
         final = self._final_counts  # trained: the dataset's counts (the snapshot may lag)
-        infos = {card.label: CardInfo(card.label, final.get(card.label, card.frames)
-                                      if final is not None else card.frames,
-                                      card.phrase, self.accuracy.get(card.label),
-                                      card.current and final is None,
-                                      pending=card.pending if final is None else 0)
-                 for card in snap.cards}
+        infos = {}
+        for card in snap.cards:
+            frames = final.get(card.label, card.frames) if final is not None else card.frames
+            pending = card.pending if final is None else 0
+            # the accuracy of the frames it was measured on: a card taught more since (a
+            # continued session) shows none until the tree is trained again
+            same = self._trained_counts.get(card.label) == frames and not pending
+            infos[card.label] = CardInfo(card.label, frames, card.phrase,
+                                         self.accuracy.get(card.label) if same else None,
+                                         card.current and final is None, pending=pending)
         self.query_one(PoseCards).show(infos)
 
     def show_training(self, training: dict[str, Any]) -> None:
-        """The cross-validated accuracy of every pose on its card (when the tree is trained,
-        or later, when a cross-validation that runs after the tree arrives)."""
+        """The cross-validated accuracy of every pose on its card: when the tree is trained,
+        when a cross-validation that runs after the tree arrives, or the last training's
+        when a session continues."""
         from poseapp.tui.screens.results import per_pose_accuracy
 
-        self.accuracy = per_pose_accuracy(training or {})
-        self._show_cards()
+        training = training or {}
+        self.accuracy = per_pose_accuracy(training)
+        self._trained_counts = {str(k): int(v) for k, v in
+                                (training.get("frames_per_label") or {}).items()}
+        if self.is_mounted:
+            self._show_cards()
 
     def _show_level(self) -> None:
         """The microphone's level under the "now" panel (redrawn only when it changes)."""
