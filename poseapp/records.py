@@ -365,6 +365,22 @@ class Trained(Record):
 
 
 @_frozen
+class CrossValidated(Record):
+    """The cross-validated model replaced the tree of the ``trained`` record in ``model``
+    (pruned as the cross-validation chose; ``changed``: its tree differs from that one)."""
+
+    KIND = "cross_validated"
+    model: str
+    feature_set: str
+    frames_per_label: dict[str, int] = field(default_factory=dict)
+    cv_accuracy: float | None = None
+    cv_grouping: str | None = None
+    feature_set_cv_accuracy: dict[str, Any] | None = None
+    tree: dict[str, Any] | None = None
+    changed: bool = True
+
+
+@_frozen
 class Abandoned(Record):
     """The session stopped without training (quit, Ctrl+C): the folder is still trainable."""
 

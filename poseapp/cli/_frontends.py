@@ -290,6 +290,12 @@ class DemoPrinter:
                 f"Trained a decision tree on {sum(r.frames_per_label.values())} frames "
                 f"(features: {r.feature_set}{acc_text})"
             )
+        elif isinstance(r, records.CrossValidated):
+            acc = r.cv_accuracy
+            acc_text = f"accuracy {acc:.1%}" if acc is not None else "too little data to estimate"
+            leaves = (r.tree or {}).get("leaves")
+            line = (f"Cross-validated: {acc_text}"
+                    + (f"; the pruned tree has {leaves} leaves" if r.changed and leaves else ""))
         elif isinstance(r, records.Pose):
             line = f"{t} person {r.user}: {r.label or '':<22} \u00ab{r.sentence}\u00bb"
         elif isinstance(r, records.Lost):

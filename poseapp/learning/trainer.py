@@ -62,11 +62,17 @@ class StreamingTrainer:
     committed, ``counts`` are recounted and the sink's ``retain(keep)`` is called, if it has
     one, with ``keep(t, label) -> bool`` for the rows to keep. The frame handed over is a copy with ``label`` set. ``counts`` holds the committed
     frames per label at any time; ``close()`` commits what is left and returns them.
+
+    ``keep=True`` also keeps the committed labelled frames (and those of :meth:`preload`) in
+    memory, recounted like ``counts``: :meth:`labelled_batch` is then the dataset without
+    reading anything back (give it frames as stored, see ``formats.jsonl.stored_frame``, and
+    it equals the fusion of the frames on disk).
     """
 
     settle: float = DEFAULT_SETTLE
     sink: SinkLike | None = None
     horizon: float = DEFAULT_HORIZON
+    keep: bool = False
     counts: Counter = field(default_factory=Counter, init=False)
     committed: int = field(default=0, init=False)  # frames decided (labelled or not)
     late_commands: list[Command] = field(default_factory=list, init=False)
@@ -77,6 +83,8 @@ class StreamingTrainer:
     _drops: list[Drop] = field(default_factory=list, init=False, repr=False)
     _times: dict[str, list[float]] = field(default_factory=dict, init=False, repr=False)
     _committed_until: float = field(default=-float("inf"), init=False, repr=False)
+    _kept: list[Frame] = field(default_factory=list, init=False, repr=False)
+    _preloaded: Any = field(default=None, init=False, repr=False)  # FrameBatch
     _stopped: bool = field(default=False, init=False, repr=False)
     _closed: bool = field(default=False, init=False, repr=False)
 
@@ -140,6 +148,8 @@ class StreamingTrainer:
             self._times.setdefault(label, []).append(t)
         if len(labelled):
             self._committed_until = max(self._committed_until, float(labelled.t.max()))
+        if self.keep:
+            self._preloaded = labelled
 
     def drop(self, drop: Drop) -> None:
         """Stop using the frames of ``drop.label`` in ``[drop.start, drop.end)``."""
@@ -187,6 +197,8 @@ class StreamingTrainer:
                 self.counts[label] = int(keep.sum())
                 if not self.counts[label]:
                     del self.counts[label]
+        if changed and self.keep:
+            self._retain_kept()
         retain = getattr(self.sink, "retain", None)
         if changed and retain is not None:
             segs = self._segments
@@ -195,6 +207,27 @@ class StreamingTrainer:
                 return segs.label_times(np.array([t]))[0] == label
 
             retain(keep_row)
+
+    def _retain_kept(self) -> None:
+        """Keep in memory only the frames whose label still holds (after an UNDO or drop)."""
+        if self._kept:
+            times = np.fromiter((f.t for f in self._kept), dtype=np.float64,
+                                count=len(self._kept))
+            still = self._segments.label_times(times)
+            self._kept = [f for f, label in zip(self._kept, still, strict=True)
+                          if label == f.label]
+        old = self._preloaded
+        if old is not None and len(old):
+            self._preloaded = old.select(self._segments.label_times(old.t) == old.labels)
+
+    def labelled_batch(self) -> Any:
+        """The labelled frames committed so far, in the order they arrived (``keep=True``)."""
+        from poseapp.skeleton import FrameBatch
+
+        if not self.keep:
+            raise RuntimeError("this StreamingTrainer does not keep its frames (keep=False)")
+        parts = [] if self._preloaded is None else [self._preloaded]
+        return FrameBatch.concat([*parts, FrameBatch.from_frames(self._kept)])
 
     def advance(self, now: float) -> int:
         """Commit the frames that can no longer change; returns how many were committed."""
@@ -226,8 +259,12 @@ class StreamingTrainer:
             self.counts[label] += 1
             self._times.setdefault(label, []).append(frame.t)
             written += 1
-            if self.sink is not None:
-                self._write(dataclasses.replace(frame, label=label), label)
+            if self.sink is not None or self.keep:
+                labelled = dataclasses.replace(frame, label=label)
+                if self.keep:
+                    self._kept.append(labelled)
+                if self.sink is not None:
+                    self._write(labelled, label)
         if written and self.sink is not None and hasattr(self.sink, "flush"):
             self.sink.flush()
         self.committed += len(ready)

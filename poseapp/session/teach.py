@@ -15,6 +15,14 @@ frames stay in frames.jsonl and a ``segment_dropped`` record says which are out.
 ``resume=True`` continues a session folder on disk (``poseapp teach --resume``): the new
 frames and speech are put on the clock after the old ones (``offset``), a RESUME command
 re-opens the dataset a STOP had closed, and the model is trained on both parts.
+
+Training (:mod:`poseapp.session.training`) comes in two steps, on the frames the session
+holds in memory (as stored: exactly what a re-read of the folder gives): first the one tree,
+saved to model.json and reported (a ``trained`` record), then its cross-validation, which
+prunes that tree, replaces model.json atomically and is reported by a ``cross_validated``
+record. ``finish()`` does both unless ``validate_later`` (the TUI): then it returns after the
+tree and :meth:`TeachSession.complete_training` does the rest. ``fit`` says where the models
+are fitted (in this thread by default; the TUI passes ``training.fit_in_child``).
 """
 
 from __future__ import annotations
@@ -32,7 +40,7 @@ from poseapp import records
 from poseapp.defaults import FRAME_RATE, JOIN_WINDOW_SECONDS, SETTLE_SECONDS
 from poseapp.errors import OutputError
 from poseapp.events import AudioStarted, Command, Hypothesis, SpeechStart, Utterance
-from poseapp.formats.jsonl import T_DECIMALS
+from poseapp.formats.jsonl import T_DECIMALS, stored_frame
 from poseapp.session import store
 from poseapp.skeleton import Frame
 
@@ -131,6 +139,8 @@ class TeachSession:
         emit: Emit | None = None,
         source: dict[str, Any] | None = None,
         resume: bool = False,
+        fit: Callable[[Any, str, str], Any] | None = None,
+        validate_later: bool = False,
     ) -> None:
         from poseapp.learning.segments import SegmentTimeline
         from poseapp.learning.trainer import StreamingTrainer
@@ -148,7 +158,12 @@ class TeachSession:
         self.labeler = Labeler(grammar, join_window=self.settings.join_window)
         self.timeline = SegmentTimeline(self.settings.settle)
         self.trainer = StreamingTrainer(settle=self.settings.settle, sink=None,
-                                        horizon=self.settings.commit_delay)
+                                        horizon=self.settings.commit_delay, keep=True)
+        self._fit = fit
+        self.validate_later = validate_later
+        self._stages: Any = None  # the models still to come from the training (iterator)
+        self._quick_warnings: list[str] = []
+        self._disk_batch: Any = None  # the folder read back, only when live labels were late
         try:
             self.log = store.EventLog(self.out_dir / store.EVENTS)
             self.frames = store.open_frame_writer(self.out_dir / store.FRAMES, append=resume)
@@ -214,6 +229,7 @@ class TeachSession:
         if t != frame.t:
             frame = dataclasses.replace(frame, t=t)
         self._guard_write(self.frames.write, frame)
+        frame = stored_frame(frame)  # what a re-read gives: training needs no re-read
         self.frames_seen += 1
         self.now = max(self.now, frame.t)
         self.trainer.add_frame(frame)
@@ -346,7 +362,9 @@ class TeachSession:
     # -- the end ---------------------------------------------------------------------------
 
     def finish(self, reason: str = "end") -> TeachResult:
-        """Close the dataset, train and save the model (STOP, or the end of the input)."""
+        """Close the dataset and train (STOP, or the end of the input): the tree is saved
+        and reported first, then cross-validated (at once, or with ``validate_later`` when
+        :meth:`complete_training` is called)."""
         if self.finished:
             return self.result()
         leftover = self.labeler.flush(float("inf"))
@@ -363,15 +381,37 @@ class TeachSession:
         self._records(self.timeline.add(Command("STOP", end, end, "")))
         counts = self._guard_write(self.trainer.close)
         self.dataset.close()
+        self.frames.close()
+        if reason != "stop":
+            self.warn("no STOP was heard: training on what was recorded")
+        self._guard_write(self._train, counts)
+        if self._stages is not None and self.validate_later:
+            self._write_summary(final=True)
+            return self.result()
+        self.complete_training()
+        return self.result()
+
+    @property
+    def validation_pending(self) -> bool:
+        """The tree is saved; its cross-validation is still to come (``validate_later``)."""
+        return self._stages is not None and not self.closed
+
+    def complete_training(self) -> TeachResult:
+        """Cross-validate the tree (waits for it), save and report the cross-validated
+        model, rewrite dataset.arff if it must be, and close the session's files."""
+        if self.closed:
+            return self.result()
+        stages, self._stages = self._stages, None
+        if stages is not None:
+            self._guard_write(self._validate, stages)
         if self.trainer.late_commands:
             self.warn(
                 f"{len(self.trainer.late_commands)} command(s) arrived after their "
                 "frames were committed; dataset.arff was rebuilt from frames.jsonl"
             )
-        self.frames.close()
-        if reason != "stop":
-            self.warn("no STOP was heard: training on what was recorded")
-        self._guard_write(self._train, counts)
+            batch = self._training_batch()
+            self._guard_write(store.rewrite_dataset, self.out_dir / store.DATASET, batch,
+                              store.dataset_labels(self.grammar, None, batch))
         self._write_summary(final=True)
         self.log.close()
         self.closed = True
@@ -386,6 +426,10 @@ class TeachSession:
         if self.closed:
             return
         self.finished = self.closed = True  # also when training was interrupted
+        stages, self._stages = self._stages, None
+        close = getattr(stages, "close", None)
+        if close is not None:
+            close()  # a training child stops; the tree already saved stays
         with contextlib.suppress(OSError, OutputError):  # a full disk: trainable as it is
             self._record(records.Abandoned(t=self.now, reason=reason))
             self._write_summary(final=False)
@@ -413,10 +457,21 @@ class TeachSession:
                              waiting=self.trainer.pending, segment=current, cards=cards,
                              finished=self.finished, model_path=self.model_path)
 
+    def _training_batch(self) -> Any:
+        """The labelled frames to train on: the ones in memory, or (when commands came too
+        late for the live labels) the session folder read back and fused."""
+        if self.trainer.late_commands:
+            if self._disk_batch is None:
+                self._disk_batch, _ = store.load_session(self.out_dir,
+                                                         settle=self.settings.settle)
+            return self._disk_batch
+        return self.trainer.labelled_batch()
+
     def _train(self, counts: Counter) -> None:
+        """The first step: the one tree, saved and reported (``trained``)."""
         import numpy as np
 
-        from poseapp.learning.model import PoseModel
+        from poseapp.session.training import TrainingError, fit_here
 
         usable = {k: v for k, v in counts.items() if v >= self.settings.min_frames_per_label}
         for label, n in counts.items():
@@ -425,9 +480,6 @@ class TeachSession:
                     f"{label} has only {n} frames: left out of the model "
                     f"(hold a pose at least {self.settings.min_frames_per_label / FRAME_RATE:.1f} s)"
                 )
-        batch, _ = store.load_session(self.out_dir, settle=self.settings.settle)
-        store.rewrite_dataset(self.out_dir / store.DATASET, batch,
-                              labels=store.dataset_labels(self.grammar, None, batch))
         if len(usable) < 2:
             taught = ", ".join(sorted(usable)) or "none"
             self.warn(
@@ -435,33 +487,69 @@ class TeachSession:
                 f"teach another with: poseapp teach --resume {self.out_dir}"
             )
             return
+        batch = self._training_batch()
         batch = batch.select(np.array([label in usable for label in batch.labels], dtype=bool))
-        model = PoseModel(
-            feature_set=self.settings.features, language=getattr(self.grammar, "language", "es")
-        )
-        model.fit(batch)
+        fit = self._fit or fit_here
+        stages = fit(batch, self.settings.features, getattr(self.grammar, "language", "es"))
+        try:
+            model = next(stages)
+        except (TrainingError, StopIteration) as exc:
+            _close(stages)
+            self.warn(f"no model was trained: {exc or 'the training gave no model'}; "
+                      f"train the session later with: poseapp train {self.out_dir}")
+            return
+        self._stages = stages
+        self._save_model(model)
+        warnings = [w["message"] for w in model.training_summary.get("warnings", [])
+                    if w.get("kind") != "not_cross_validated"]
+        self._quick_warnings = warnings  # reported with the cross-validation (or its failure)
+        self._record(self._trained_record(records.Trained, model))
+
+    def _validate(self, stages: Any) -> None:
+        """The second step: the cross-validated model replaces the tree (``cross_validated``)."""
+        from poseapp.session.training import TrainingError
+
+        quick = self.model
+        try:
+            model = next(stages)
+        except (TrainingError, StopIteration) as exc:
+            for message in self._quick_warnings:
+                self.warn(message)
+            self.warn(f"the cross-validation did not finish ({exc or 'no model'}): "
+                      f"{store.MODEL} holds the tree shown, not cross-validated; "
+                      f"poseapp train {self.out_dir} cross-validates it")
+            return
+        finally:
+            _close(stages)
+        self._save_model(model)
+        for warning in model.training_summary.get("warnings", []):
+            self.warn(warning["message"])
+        changed = quick is None or quick.describe() != model.describe()
+        self._record(self._trained_record(records.CrossValidated, model, changed=changed))
+
+    def _save_model(self, model: Any) -> None:
+        """Write model.json atomically (with the grammar's phrase of every label)."""
         phrase = getattr(self.grammar, "phrase", None)
         if phrase is not None:  # the grammar's words for each label, for the sentences
             model.training_summary["label_phrases"] = {
                 str(label): phrase(str(label)) for label in model.classes_}
         self.model_path = self.out_dir / store.MODEL
-        model.save(self.model_path)
+        model.save(self.model_path)  # atomic: a temporary file renamed over model.json
         self.model = model
+
+    def _trained_record(self, kind: Any, model: Any, **extra: Any) -> Any:
         summary = model.training_summary
-        for warning in summary.get("warnings", []):
-            self.warn(warning["message"])
         cv = summary.get("cross_validation") or {}
-        self._record(
-            records.Trained(
-                t=self.now,
-                model=str(self.model_path),
-                feature_set=summary["feature_set"],
-                frames_per_label={k: int(v) for k, v in summary["frames_per_label"].items()},
-                cv_accuracy=_float_or_none(cv.get("accuracy")),
-                cv_grouping=cv.get("grouping"),
-                feature_set_cv_accuracy=summary.get("feature_set_cv_accuracy"),
-                tree=summary.get("tree"),
-            )
+        return kind(
+            t=self.now,
+            model=str(self.model_path),
+            feature_set=summary["feature_set"],
+            frames_per_label={k: int(v) for k, v in summary["frames_per_label"].items()},
+            cv_accuracy=_float_or_none(cv.get("accuracy")),
+            cv_grouping=cv.get("grouping"),
+            feature_set_cv_accuracy=summary.get("feature_set_cv_accuracy"),
+            tree=summary.get("tree"),
+            **extra,
         )
 
     def _write_summary(self, final: bool) -> None:
@@ -499,6 +587,12 @@ class TeachSession:
                 with contextlib.suppress(OSError):
                     part.close()
             raise OutputError(message) from None
+
+
+def _close(stages: Any) -> None:
+    close = getattr(stages, "close", None)
+    if close is not None:
+        close()
 
 
 def _shifted(event: Any, offset: float) -> Any:

@@ -39,7 +39,7 @@ from poseapp.tui.drivers import (
     SimulatorSource,
     TeachDriver,
 )
-from poseapp.tui.messages import RecognizeEnded, ResultAction, TeachFinished
+from poseapp.tui.messages import RecognizeEnded, ResultAction, TeachFinished, TrainingValidated
 from poseapp.tui.screens import (
     HelpScreen,
     PathPrompt,
@@ -140,6 +140,25 @@ class PoseApp(App):
                     screen.show_training(training, tree)
                 else:
                     screen.show_training(training)
+
+    @on(TrainingValidated)
+    def _training_validated(self, message: TrainingValidated) -> None:
+        """The tree on screen was cross-validated (the driver's ``validated``): the results
+        screen and the cards show the pruned tree, the accuracies and the warnings."""
+        record = message.record
+        self.teach_result = record["result"]
+        for screen in self.screen_stack:
+            if isinstance(screen, ResultScreen) and screen.record.get("result") is not None \
+                    and screen.record["result"].out_dir == self.teach_result.out_dir:
+                screen.warnings = list(dict.fromkeys(message.warnings))
+                screen.record = {**screen.record, "result": self.teach_result, "pending": False}
+        # after the next refresh: the results screen may still be composing (the tree and
+        # its cross-validation can arrive within a few milliseconds of each other)
+        self.screen.call_after_refresh(self.show_training, record.get("training") or {},
+                                       self.teach_result.model_path, record.get("tree"))
+        validated = getattr(self.flow, "training_validated", None)
+        if validated is not None:
+            validated(self, message)
 
     @on(ResultAction)
     def _result_action(self, message: ResultAction) -> None:
@@ -285,10 +304,13 @@ def teach_driver(out_dir: str | Path, grammar: Any, frames: Any, speech: Any = N
                  resume: bool = False) -> TeachDriver:
     """A TeachSession in ``out_dir`` behind a driver (raises SessionFolderError at once)."""
     from poseapp.session.teach import TeachSession
+    from poseapp.session.training import fit_in_child
 
     def make_session(emit: Callable[[dict], None]) -> Any:
+        # the tree grows in a child process (the screen keeps refreshing) and is shown
+        # before its cross-validation, which the driver asks for next
         return TeachSession(out_dir, grammar, settings=settings, emit=emit, source=source_info,
-                            resume=resume)
+                            resume=resume, fit=fit_in_child, validate_later=True)
 
     return TeachDriver(make_session, frame_source(frames), speech,
                        SessionClock(speed=speed, manual=manual_clock))

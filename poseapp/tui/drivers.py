@@ -397,10 +397,13 @@ SpeechFactory = Callable[[], Any]
 class TeachDriver(SessionDriver):
     """Feeds a ``TeachSession``: frames, speech (a feed or a factory) and typed phrases.
 
-    When the session finishes (STOP, or the end of a recording) it trains in this thread;
-    a ``{"event": "result", ...}`` message then carries the tree text for the screen (the
-    one driver-to-screen message that is not a :mod:`poseapp.records` record: it holds the
-    in-memory TeachResult).
+    When the session finishes (STOP, or the end of a recording) it trains (in a child
+    process when the session was made so: this thread only waits); a ``{"event":
+    "result", ...}`` message then carries the tree text for the screen, and once the tree
+    is cross-validated a ``{"event": "validated", ...}`` message the cross-validated model
+    (``pending`` says whether a validated message is still to come). These two are the
+    driver-to-screen messages that are not :mod:`poseapp.records` records: they hold the
+    in-memory TeachResult.
     """
 
     def __init__(self, make_session: Callable[[Callable[[dict], None]], TeachSession],
@@ -505,16 +508,28 @@ class TeachDriver(SessionDriver):
         if not session.finished or self._reported:
             return
         self._reported = True
-        result = session.result()
-        tree, training = "", {}
-        if result.model_path is not None:
-            from poseapp.learning.tree import PoseModel
-
-            model = PoseModel.load(result.model_path)
-            tree, training = model.describe(), dict(model.training_summary)
         self._state = "finished"
-        self.emit({"event": "result", "t": session.now, "result": result, "tree": tree,
-                   "training": training})
+        self.emit(self._result_message("result"))
+        if session.validation_pending:  # the tree is shown; cross-validate it next
+            self._submit(self._validate)
+
+    def _validate(self) -> None:
+        """Cross-validate the tree on screen (the session's second training step); a
+        ``{"event": "validated", ...}`` message then carries the cross-validated model."""
+        if self.session.closed:
+            return
+        self.session.complete_training()
+        self.emit(self._result_message("validated"))
+
+    def _result_message(self, kind: str) -> dict[str, Any]:
+        """The in-memory result for the screen: the TeachResult, the tree's text, the
+        training summary (kind ``result``: the tree; ``validated``: cross-validated)."""
+        session = self.session
+        model = session.model if session.model_path is not None else None
+        tree = model.describe() if model is not None else ""
+        training = dict(model.training_summary) if model is not None else {}
+        return {"event": kind, "t": session.now, "result": session.result(), "tree": tree,
+                "training": training, "pending": session.validation_pending}
 
     def on_record(self, record: dict[str, Any]) -> None:
         """Follow the session's state from its records (called in the session thread)."""

@@ -28,6 +28,16 @@ class TeachFinished(Message):
 
 
 @dataclass
+class TrainingValidated(Message):
+    """The tree shown after training was cross-validated: the record as ``TeachFinished``'s
+    (the cross-validated tree text and training summary: accuracies, confusion, warnings;
+    model.json already holds it) and the warnings so far."""
+
+    record: dict[str, Any]
+    warnings: list[str]
+
+
+@dataclass
 class RecognizeEnded(Message):
     """The frames of a recognition ran out: the end record with the scores."""
 

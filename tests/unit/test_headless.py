@@ -46,7 +46,9 @@ def test_teach_reports_everything_as_json_lines(tmp_path, capsys):
     )
     assert code == 0
     kinds = [r["event"] for r in records]
-    assert kinds[0] == "session" and kinds[-1] == "trained"
+    # the tree is reported first, then its cross-validation
+    assert kinds[0] == "session" and kinds[-1] == "cross_validated"
+    assert kinds.index("trained") < kinds.index("cross_validated")
     utterance = next(r for r in records if r["event"] == "utterance")
     assert utterance["interpretation"]["label"] == "STAND_TURNED_FORWARD"
     rejected = [r for r in records if r["event"] == "rejected"]

@@ -118,14 +118,15 @@ def test_ctrl_c_finalises_the_folder_and_says_how_to_train_it(tmp_path, recordin
     assert "Traceback" not in trained.stderr
 
 
+@pytest.mark.parametrize("step", ["_quick", "_validated"])  # the tree, its cross-validation
 def test_ctrl_c_during_the_final_training_keeps_a_trainable_folder(tmp_path, recording,
-                                                                   capsys, monkeypatch):
+                                                                   capsys, monkeypatch, step):
     from poseapp.learning.model import PoseModel
 
     def interrupted(self, *args, **kwargs):  # the user presses Ctrl+C while the tree grows
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(PoseModel, "fit", interrupted)
+    monkeypatch.setattr(PoseModel, step, interrupted)
     frames, said = recording
     out = tmp_path / "s"
     code = main(["teach", "--headless", "--frames", str(frames), "--transcript", str(said),

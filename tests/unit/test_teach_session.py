@@ -182,6 +182,11 @@ def test_a_real_session_records_what_it_trains_on(tmp_path_factory, quick_frames
     session = TeachSession(folder, ES, TeachSettings(min_frames_per_label=10_000))  # no training
     result = run_teach(session, quick_frames, TranscriptFeed(utterances))
     agree(folder, result.counts)
+    # what the session would train on (in memory) is exactly the folder read back
+    kept, read = session.trainer.labelled_batch(), store.load_session(folder)[0]
+    assert list(kept.labels) == list(read.labels)
+    for name in ("t", "user", "pos", "orient", "conf"):
+        np.testing.assert_array_equal(getattr(kept, name), getattr(read, name))
 
 
 def test_segment_close_counts_the_frames_of_its_label(tmp_path):

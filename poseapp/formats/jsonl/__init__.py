@@ -54,6 +54,7 @@ from poseapp.formats.jsonl.reader import (
 from poseapp.formats.jsonl.writer import (
     FrameWriter,
     frame_line,
+    stored_frame,
     write_frames,
 )
 
@@ -80,5 +81,6 @@ __all__ = [
     "parse_lines",
     "read_batch",
     "sensor_of",
+    "stored_frame",
     "write_frames",
 ]

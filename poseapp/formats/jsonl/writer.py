@@ -51,6 +51,29 @@ def frame_line(frame: Frame) -> bytes:
     )
 
 
+def stored_frame(frame: Frame) -> Frame:
+    """``frame`` exactly as the reader gives it back once the writer stored it: values
+    rounded as written, float64, quaternions normalised as the reader normalises them.
+
+    A session keeps these in memory, so training on them equals training on a re-read of
+    its frames.jsonl (``poseapp train SESSION_DIR``) without reading the file again.
+    """
+    from poseapp.formats.checks import normalize_quats
+
+    orient = None
+    if not _no_orient(frame.orient):
+        orient = np.round(np.asarray(frame.orient, dtype=np.float64), QUAT_DECIMALS) + 0.0
+        normalize_quats(orient)
+    return Frame(
+        t=round(float(frame.t), T_DECIMALS) + 0.0,
+        user=int(frame.user),
+        pos=np.round(np.asarray(frame.pos, dtype=np.float64), POS_DECIMALS) + 0.0,
+        orient=orient,
+        conf=np.round(np.asarray(frame.conf, dtype=np.float64), CONF_DECIMALS) + 0.0,
+        label=frame.label,
+    )
+
+
 def _no_orient(orient: Any) -> bool:
     """True for a position-only frame's orientation (None or all NaN)."""
     return orient is None or bool(np.isnan(np.asarray(orient, dtype=np.float64)).all())

@@ -11,7 +11,8 @@ and walked in numpy for batches or in plain Python for one frame; a saved model 
 from __future__ import annotations
 
 import datetime as _dt
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -82,27 +83,30 @@ class PoseModel:
     def fit(self, batch: FrameBatch, labels: Sequence[str | None] | np.ndarray | None = None,
             groups: np.ndarray | None = None, feature_set: str | None = None) -> PoseModel:
         """Train on the labelled, tracked frames (label None and lost tracking are skipped)."""
-        labels = batch.labels if labels is None else np.asarray(labels, dtype=object)
-        if len(labels) != len(batch):
-            raise ValueError(f"{len(labels)} labels for {len(batch)} frames")
-        use = np.array([lab is not None for lab in labels], dtype=bool) & batch.tracked
-        if groups is not None:
-            groups, strategy = np.asarray(groups)[use], "by given groups"
-        else:
-            groups, strategy = default_groups(labels[use], batch.user[use], self.cv_folds)
-        sub = batch.select(use)
-        y = labels[use].astype(str)
-        if feature_set is not None:
-            self.feature_set = feature_set
-        wanted = FEATURE_SETS if self.feature_set == "auto" else (self.feature_set,)
-        matrices = {name: compute_features(name, sub) for name in wanted}
-        result = self._fit_matrices(matrices, y, groups, strategy)
-        result["skipped_frames"] = {
-            "unlabelled": int(sum(lab is None for lab in labels)),
-            "tracking_lost": int((~batch.tracked & np.array([lab is not None for lab in labels]))
-                                 .sum()),
-        }
+        fit, skipped = self._prepare_batch(batch, labels, groups, feature_set)
+        result = self._quick(fit) if not self.cross_validate else self._validated(fit)
+        result["skipped_frames"] = skipped
         return self
+
+    def fit_stages(self, batch: FrameBatch,
+                   labels: Sequence[str | None] | np.ndarray | None = None,
+                   groups: np.ndarray | None = None) -> Iterator[PoseModel]:
+        """Train in two steps: first yield this model fitted as ``cross_validate=False``
+        (the one tree, at once), then a new model equal to ``fit`` with cross-validation.
+
+        The features, their sorted orders and the full tree are computed once for both:
+        the second step only adds the fold trees and prunes the same full tree at the
+        chosen ``ccp_alpha``. The second model is exactly what ``PoseModel(same
+        settings).fit(batch)`` gives (``poseapp train SESSION_DIR`` agrees with it).
+        """
+        fit, skipped = self._prepare_batch(batch, labels, groups, None)
+        self._quick(fit)["skipped_frames"] = dict(skipped)
+        yield self
+        final = PoseModel(feature_set=fit.requested, language=self.language,
+                          ccp_alpha=self.ccp_alpha, cv_folds=self.cv_folds,
+                          random_state=self.random_state, cross_validate=True)
+        final._validated(fit)["skipped_frames"] = dict(skipped)
+        yield final
 
     def fit_features(self, x: np.ndarray, labels: Sequence[str] | np.ndarray, feature_set: str,
                      groups: np.ndarray | None = None) -> PoseModel:
@@ -118,51 +122,80 @@ class PoseModel:
         else:
             strategy = "by given groups"
         self.feature_set = feature_set
-        self._fit_matrices({feature_set: x}, y, np.asarray(groups), strategy)
+        fit = self._prepare({feature_set: x}, y, np.asarray(groups), strategy)
+        if self.cross_validate:
+            self._validated(fit)
+        else:
+            self._quick(fit)
         return self
 
-    def _fit_matrices(self, matrices: dict[str, np.ndarray], y: np.ndarray, groups: np.ndarray,
-                      strategy: str) -> dict[str, Any]:
+    def _prepare_batch(self, batch: FrameBatch, labels: Any, groups: np.ndarray | None,
+                       feature_set: str | None) -> tuple[_Fit, dict[str, int]]:
+        """The feature matrices of the labelled, tracked frames, and what was skipped."""
+        labels = batch.labels if labels is None else np.asarray(labels, dtype=object)
+        if len(labels) != len(batch):
+            raise ValueError(f"{len(labels)} labels for {len(batch)} frames")
+        labelled = np.array([lab is not None for lab in labels], dtype=bool)
+        use = labelled & batch.tracked
+        if groups is not None:
+            groups, strategy = np.asarray(groups)[use], "by given groups"
+        else:
+            groups, strategy = default_groups(labels[use], batch.user[use], self.cv_folds)
+        sub = batch.select(use)
+        y = labels[use].astype(str)
+        if feature_set is not None:
+            self.feature_set = feature_set
+        wanted = FEATURE_SETS if self.feature_set == "auto" else (self.feature_set,)
+        matrices = {name: compute_features(name, sub) for name in wanted}
+        skipped = {"unlabelled": int((~labelled).sum()),
+                   "tracking_lost": int((~batch.tracked & labelled).sum())}
+        return self._prepare(matrices, y, groups, strategy), skipped
 
+    def _prepare(self, matrices: dict[str, np.ndarray], y: np.ndarray, groups: np.ndarray,
+                 strategy: str) -> _Fit:
         if len(y) < 2:
             raise ValueError("not enough labelled frames to train (need at least 2)")
         classes, y_idx = np.unique(y, return_inverse=True)
         if len(classes) < 2:
             raise ValueError(f"only one label ({classes[0]}) in the training data: need two or more")
-        rng = np.random.default_rng(self.random_state)
-        group = same_pose_groups(classes)
-        candidates = {}
-        orders: dict[str, np.ndarray] = {}
         folds = assign_folds(groups, y_idx, strategy, self.cv_folds)
-        for name, x in matrices.items():
-            orders[name] = presort(x)  # once for the fold trees and the final tree
-            if not self.cross_validate:  # the quick tree: no folds, fixed pruning
-                candidates[name] = {"alpha": float(self.ccp_alpha or 0.0), "cv": None,
-                                    "skipped": True}
-                continue
-            candidates[name] = choose_alpha(x, y_idx, len(classes), folds, rng, group,
-                                           split_tolerance(name), self.ccp_alpha,
-                                           self.cv_folds, order=orders[name])
-        # best cross-validated accuracy; ties go to the order of FEATURE_SETS preference
-        preference = ("body", "orientation", "all")
-        best = max(candidates, key=lambda n: (
-            -1 if candidates[n]["cv"] is None else candidates[n]["cv"]["accuracy"],
-            -preference.index(n)))
-        chosen = candidates[best]
-        x = matrices[best]
-        full, risk = grow_tree(x, y_idx, len(classes), group, split_tolerance(best),
-                               order=orders.pop(best))
-        orders.clear()
+        # sorted once for the fold trees and the final tree
+        orders = {name: presort(x) for name, x in matrices.items()}
+        return _Fit(self.feature_set, matrices, classes, y_idx, same_pose_groups(classes),
+                    folds, strategy, orders)
+
+    def _quick(self, fit: _Fit) -> dict[str, Any]:
+        """The one tree: no folds, pruned at ``ccp_alpha`` or not at all."""
+        chosen = {"alpha": float(self.ccp_alpha or 0.0), "cv": None, "skipped": True}
+        candidates = {name: chosen for name in fit.matrices}
+        return self._conclude(fit, _preferred(candidates), candidates)
+
+    def _validated(self, fit: _Fit) -> dict[str, Any]:
+        """Pruning chosen by grouped cross-validation (and the feature set, for ``auto``)."""
+        rng = np.random.default_rng(self.random_state)
+        candidates = {
+            name: choose_alpha(x, fit.y_idx, len(fit.classes), fit.folds, rng, fit.group,
+                               split_tolerance(name), self.ccp_alpha, self.cv_folds,
+                               order=fit.orders[name])
+            for name, x in fit.matrices.items()}
+        return self._conclude(fit, _preferred(candidates), candidates)
+
+    def _conclude(self, fit: _Fit, best: str, candidates: dict[str, Any]) -> dict[str, Any]:
+        """Prune the full tree of ``best`` at its alpha; the novelty model and the summary."""
+        classes, y_idx, strategy = fit.classes, fit.y_idx, fit.strategy
+        chosen = dict(candidates[best])
+        x = fit.matrices[best]
+        full, risk = fit.full_tree(best)
         self.feature_set = best
         self.classes_ = classes.astype(object)
         self.tree_ = compact(full, pruned_nodes(full, risk, chosen["alpha"]))
         predicted = np.argmax(self.tree_.value[self.tree_.apply(x)], axis=1)
         self.novelty_ = NoveltyModel.fit(x, y_idx, len(classes), predicted)
         # classes absent from a fold's training data still have their own column
-        cv = chosen["cv"]
+        cv = None if chosen["cv"] is None else dict(chosen["cv"])
         warnings = []
         if cv is not None:
-            cv["confusion"] = cv["confusion"].tolist()
+            cv["confusion"] = np.asarray(cv["confusion"]).tolist()
             cv["labels_not_estimated"] = [str(classes[i]) for i in cv["labels_not_estimated"]]
             cv["estimates"] = ESTIMATES.get(strategy, strategy)
             warnings = confusion_warnings(np.array(cv["confusion"]), list(classes))
@@ -187,7 +220,7 @@ class PoseModel:
                                  "message": f"{label} has only {count} frames (one second is 30): "
                                             "teach it for longer"})
         self.training_summary = {
-            "frames": int(len(y)),
+            "frames": int(len(y_idx)),
             "frames_per_label": counts,
             "feature_set": best,
             "feature_set_cv_accuracy": {n: (None if c["cv"] is None else c["cv"]["accuracy"])
@@ -332,6 +365,37 @@ class PoseModel:
     def to_dot(self) -> str:
         """Graphviz dot of the tree (``dot -Tpng tree.dot -o tree.png``)."""
         return export_dot(self._check_fitted(), self.feature_names, list(self.classes_))
+
+
+@dataclass
+class _Fit:
+    """What one training computes once and both of its steps share (see ``fit_stages``)."""
+
+    requested: str  # the feature set asked for ("auto" included)
+    matrices: dict[str, np.ndarray]
+    classes: np.ndarray
+    y_idx: np.ndarray
+    group: np.ndarray
+    folds: np.ndarray
+    strategy: str
+    orders: dict[str, np.ndarray]
+    grown: dict[str, tuple[TreeArrays, np.ndarray]] = field(default_factory=dict)
+
+    def full_tree(self, name: str) -> tuple[TreeArrays, np.ndarray]:
+        """The unpruned tree of feature set ``name`` and its nodes' risks (grown once)."""
+        if name not in self.grown:
+            self.grown[name] = grow_tree(self.matrices[name], self.y_idx, len(self.classes),
+                                         self.group, split_tolerance(name),
+                                         order=self.orders[name])
+        return self.grown[name]
+
+
+def _preferred(candidates: dict[str, Any]) -> str:
+    """Best cross-validated accuracy; ties go to the order of FEATURE_SETS preference."""
+    preference = ("body", "orientation", "all")
+    return max(candidates, key=lambda n: (
+        -1 if candidates[n]["cv"] is None else candidates[n]["cv"]["accuracy"],
+        -preference.index(n)))
 
 
 def _jsonable(value: Any) -> Any:

@@ -152,6 +152,8 @@ class ResultScreen(PoseScreen):
         cv = self.training.get("cross_validation") or {}
         confusion, classes = cv.get("confusion"), cv.get("classes")
         if not confusion or not classes:
+            if self.record.get("pending"):
+                return Text("cross-validating…", "italic")
             return Text("no cross-validation: too little data", "italic")
         short = [f"{chr(ord('a') + i)}" for i in range(len(classes))]
         table = Table(box=None, pad_edge=False)
@@ -209,6 +211,8 @@ def summary_text(record: dict[str, Any], warnings: list[str] | None = None) -> T
         if isinstance(cv, (int, float)):
             text.append(" · cross-validated accuracy: ", "dim")
             text.append(f"{cv:.1%}", "bold")
+        elif record.get("pending"):
+            text.append(" · cross-validating…", "dim")
         text.append("\n")
     for message in dict.fromkeys(warnings or []):
         text.append("warning: ", "bold yellow")

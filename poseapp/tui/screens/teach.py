@@ -14,7 +14,7 @@ from textual.widgets import Footer, Header, RichLog, Static
 from poseapp import records
 from poseapp.speech.reasons import reason_of
 from poseapp.tui.drivers import SimulatorControl, TeachDriver
-from poseapp.tui.messages import SessionRecord, TeachFinished
+from poseapp.tui.messages import SessionRecord, TeachFinished, TrainingValidated
 from poseapp.tui.phrases import label_phrase
 from poseapp.tui.screens.common import SIMULATOR_BINDINGS, LiveScreen, body_views, update_static
 from poseapp.tui.widgets import CardInfo, NoticeBar, PoseCards
@@ -169,6 +169,9 @@ class TeachScreen(LiveScreen):
         """Show one session record (read through :mod:`poseapp.records`)."""
         if record.get("event") == "result":  # the driver's in-memory result, not a record
             self._on_result(record)
+            return
+        if record.get("event") == "validated":  # the same, once cross-validated
+            self.post_message(TrainingValidated(record, list(dict.fromkeys(self.warnings))))
             return
         rec = records.from_json(record)
         if rec is None:
