@@ -150,7 +150,11 @@ class PoseApp(App):
         for screen in self.screen_stack:
             if isinstance(screen, ResultScreen) and screen.record.get("result") is not None \
                     and screen.record["result"].out_dir == self.teach_result.out_dir:
-                screen.warnings = list(dict.fromkeys(message.warnings))
+                training = record.get("training") or {}
+                from_model = {w.get("message") for w in training.get("warnings") or []
+                              if isinstance(w, dict)}
+                screen.session_warnings = [w for w in dict.fromkeys(message.warnings)
+                                           if w not in from_model]
                 screen.record = {**screen.record, "result": self.teach_result, "pending": False}
         # after the next refresh: the results screen may still be composing (the tree and
         # its cross-validation can arrive within a few milliseconds of each other)

@@ -91,6 +91,8 @@ async def test_cards_count_pending_frames_apart_and_follow_undo_and_delete(tmp_p
         driver.advance(1.0)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
         teach = app.screen_stack[-2]
+        await wait_for(pilot, lambda: teach.accuracy)  # the cross-validation follows the tree
+        await pilot.pause()
         accuracy = teach.accuracy
         assert set(accuracy) == {"STAND_TURNED_LEFT", "STAND_POINTING_RIGHT"}
         for label, value in accuracy.items():  # the cards on the teach screen show it too
@@ -122,6 +124,9 @@ async def test_a_cross_validation_that_arrives_later_reaches_the_cards_and_resul
         driver.advance(1.0)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
         results, teach = app.screen, app.screen_stack[-2]
+        # the tree comes first; its own cross-validation follows (from a child process)
+        await wait_for(pilot, lambda: results.training.get("cross_validation") is not None)
+        await pilot.pause()
         training = dict(results.training)
         cv = dict(training["cross_validation"])
         # as a later cross-validation would say it: one sitting frame in ten taken for standing

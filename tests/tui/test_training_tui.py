@@ -11,6 +11,7 @@ import signal
 from rich.console import Console
 from tuikit import grammar_fixture, simulator, type_phrase, wait_for  # noqa: F401 (fixtures)
 
+from poseapp import records
 from poseapp.cli import main
 from poseapp.learning.tree import PoseModel
 from poseapp.session import store
@@ -50,13 +51,15 @@ async def test_the_tree_then_its_cross_validation_reach_the_results_screen(tmp_p
         await teach_two_poses(pilot, driver)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
         screen = app.screen
-        first = screen.record  # the tree, before its cross-validation
         await wait_for(pilot, lambda: "cross-validated accuracy" in
                        str(screen.query_one("#summary").render()))
         tree = str(screen.query_one("#tree").render())
         confusion = text_of(screen.query_one("#confusion").content)
-    assert first["training"]["cross_validation"] is None  # shown before it was validated
     assert screen.record["training"]["cross_validation"] is not None  # TrainingValidated
+    log = store.read_events(out / store.EVENTS)
+    kinds = [type(r).__name__ for r in log.records]
+    assert kinds.index("Trained") < kinds.index("CrossValidated")  # the tree came first
+    assert log.of(records.Trained)[0].cv_accuracy is None
     assert "STAND_TURNED_RIGHT" in confusion and "cross-validating" not in confusion
     assert app.teach_result.model_path == out / store.MODEL
     saved = PoseModel.load(out / store.MODEL)
