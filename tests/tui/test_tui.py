@@ -340,6 +340,7 @@ async def test_teach_by_real_korean_speech_through_vosk(tmp_path, korean_model, 
         await pilot.press("l")
         driver.advance(11.0)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen), timeout=60)
+        await pilot.pause(0.2)  # let the results screen finish mounting before the app exits
     kinds = [(e["kind"], e["label"]) for e in events(out) if e["event"] == "command"]
     assert kinds == [("LABEL", "STAND_TURNED_LEFT"), ("CHANGE", None),
                      ("LABEL", "STAND_TURNED_RIGHT"), ("STOP", None)]
