@@ -82,9 +82,14 @@ class DemoFlow:
         return teach_screen(driver, typing=False)  # the teacher is scripted: no phrase box
 
     def teach_finished(self, app: PoseApp, message: TeachFinished) -> None:
+        from poseapp.tui.phrases import label_phrase
+
         result = self.result = message.record["result"]
-        taught = ", ".join(f"{k} ({v} frames)" for k, v in sorted(result.counts.items()))
-        self.lines.append(f"taught: {taught}")
+        self.lines.append(f"taught {len(result.counts)} poses:")
+        width = max((len(label_phrase(k, app.language)) for k in result.counts), default=0)
+        for label, n in sorted(result.counts.items()):
+            self.lines.append(f"  {label_phrase(label, app.language):<{width}}  {n:4d} frames"
+                              f"  {label}")
         if result.model_path is None:
             self.lines.append("no model was trained")
             self._end(app)

@@ -182,7 +182,9 @@ def test_demo_end_screen(snap_compare, size):
     from poseapp.tui.app import PoseApp
     from poseapp.tui.screens import DemoEndScreen
 
-    lines = ["taught: SIT_LOOKING_RIGHT (512 frames), STAND_TURNED_LEFT (498 frames)",
+    lines = ["taught 2 poses:",
+             "  sentado y mirando a la derecha   512 frames  SIT_LOOKING_RIGHT",
+             "  de pie y girado a la izquierda   498 frames  STAND_TURNED_LEFT",
              "recognized 2 people never seen in training:",
              "  frame by frame: 97.1% correct", "  announced pose: 93.4% of the frames",
              "  11 announcements, e.g. “La persona 1 está de pie y girada a la izquierda”",

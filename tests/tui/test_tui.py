@@ -264,7 +264,9 @@ async def test_demo_runs_teach_tree_recognize_and_scores(tmp_path):
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         teach = app.drivers[0]
-        teach.advance(50.0)
+        teach.advance(20.0)
+        await pilot.press("u", "x", "enter")  # the teacher is scripted: no undo, no box
+        teach.advance(30.0)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
         assert "decision tree" in str(app.screen.query_one("#tree").render())
         await pilot.press("enter")
@@ -274,7 +276,10 @@ async def test_demo_runs_teach_tree_recognize_and_scores(tmp_path):
         await wait_for(pilot, lambda: isinstance(app.screen, DemoEndScreen))
         lines = str(app.screen.query_one("#demo-lines").render())
     assert "announcements" in lines and "frame by frame" in lines
+    assert "de pie y girado al frente" in lines and "STAND_TURNED_FORWARD" in lines
     assert len(app.teach_result.counts) == 6
+    kinds = [e["event"] for e in events(tmp_path / "demo" / "teach")]
+    assert "segment_dropped" not in kinds
     assert any(e.get("sentence") for e in app.recognize_events)
 
 

@@ -87,7 +87,7 @@ class TeachScreen(LiveScreen):
             yield from body_views(self.control)
             with Vertical(id="side"):
                 yield Static(id="segment")
-                yield PoseCards(self.language)
+                yield PoseCards(self.language, editable=self.typing)
                 heard = RichLog(id="heard", markup=False, wrap=True, min_width=20, max_lines=500)
                 heard.can_focus = False
                 yield heard
@@ -111,7 +111,8 @@ class TeachScreen(LiveScreen):
         if action in ("send", "cancel"):
             return typing
         if action in ("undo", "delete_card", "rerecord_card", "card"):
-            return not self._finished and not typing
+            # a scripted teacher (the demo, typing off) is not edited under its feet
+            return self.typing and not self._finished and not typing
         return super().check_action(action, parameters)
 
     async def on_key(self, event: events.Key) -> None:

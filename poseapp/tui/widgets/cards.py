@@ -64,9 +64,10 @@ class PoseCards(VerticalScroll, can_focus=False):
     EMPTY = "none yet: take a pose and say it"
 
     def __init__(self, language: str, *, id: str | None = "cards",
-                 empty: str | None = None) -> None:
+                 empty: str | None = None, editable: bool = True) -> None:
         super().__init__(id=id)
         self.language = language
+        self.editable = editable  # the keys that choose, delete and re-record work
         self.order: list[str] = []
         self.selected: str | None = None
         self._recording: str | None = None
@@ -79,7 +80,8 @@ class PoseCards(VerticalScroll, can_focus=False):
         """Show these cards (a new one is mounted, a missing one removed); the selection
         follows the pose being recorded when a new recording starts."""
         recording = next((label for label, info in infos.items() if info.recording), None)
-        if recording is not None and recording != self._recording:
+        follow = recording is not None and recording != self._recording
+        if follow:
             self.selected = recording
         self._recording = recording
         for label in infos:
@@ -98,7 +100,14 @@ class PoseCards(VerticalScroll, can_focus=False):
                 continue
             card.show(dataclasses.replace(info, selected=info.label == self.selected))
         self._empty.display = not self.order
-        self.border_subtitle = "[ ] choose · x delete · r re-record" if self.order else ""
+        self.border_subtitle = ("[ ] choose · x delete · r re-record"
+                                if self.order and self.editable else "")
+        if follow:  # the pose being recorded is in view (once its card is laid out)
+            self.call_after_refresh(self._scroll_to, recording)
+
+    def _scroll_to(self, label: str) -> None:
+        for card in self.query(f"#card-{label}"):
+            self.scroll_to_widget(card, animate=False)
 
     def move(self, step: int) -> str | None:
         """Select the previous (-1) or next (+1) card; returns the selected label."""
