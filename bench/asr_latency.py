@@ -1,24 +1,26 @@
 """End of speech -> label event on the Korean test commands, endpoint settings side by side.
 
-    python bench/asr_latency.py [--runs 2] [--pause 1.5] [--stable 0.2]
+    python bench/asr_latency.py [--runs 1] [--seeds 0 1 2] [--pause 1.5] [--word-gap 0.1]
+        [--delays model 0.2,0.7,1.2 ...] [--stable 0.1 0.2 0.3] [--early-delays R2,R3,R4 ...]
 
-Synthesizes the ten Korean test commands (espeak-ng, word by word, 1.5 s pauses, a quiet
-room's noise floor), then, for each configuration in one run, feeds the audio in 0.1 s
-pieces as fast as possible through the real Vosk model and the labeler (with the session's
-join window, poseapp/defaults.py), calling ``flush(now)`` after every piece as a session
-does. For each command: was it decided right (kind and label), and how much audio after the
-true end of speech had been fed when the labeler gave it out (the latency a live session
-sees, at 0.1 s granularity), plus the compute of that piece.
+Synthesizes the ten Korean test commands (espeak-ng, word by word, ``--pause`` seconds between
+commands, ``--word-gap`` between words, a quiet room's noise floor, one rendering per noise
+seed), then, for each configuration in one run, feeds the audio in 0.1 s pieces as fast as
+possible through the real Vosk model and the labeler (with the join window that goes with the
+rules, or ``--join``), passing on speech starts and calling ``flush(now)`` after every piece as
+a session does. For each command: was its first label event right (kind and label), was the
+final result's command right, and how much audio after the true end of speech had been fed
+when the labeler gave it out (the latency a live session sees, at 0.1 s granularity), plus the
+compute of that piece.
 
 Configurations:
 
-* Vosk's own endpoint rules (the model's conf: 0.5 / 1.0 / 2.0 s of trailing silence);
-* poseapp's (``defaults.ENDPOINT_DELAYS``) and a shorter set;
-* early commit on poseapp's rules: a command is committed from Vosk's *partial* result
-  once the partial has not changed for ``--stable`` seconds and the grammar reads it as a
-  complete command (nothing that follows could change it); the final result is then
-  reconciled: it must give the same command (counted as a mismatch otherwise), and the
-  early commit's end time is the audio time the partial last changed.
+* endpoint rules (``--delays``; "model" = the model's own 0.5 / 1.0 / 2.0 s);
+* early commit (``--stable`` seconds; on poseapp's rules or ``--early-delays``): the recognizer
+  reports a partial result that has not changed for that long (``Hypothesis``), the labeler
+  gives out the command it already decides (``Labeler.hypothesis``), and the final result
+  confirms or corrects it (``Labeler.take_reconciled``: "corr" counts corrections; "end err" is
+  the early end, the partial's last change, minus the final's end).
 
 Commands without a position ("돌아서 오른쪽") could still be completed by a following
 fragment, so the labeler waits the join window for them whatever the endpointer does; they
@@ -74,6 +76,7 @@ class Decided:
     at: float  # audio time fed when it was decided
     compute: float  # seconds of compute of the piece that decided it
     early: bool = False  # an early command (from a stable partial), not a final one
+    end: float = 0.0  # the command's own end time (recognized, or estimated when early)
 
 
 @dataclass
@@ -109,7 +112,8 @@ def run_once(model: SpeechModel, grammar: Grammar, pcm: bytes, stable: float | N
             if done.final is not None:
                 run.end_errors.append(done.early.end - done.final.end)
         compute = time.perf_counter() - t0
-        run.decided += [Decided(c.kind, c.label, now, compute, early) for c, early in decided]
+        run.decided += [Decided(c.kind, c.label, now, compute, early, c.end)
+                        for c, early in decided]
 
     for offset in range(0, len(pcm), step):
         t0 = time.perf_counter()
@@ -130,21 +134,24 @@ class Score:
 
 
 def score(run: Run, truth: list[Utterance]) -> Score:
-    """Each command's decisions are those made from its start to 0.5 s after the next one's
-    start; latency: audio fed after its true end until its first label event."""
+    """Each decision belongs to the spoken command nearest its own end time (within the
+    command, or up to 0.45 s after it: an early command's end is the partial's last change);
+    latency: audio fed after the command's true end until its first label event."""
+    mine: list[list[Decided]] = [[] for _ in truth]
+    for d in run.decided:
+        gaps = [max(said.start - d.end, d.end - said.end - 0.45, 0.0) for said in truth]
+        mine[gaps.index(min(gaps))].append(d)
     out = Score()
-    for i, ((text, kind, label), said) in enumerate(zip(COMMANDS, truth, strict=True)):
-        until = truth[i + 1].start + 0.5 if i + 1 < len(truth) else float("inf")
-        mine = [d for d in run.decided if said.start <= d.at < until]
-        finals = [d for d in mine if not d.early]
+    for (text, kind, label), said, decided in zip(COMMANDS, truth, mine, strict=True):
+        finals = [d for d in decided if not d.early]
         if finals and (finals[0].kind, finals[0].label) == (kind, label):
             out.final_right += 1
             out.final.append(finals[0].at - said.end)
-        if not mine or (mine[0].kind, mine[0].label) != (kind, label):
+        if not decided or (decided[0].kind, decided[0].label) != (kind, label):
             continue
         out.right += 1
         positionless = kind == "LABEL" and text.split()[0] not in ("일어서", "앉아")
-        (out.waiting if positionless else out.fast).append(mine[0].at - said.end)
+        (out.waiting if positionless else out.fast).append(decided[0].at - said.end)
     return out
 
 
@@ -173,6 +180,8 @@ def main() -> int:
                         help="early commit: seconds the partial must stay unchanged")
     parser.add_argument("--join", type=float, default=None,
                         help="one join window for every row (default: each rules' own)")
+    parser.add_argument("--early-delays", nargs="+", default=None,
+                        help="endpoint rules for the early commit rows (default: poseapp's)")
     parser.add_argument("--early-only", action="store_true",
                         help="only the early commit configurations")
     parser.add_argument("--delays", nargs="+", default=GRID,
@@ -196,8 +205,11 @@ def main() -> int:
         shown = "0.5/1/2" if delays is None else f"{delays.rule2:g}/{delays.rule3:g}/{delays.rule4:g}"
         tag = " (model's)" if delays is None else " (default)" if delays == poseapp_delays else ""
         configs.append((f"{shown}{tag}", delays, False))
-    configs += [(f"default + early {stable:g} s", poseapp_delays, stable)
-                for stable in args.stable]
+    for text in args.early_delays or [None]:
+        delays = poseapp_delays if text is None else EndpointDelays.parse(text)
+        shown = ("default" if delays == poseapp_delays
+                 else f"{delays.rule2:g}/{delays.rule3:g}/{delays.rule4:g}")
+        configs += [(f"{shown} + early {stable:g} s", delays, stable) for stable in args.stable]
     if args.early_only:
         configs = [c for c in configs if c[2]]
     print(f"{len(sessions)} session(s) (noise seeds {args.seeds}), {duration:.1f} s of audio, "

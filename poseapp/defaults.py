@@ -11,11 +11,11 @@ FRAME_RATE = 30.0
 #: Seconds of trailing silence after which Vosk ends an utterance, for Kaldi's endpoint
 #: rules 2, 3 and 4 (confident end, fairly confident, always). Vosk's models ship
 #: 0.5 / 1.0 / 2.0. Measured on the Korean test session (bench/asr_latency.py, BENCHMARKS.md):
-#: end of speech -> final result's label event 0.95 s median with the model's rules,
-#: 0.74 s at 0.2 / 0.7 / 1.2, 0.68 s at these, every command still right (30 of 30, also
-#: with 0.3 s pauses between words). Below about 0.6 s the decoder's own lag (its partial
-#: result trails the audio by 0.1-0.5 s) dominates, whatever the rules say.
-ENDPOINT_DELAYS = (0.1, 0.6, 1.1)
+#: end of speech -> final result 1.07 s median with the model's rules, 0.74 s with these,
+#: 30 of 30 commands right. 0.1 / 0.6 / 1.1 gives 0.68 s but cuts more commands in two, and
+#: the cut pieces are misheard more often (48 vs 58 of 60 right with 1 s between commands);
+#: below about 0.6 s Vosk's own decoding lag dominates. Early commit (below) does the rest.
+ENDPOINT_DELAYS = (0.2, 0.7, 1.2)
 
 #: Early commit: seconds of audio the recognizer's partial result must stay unchanged before
 #: the labeler may take a complete command from it, ahead of the endpointer (None: off).

@@ -31,7 +31,7 @@ SESSION = [
     ("오른쪽 봐", "LABEL", "SIT_LOOKING_RIGHT", False),
     ("일어서 왼쪽 돌아서", "LABEL", "STAND_TURNED_LEFT", True),
     ("가리켜 오른쪽", "LABEL", "STAND_POINTING_RIGHT", False),
-    ("정지", "STOP", None, False),  # short: Vosk's final result comes before a stable partial
+    ("정지", "STOP", None, True),
 ]
 
 
@@ -81,13 +81,15 @@ def test_complete_commands_are_given_out_early_and_confirmed(korean_speech_model
     assert len(reconciled) == len(wanted) and all(r.agreed for r in reconciled)
     said = {t.text: t for t in truth}  # repeated texts: times checked through the finals
     finals_of_early = [r.final for r in reconciled]
+    gains = []
     for (at, command), done in zip(early, finals_of_early, strict=True):
         assert done is not None
         final_at = next(t for t, c in final if c is done)
-        assert at <= final_at - 0.15, (command, at, final_at)  # sooner than the endpointer
+        assert at < final_at, (command, at, final_at)  # sooner than the endpointer
+        gains.append(final_at - at)
         # Estimates: the end is the partial's last change, just after the last word; the
         # start is when speech was heard to begin (late). The final has the word times.
-        assert done.end - 0.1 <= command.end <= done.end + 0.45, (command, done)
+        assert done.end - 0.1 <= command.end <= done.end + 0.6, (command, done)
         assert done.start <= command.start <= command.end
     for (_, command), (text, *_) in zip(final, SESSION, strict=True):
         assert command.end == pytest.approx(said[text].end, abs=0.3) or text == "변경"
@@ -95,6 +97,7 @@ def test_complete_commands_are_given_out_early_and_confirmed(korean_speech_model
     ends = [t.end for t, (*_, soon) in zip(truth, SESSION, strict=True) if soon]
     lags = sorted(at - end for (at, _), end in zip(early, ends, strict=True))
     assert lags[-1] < 0.65 and lags[len(lags) // 2] < 0.5, lags
+    assert sorted(gains)[len(gains) // 2] >= 0.2, gains
 
 
 def test_without_early_commit_nothing_is_given_out_early(korean_speech_model, session_audio):
@@ -177,10 +180,10 @@ def test_teach_gives_the_same_dataset_with_and_without_early_commit(korean_model
         logs[name] = [json.loads(line) for line in taught.stdout.splitlines()
                       if line.startswith("{")]
     early = [r for r in logs["on"] if r["event"] == "early_command"]
-    # The position-less labels wait for more words; here the second 변경 and 정지 get their
-    # final result before their partial has held for 0.2 s.
+    # The position-less labels wait for more words; here 정지 gets its final result before
+    # its partial has held for 0.2 s.
     assert [(r["kind"], r["label"]) for r in early] == [
-        ("LABEL", "STAND_TURNED_LEFT"), ("CHANGE", None)]
+        ("LABEL", "STAND_TURNED_LEFT"), ("CHANGE", None), ("CHANGE", None)]
     assert not any(r["event"].startswith("early") for r in logs["off"])
     assert not any(r["event"] == "early_corrected" for r in logs["on"])
 

@@ -61,28 +61,35 @@ def stream(model: SpeechModel, pcm: bytes, labeler: Labeler, tell_speech: bool =
 
 
 def test_a_command_cut_in_two_joins_with_the_default_window(korean_speech_model):
-    """0.3 s between words: the default endpointer cuts "앉아 가리켜 | 전방" (its result
-    comes 0.6-0.8 s after the last word, past the join window measured from the first
-    fragment's end); the labeler holds the fragment while speech is in progress and joins."""
+    """0.3 s between words: the default endpointer cuts commands in two ("앉아 가리켜 |
+    전방"), and the result of the second part comes 0.6-0.8 s after its last word, past the
+    join window measured from the first part's end; the labeler holds the first part while
+    speech is in progress, and joins."""
     require_program("espeak-ng")
     grammar = Grammar.load("ko")
-    texts = ["앉아 가리켜 전방", "돌아서 오른쪽", "정지"]
-    timeline = sequence_timeline(texts, "ko", pause=1.5, word_gap=0.3)
+    script = [
+        ("일어서 돌아서 왼쪽", "LABEL", "STAND_TURNED_LEFT"), ("변경", "CHANGE", None),
+        ("돌아서 오른쪽", "LABEL", "STAND_TURNED_RIGHT"), ("변경", "CHANGE", None),
+        ("앉아 가리켜 전방", "LABEL", "SIT_POINTING_FORWARD"),
+        ("봐 왼쪽", "LABEL", "SIT_LOOKING_LEFT"), ("오른쪽 봐", "LABEL", "SIT_LOOKING_RIGHT"),
+        ("일어서 왼쪽 돌아서", "LABEL", "STAND_TURNED_LEFT"),
+        ("가리켜 오른쪽", "LABEL", "STAND_POINTING_RIGHT"), ("정지", "STOP", None),
+    ]
+    timeline = sequence_timeline([t for t, _, _ in script], "ko", pause=1.5, word_gap=0.3)
     samples, truth = render_timeline(timeline, "ko", word_gap=0.3)
     assert korean_speech_model.endpoint == EndpointDelays(*defaults.ENDPOINT_DELAYS)
     window = korean_speech_model.endpoint.join_window
     assert window == defaults.JOIN_WINDOW_SECONDS
     heard, decided = stream(korean_speech_model, samples.tobytes(), Labeler(grammar, window))
-    assert len(heard) > len(texts)  # really cut: the test exercises the join
-    assert [(c.kind, c.label) for _, c in decided] == [
-        ("LABEL", "SIT_POINTING_FORWARD"), ("LABEL", "SIT_TURNED_RIGHT"), ("STOP", None)]
+    assert len(heard) >= len(script) + 3  # really cut: the test exercises the join
+    assert [(c.kind, c.label) for _, c in decided] == [(k, lab) for _, k, lab in script]
     for (at, command), said in zip(decided, truth, strict=True):
         assert abs(command.start - said.start) < 0.3 and abs(command.end - said.end) < 0.3
         assert said.end < at < said.end + window + 0.8  # decided soon after the end
-    # Without the hold the first fragment is given out alone before its rest's result.
+    # Without the hold a first part is given out alone before its rest's result.
     _, unheld = stream(korean_speech_model, samples.tobytes(), Labeler(grammar, window),
                        tell_speech=False)
-    assert unheld[0][1].kind == "REJECT"
+    assert sum(c.kind == "REJECT" for _, c in unheld) >= 2
 
 
 @pytest.mark.parametrize("pause", [0.6, 1.0])
