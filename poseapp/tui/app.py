@@ -341,7 +341,10 @@ def teach_app(driver: TeachDriver, notices: Iterable[str] = (),
 
     def first(app: PoseApp) -> Screen:
         app.drivers.append(driver)
-        return teach_screen(driver, notices)
+        screen = teach_screen(driver, notices)
+        # teach --resume: the cards start with the last training's accuracy
+        screen.show_training(_last_training(driver.session.out_dir))
+        return screen
 
     app = PoseApp(first, studio)
     app.title = "poseapp teach"

@@ -90,7 +90,7 @@ def taught_folder(out: Path, grammar) -> Path:
 def test_teach_screen_continued(tmp_path, grammar, snap_compare, size):
     """Continuing a session: the cards of the poses taught, with their cross-validated
     accuracy, and a new pose being recorded (its frames pending)."""
-    from poseapp.tui.app import _last_training, teach_app, teach_driver
+    from poseapp.tui.app import teach_app, teach_driver
     from poseapp.tui.drivers import ReplaySource
 
     out = taught_folder(tmp_path / "s", grammar)
@@ -99,8 +99,7 @@ def test_teach_screen_continued(tmp_path, grammar, snap_compare, size):
     app = teach_app(driver)
 
     async def run_before(pilot) -> None:
-        app.sub_title = "SESSION_DIR"
-        app.screen.show_training(_last_training(out))
+        app.sub_title = "SESSION_DIR"  # (teach --resume: the cards show the last accuracy)
         driver.advance(0.5)
         driver.say("de pie mirando a la derecha")
         driver.advance(4.0)

@@ -216,7 +216,8 @@ async def test_keys_sent_in_one_burst_around_the_phrase_box_go_where_they_were_t
         tmp_path, grammar):
     """A body key right before Enter, a phrase, Enter and a body key right after, all
     queued at once (machine typing speed): the body turns left, the phrase is sent whole,
-    then the body turns right; an undo key before Enter is not lost either."""
+    then the body turns right; an undo key before Enter is not lost either, nor a phrase
+    pasted into the box."""
     from textual import events
 
     app, driver = studio_app(tmp_path / "s", grammar)
@@ -235,7 +236,9 @@ async def test_keys_sent_in_one_burst_around_the_phrase_box_go_where_they_were_t
         assert sim.pose == "STAND_TURNED_RIGHT"  # j, then l: both reached the body
         driver.advance(6.0)
         assert [c.label for c in driver.snapshot.cards] == ["STAND_TURNED_LEFT"]
-        burst("u", "enter", *"cambio", "enter")
+        burst("u", "enter")
+        app.post_message(events.Paste("cambio"))  # pasted into the box, in order too
+        burst("enter")
         await pilot.pause(0.5)
         driver.advance(1.0)
     kinds = [(e["event"], e.get("kind"), e.get("text")) for e in map(
