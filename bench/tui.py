@@ -1,12 +1,16 @@
-"""TUI timings: first frame, the per-refresh cost of the frame path, and whether training
-(in the session thread) stalls the screen. Headless Textual (App.run_test), real clock.
+"""TUI timings: first frame, the per-refresh cost of the frame path, whether training
+stalls the screen (before: in the session thread; now: in a child process), and the teach
+screen's CPU when nothing moves and while frames stream. Headless Textual (App.run_test),
+real clock.
 
-    python bench/tui.py
+    python bench/tui.py [--only first|training|idle]
 """
 
 from __future__ import annotations
 
+import argparse
 import asyncio
+import os
 import statistics
 import tempfile
 import time
@@ -86,6 +90,139 @@ async def refreshes_during_training(workdir: Path, grammar) -> dict[str, float]:
     }
 
 
+def still_frames(rate: float = 30.0):
+    """A body standing perfectly still: one simulated frame, again and again at ``rate``."""
+    import dataclasses
+
+    from poseapp.clock import shared_clock
+
+    frame = simulator().step()
+    t0 = shared_clock().now()  # the TUI's session clock: no backlog to catch up
+    i = 0
+    while True:
+        yield dataclasses.replace(frame, t=t0 + i / rate)
+        i += 1
+
+
+def live_simulator():
+    """The default simulated body, starting at the session clock's now."""
+    from poseapp.clock import shared_clock
+    from poseapp.sim.simulator import BodySimulator, Person
+
+    return BodySimulator(Person(1.7, seed=1), seed=1, t0=shared_clock().now())
+
+
+async def cpu_while_showing(workdir: Path, grammar, frames, seconds: float,
+                            warm: float = 1.5) -> float:
+    """Percent of one core the whole process (every thread) uses while the teach screen
+    shows ``frames`` on the real clock, after ``warm`` seconds of start-up."""
+    from poseapp.tui.app import teach_app, teach_driver
+
+    driver = teach_driver(workdir, grammar, frames)
+    app = teach_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause(warm)
+        c0, w0 = time.process_time(), time.perf_counter()
+        await pilot.pause(seconds)
+        c1, w1 = time.process_time(), time.perf_counter()
+    return 100.0 * (c1 - c0) / (w1 - w0)
+
+
+async def idle_costs(workdir: Path, grammar, seconds: float) -> dict[str, float]:
+    """CPU % of the teach screen: a live source delivering nothing (UDP, no sender), a body
+    standing still (the same frame at 30 frames/s) and the default simulator streaming."""
+    from poseapp.sources import open_source
+
+    udp = open_source("udp://127.0.0.1:0")
+    try:
+        quiet = await cpu_while_showing(workdir / "udp", grammar, udp, seconds)
+    finally:
+        udp.close()
+    still = await cpu_while_showing(workdir / "still", grammar, still_frames(), seconds)
+    moving = await cpu_while_showing(workdir / "sim", grammar, live_simulator(), seconds)
+    return {"cpu_pct_nothing_arrives": quiet, "cpu_pct_still_body_30fps": still,
+            "cpu_pct_simulator_30fps": moving}
+
+
+async def refreshes_while_training(workdir: Path, grammar, frames: list, said: list,
+                                   child: bool, speed: float) -> dict[str, float]:
+    """An 18 poses x 20 s session replayed at ``speed`` with its transcript; the screen's
+    refreshes from "para" to the tree on screen, and the app's 24 Hz probe timer from
+    "para" to the cross-validated figures (the results screen has no timer of its own).
+
+    ``child``: train as the TUI does now (a child process, the tree first); else in the
+    session thread, in process, cross-validating before the tree is shown (as before).
+    """
+    from poseapp.session.runner import TranscriptFeed
+    from poseapp.session.teach import TeachSession
+    from poseapp.session.training import fit_in_child, warm_up
+    from poseapp.tui.app import frame_source, teach_app
+    from poseapp.tui.drivers import SessionClock, TeachDriver
+    from poseapp.tui.screens import TeachScreen
+
+    warm_up()
+
+    def make_session(emit):
+        return TeachSession(workdir, grammar, emit=emit, fit=fit_in_child if child else None,
+                            validate_later=child)
+
+    driver = TeachDriver(make_session, frame_source(iter(frames)), TranscriptFeed(said),
+                         SessionClock(speed=speed))
+    app = teach_app(driver)
+    marks: dict[str, float] = {}
+    refreshes: list[float] = []
+    probes: list[float] = []
+    emit = driver.emit
+
+    def stamped(record):
+        kind = record.get("event")
+        if kind == "command" and record.get("kind") == "STOP":
+            marks["stop"] = time.perf_counter()
+        elif kind in ("result", "validated") and kind not in marks:
+            marks[kind] = time.perf_counter()
+        emit(record)
+
+    driver.emit = stamped  # type: ignore[method-assign]  # the driver's own messages
+    driver.session._emit_fn = stamped  # the session's records (it holds the bound emit)
+    original = TeachScreen.refresh_frame
+
+    def timed(self: TeachScreen) -> None:
+        refreshes.append(time.perf_counter())
+        original(self)
+
+    TeachScreen.refresh_frame = timed  # type: ignore[method-assign]
+    try:
+        async with app.run_test(size=SIZE) as pilot:
+            app.set_interval(1 / 24, lambda: probes.append(time.perf_counter()))
+            end = "validated" if child else "result"
+            while end not in marks:
+                await pilot.pause(0.05)
+            await pilot.pause(0.2)
+    finally:
+        TeachScreen.refresh_frame = original  # type: ignore[method-assign]
+    stop, tree, done = marks["stop"], marks["result"], marks[end]
+
+    def rate(stamps: list[float], a: float, b: float) -> tuple[float, float]:
+        inside = [s for s in stamps if a <= s <= b]
+        edges = [a, *inside, b]
+        gap = max(y - x for x, y in zip(edges, edges[1:], strict=False))
+        return len(inside) / max(b - a, 1e-9), gap * 1000
+
+    screen_rate, screen_gap = rate(refreshes, stop, tree)
+    probe_rate, probe_gap = rate(probes, stop, tree)
+    rows = {"stop_to_tree_s": tree - stop,
+            "screen_refreshes_per_s_stop_to_tree": screen_rate,
+            "screen_longest_gap_ms_stop_to_tree": screen_gap,
+            "timer_ticks_per_s_stop_to_tree": probe_rate,
+            "timer_longest_gap_ms_stop_to_tree": probe_gap}
+    if child:
+        after_rate, after_gap = rate(probes, tree, done)
+        rows.update({"stop_to_cross_validated_s": done - stop,
+                     "timer_ticks_per_s_tree_to_validated": after_rate,
+                     "timer_longest_gap_ms_tree_to_validated": after_gap})
+    return rows
+
+
 def draw_cost() -> float:
     """Milliseconds to draw one skeleton into a 62 x 19 braille view."""
     from poseapp.tui.widgets import BrailleCanvas, draw_front
@@ -100,19 +237,51 @@ def draw_cost() -> float:
     return (time.perf_counter() - t0) / n * 1000
 
 
+def show(rows: dict[str, object]) -> None:
+    for key, value in rows.items():
+        print(f"{key:<44} {value:>10.3f}" if isinstance(value, float) else f"{key:<44} {value:>10}")
+
+
 async def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--only", choices=("all", "first", "training", "idle"), default="all")
+    parser.add_argument("--seconds", type=float, default=20.0,
+                        help="seconds per pose of the training session (18 poses)")
+    parser.add_argument("--speed", type=float, default=40.0,
+                        help="replay speed of the training session")
+    parser.add_argument("--idle-seconds", type=float, default=10.0)
+    args = parser.parse_args()
+
     from poseapp.speech.grammar import Grammar
 
     grammar = Grammar.load("es")
+    print(f"load average {os.getloadavg()[0]:.1f} (2 cores)")
     with tempfile.TemporaryDirectory() as tmp:
-        firsts = [await first_frame(Path(tmp) / f"s{i}", grammar) for i in range(3)]
-        stats = await refreshes_during_training(Path(tmp) / "train", grammar)
-    print(f"{'measure':<40} {'value':>10}")
-    print(f"{'first skeleton drawn (s, best of 3)':<40} {min(firsts):>10.3f}")
-    print(f"{'first skeleton drawn (s, worst of 3)':<40} {max(firsts):>10.3f}")
-    print(f"{'draw one skeleton, 62x19 braille (ms)':<40} {draw_cost():>10.3f}")
-    for key, value in stats.items():
-        print(f"{key:<40} {value:>10.3f}" if isinstance(value, float) else f"{key:<40} {value:>10}")
+        if args.only in ("all", "first"):
+            firsts = [await first_frame(Path(tmp) / f"s{i}", grammar) for i in range(3)]
+            show({"first skeleton drawn (s, best of 3)": min(firsts),
+                  "first skeleton drawn (s, worst of 3)": max(firsts),
+                  "draw one skeleton, 62x19 braille (ms)": draw_cost()})
+            show(await refreshes_during_training(Path(tmp) / "train", grammar))
+        if args.only in ("all", "training"):
+            from para_to_tree import script_text
+
+            from poseapp.session.script import iter_script_frames, parse_script
+
+            script = parse_script(script_text(args.seconds))
+            frames, said = list(iter_script_frames(script)), script.transcript()
+            print(f"\n18 poses x {args.seconds:g} s ({len(frames)} frames) replayed at "
+                  f"{args.speed:g}x; load average {os.getloadavg()[0]:.1f}")
+            for child in (False, True):
+                print("-- training " + ("in a child process, the tree first (now)" if child
+                                        else "in the session thread, cross-validated first "
+                                        "(before)"))
+                show(await refreshes_while_training(Path(tmp) / f"t{int(child)}", grammar,
+                                                    frames, said, child, args.speed))
+        if args.only in ("all", "idle"):
+            print(f"\nteach screen CPU over {args.idle_seconds:g} s (whole process, every "
+                  f"thread); load average {os.getloadavg()[0]:.1f}")
+            show(await idle_costs(Path(tmp) / "idle", grammar, args.idle_seconds))
 
 
 if __name__ == "__main__":

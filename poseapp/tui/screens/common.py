@@ -126,7 +126,20 @@ def body_views(control: SimulatorControl | None) -> Any:
 
 
 def update_static(static: Static, content: Text) -> None:
-    """Update a Static only when its text changes (no repaint for nothing)."""
+    """Update a Static only when its text changes (no repaint for nothing), and without a
+    layout pass when its size cannot change (a fixed height and a width that does not follow
+    the text): a layout pass re-renders every widget of the screen, at 24 Hz the largest
+    cost of a screen that shows a clock."""
     if getattr(static, "_shown", None) != content.markup:
         static._shown = content.markup  # type: ignore[attr-defined]
-        static.update(content)
+        static.update(content, layout=not fixed_size(static))
+
+
+def fixed_size(widget: Any) -> bool:
+    """True when the widget's size does not depend on its content (its height is a number
+    of cells and its width is not ``auto``)."""
+    from textual.css.scalar import Unit
+
+    height, width = widget.styles.height, widget.styles.width
+    return (height is not None and height.unit == Unit.CELLS
+            and (width is None or width.unit != Unit.AUTO))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from rich.text import Text
@@ -28,6 +29,10 @@ TYPING_EXAMPLES = {
     "ko": "일어서 돌아서 왼쪽 / 변경 / 취소 / 정지",
 }
 _STATE_STYLE = {"recording": "bold green", "training": "bold cyan", "finished": "bold cyan"}
+
+#: Seconds between two updates of the counters (clock, frames) of the "now" panel and the
+#: cards; what they say (state, pose, a card added or gone) is shown at once.
+STATUS_PERIOD = 0.25
 
 #: Empty to full, in eight steps.
 _METER_CELLS = 8
@@ -72,6 +77,7 @@ class TeachScreen(LiveScreen):
         self.said: dict[str, str] = {}
         self.warnings: list[str] = []
         self._snapshot: Any = None
+        self._status_shown: tuple[Any, float, float] | None = None
         self._finished = False
         self.listening = False  # the microphone delivers audio
         #: Cross-validated accuracy per pose, once trained.
@@ -157,10 +163,24 @@ class TeachScreen(LiveScreen):
         if self.listening:
             self._show_level()
         snap = self.driver.snapshot
-        if snap is not self._snapshot:
+        if snap is not self._snapshot and self._status_due(snap):
             self._snapshot = snap
             self._show_cards()
             self._show_segment()
+
+    def _status_due(self, snap: Any) -> bool:
+        """Show a new snapshot at once when what it says changed (state, pose, cards), its
+        counters (clock, frames) at most every ``STATUS_PERIOD`` seconds: at 30 frames a
+        second they would otherwise repaint the panel and the cards with every frame."""
+        key = (snap.state, snap.segment, snap.finished,
+               tuple((c.label, c.current) for c in snap.cards))
+        wall = time.monotonic()
+        shown = self._status_shown
+        if (shown is None or key != shown[0] or snap.now - shown[1] >= STATUS_PERIOD
+                or wall - shown[2] >= STATUS_PERIOD):
+            self._status_shown = (key, snap.now, wall)
+            return True
+        return False
 
     @on(SessionRecord)
     def _on_record(self, message: SessionRecord) -> None:

@@ -8,9 +8,15 @@ it (x to the right), the top view its x/z with the user area and the sensor at t
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from functools import lru_cache
+from typing import Any
 
 import numpy as np
+from rich.segment import Segment
+from rich.style import Style
 from rich.text import Text
+from textual.geometry import Region
+from textual.strip import Strip
 from textual.widget import Widget
 
 from poseapp.defaults import USER_AREA_X, USER_AREA_Z
@@ -112,26 +118,54 @@ class BrailleCanvas:
             if 0 <= col + i < self.cols:
                 self._text[(col + i, row)] = (ch, style)
 
-    def render(self) -> Text:
-        out = Text(no_wrap=True, overflow="crop")
+    def row_runs(self) -> list[Row]:
+        """Every row as runs of ``(text, style or None)``: what :meth:`render` shows, in a
+        form a view can compare row by row (hashable) and draw without building a Text."""
+        rows: list[Row] = []
         for row in range(self.rows):
-            run, run_style = [], None
+            runs: list[tuple[str, str | None]] = []
+            run: list[str] = []
+            run_style: str | None = None
+            bits_row, styles_row = self._bits[row], self._styles[row]
             for col in range(self.cols):
-                if (col, row) in self._text:
-                    ch, style = self._text[(col, row)]
+                cell = self._text.get((col, row)) if self._text else None
+                if cell is not None:
+                    ch, style = cell
                 else:
-                    bits = self._bits[row][col]
-                    ch, style = (chr(_BRAILLE + bits), self._styles[row][col]) if bits else (" ", None)
+                    bits = bits_row[col]
+                    ch, style = (chr(_BRAILLE + bits), styles_row[col]) if bits else (" ", None)
                 if style != run_style and run:
-                    out.append("".join(run), run_style)
+                    runs.append(("".join(run), run_style))
                     run = []
                 run_style = style
                 run.append(ch)
             if run:
-                out.append("".join(run), run_style)
-            if row < self.rows - 1:
-                out.append("\n")
-        return out
+                runs.append(("".join(run), run_style))
+            rows.append(tuple(runs))
+        return rows
+
+    def render(self) -> Text:
+        return rows_text(self.row_runs())
+
+
+#: One row of a canvas: runs of (text, style or None).
+Row = tuple[tuple[str, "str | None"], ...]
+
+
+def rows_text(rows: list[Row]) -> Text:
+    """Rows of runs as one rich Text (lines joined by newlines, never wrapped)."""
+    out = Text(no_wrap=True, overflow="crop")
+    for i, runs in enumerate(rows):
+        for text, style in runs:
+            out.append(text, style)
+        if i < len(rows) - 1:
+            out.append("\n")
+    return out
+
+
+@lru_cache(maxsize=256)
+def _rich_style(style: str | None) -> Style:
+    return Style.parse(style) if style else Style()
 
 
 def draw_front(canvas: BrailleCanvas, frames: Iterable[Frame], floor_y: float,
@@ -199,36 +233,80 @@ def draw_top(canvas: BrailleCanvas, frames: Iterable[Frame],
 
 
 def _same_frames(shown: Mapping[int, Frame], new: Mapping[int, Frame]) -> bool:
-    return shown.keys() == new.keys() and all(shown[u] is new[u] for u in new)
+    """The same bodies: the same frames, or frames whose positions and confidences are equal
+    (a body that holds perfectly still, a repeated frame): nothing to draw again."""
+    return shown.keys() == new.keys() and all(_same_body(shown[u], new[u]) for u in new)
+
+
+def _same_body(a: Frame, b: Frame) -> bool:
+    return a is b or (np.array_equal(a.pos, b.pos) and np.array_equal(a.conf, b.conf))
 
 
 class _CanvasView(Widget):
-    """A braille drawing that repaints only when the drawing changed: a body that stands
-    still (the same dots) costs a render of the canvas, not a repaint of the screen."""
+    """A braille drawing through Textual's line API: each row becomes one Strip of
+    segments (no Text -> Content conversion), and a new drawing repaints only the rows
+    whose cells changed. A body that stands still costs a drawing of the canvas, no
+    repaint; a moving one repaints the rows it moved in."""
 
     def __init__(self, *, id: str | None = None, classes: str | None = None) -> None:
         super().__init__(id=id, classes=classes)
-        self._shown: tuple[tuple[int, int], str, tuple] | None = None
-        self._text: Text | None = None
+        self._rows: list[Row] = []
+        self._rows_size: tuple[int, int] | None = None
+        self._strips: dict[int, Strip] = {}
+        self._base: Style | None = None  # the widget's own style, under every run
 
-    def _draw(self) -> Text:
+    def _draw(self) -> list[Row]:
         raise NotImplementedError
 
     def _redraw(self) -> None:
-        text = self._draw()
-        key = (tuple(self.size), text.plain, tuple((s.start, s.end, str(s.style))
-                                                   for s in text.spans))
-        if key != self._shown:
-            self._shown, self._text = key, text
+        rows = self._draw()
+        size = (self.size.width, self.size.height)
+        old = self._rows
+        self._rows = rows
+        if size != self._rows_size or len(old) != len(rows):
+            self._rows_size = size
+            self._strips.clear()
             self.refresh()
+            return
+        changed = [y for y, (a, b) in enumerate(zip(old, rows, strict=True)) if a != b]
+        if not changed:
+            return
+        for y in changed:
+            self._strips.pop(y, None)
+        width = self.content_region.width
+        self.refresh(*(Region(0, y, width, 1) for y in changed))
 
     def on_resize(self) -> None:
         self._redraw()
 
+    def render_line(self, y: int) -> Strip:
+        if (self.size.width, self.size.height) != self._rows_size:
+            self._rows = self._draw()
+            self._rows_size = (self.size.width, self.size.height)
+            self._strips.clear()
+        strip = self._strips.get(y)
+        if strip is None:
+            runs = self._rows[y] if 0 <= y < len(self._rows) else ()
+            if self._base is None:
+                self._base = self.rich_style
+            base = self._base
+            segments = [Segment(text, base + _rich_style(style)) for text, style in runs]
+            length = sum(len(text) for text, _ in runs)  # one cell per character, always
+            strip = Strip(segments, length)
+            if length != self.size.width:
+                strip = strip.adjust_cell_length(self.size.width, base)
+            self._strips[y] = strip
+        return strip
+
+    def refresh(self, *regions: Region, **kwargs: Any) -> _CanvasView:
+        if not regions:  # all of it (a new theme, a resize...): the strips are made again
+            self._strips.clear()
+            self._base = None
+        return super().refresh(*regions, **kwargs)
+
     def render(self) -> Text:
-        if self._text is None or self._shown is None or self._shown[0] != tuple(self.size):
-            self._text = self._draw()
-        return self._text
+        """The drawing as a Text (what the rows show; tests read it)."""
+        return rows_text(self._draw())
 
 
 class SkeletonView(_CanvasView):
@@ -251,14 +329,14 @@ class SkeletonView(_CanvasView):
             self._floor = lowest if self._floor is None else 0.9 * self._floor + 0.1 * lowest
         self._redraw()
 
-    def _draw(self) -> Text:
+    def _draw(self) -> list[Row]:
         canvas = BrailleCanvas(self.size.width, self.size.height)
         if not self._frames:
             canvas.text(1, 0, "no one in view", "italic grey50")
-            return canvas.render()
+            return canvas.row_runs()
         floor = (self._floor if self._floor is not None else -1.0) - 0.05
         draw_front(canvas, self._frames.values(), floor)
-        return canvas.render()
+        return canvas.row_runs()
 
 
 class TopView(_CanvasView):
@@ -275,7 +353,7 @@ class TopView(_CanvasView):
         self._frames = dict(frames)
         self._redraw()
 
-    def _draw(self) -> Text:
+    def _draw(self) -> list[Row]:
         canvas = BrailleCanvas(self.size.width, self.size.height)
         draw_top(canvas, self._frames.values(), self._area)
-        return canvas.render()
+        return canvas.row_runs()

@@ -54,7 +54,7 @@ class PoseCard(Static):
             text.append(f"  cv {info.accuracy:.0%}",
                         "bold green" if info.accuracy >= 0.9 else "bold yellow")
         text.append(f"  {info.label}", "dim")
-        self.update(text)
+        self.update(text, layout=False)  # two lines, always: no layout pass per frame count
 
 
 class PoseCards(VerticalScroll, can_focus=False):
@@ -100,8 +100,10 @@ class PoseCards(VerticalScroll, can_focus=False):
                 continue
             card.show(dataclasses.replace(info, selected=info.label == self.selected))
         self._empty.display = not self.order
-        self.border_subtitle = ("[ ] choose · x delete · r re-record"
-                                if self.order and self.editable else "")
+        subtitle = "[ ] choose · x delete · r re-record" if self.order and self.editable else ""
+        if getattr(self, "_subtitle", None) != subtitle:  # setting it repaints, always
+            self._subtitle = subtitle
+            self.border_subtitle = subtitle
         if follow:  # the pose being recorded is in view (once its card is laid out)
             self.call_after_refresh(self._scroll_to, recording)
 
