@@ -93,3 +93,32 @@ async def test_a_killed_training_child_keeps_the_session_and_says_so(tmp_path, g
     assert f"poseapp train {out}" in summary
     assert not (out / store.MODEL).exists()
     assert main(["train", str(out), "-o", str(tmp_path / "m.json")]) == 0  # nothing lost
+
+
+async def test_teaching_many_poses_scrolls_the_cards_and_trains(tmp_path, grammar):
+    """Eight poses at 80x24: the cards overflow their panel and follow the recording (the
+    scrolling once crashed the app), and the 8-pose tree reaches the results screen."""
+    from poseapp.events import ALL_LABELS
+    from poseapp.tui.app import teach_app, teach_driver
+    from poseapp.tui.screens import ResultScreen
+
+    out = tmp_path / "session"
+    driver = teach_driver(out, grammar, simulator(), manual_clock=True)
+    app = teach_app(driver)
+    labels = ALL_LABELS[:8]
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        control = app.screen.control
+        for label in labels:
+            control.sim.set_pose(label)
+            driver.advance(1.0)
+            await type_phrase(pilot, grammar.phrase(label))
+            driver.advance(3.0)
+            await pilot.pause()
+        await type_phrase(pilot, "para")
+        driver.advance(4.0)
+        await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
+        await wait_for(pilot, lambda: app.screen.training.get("cross_validation") is not None)
+    assert set(app.teach_result.counts) == set(labels)
+    assert min(app.teach_result.counts.values()) >= 15  # every pose is in the model
+    assert PoseModel.load(out / store.MODEL).classes_.tolist() == sorted(labels)

@@ -105,9 +105,10 @@ class PoseCards(VerticalScroll, can_focus=False):
             self._subtitle = subtitle
             self.border_subtitle = subtitle
         if follow:  # the pose being recorded is in view (once its card is laid out)
-            self.call_after_refresh(self._scroll_to, recording)
+            self.call_after_refresh(self._bring_into_view, recording)
 
-    def _scroll_to(self, label: str) -> None:
+    def _bring_into_view(self, label: str) -> None:
+        # (not "_scroll_to": that name is Textual's own Widget._scroll_to, which scrolling calls)
         for card in self.query(f"#card-{label}"):
             self.scroll_to_widget(card, animate=False)
 
