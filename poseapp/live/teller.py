@@ -22,7 +22,9 @@ for the user cancels that user's pending announcement instead of queueing a repe
 Backends: :class:`SpeakBackend` (espeak-ng synthesises, aplay plays on the default sound
 device; a missing device is found when the teller starts, a failed playback later switches
 the teller to text; either way with one notice), :class:`WavBackend` (one WAV per
-announcement named by sequence, time and user), :class:`PrintBackend` (text only). Without
+announcement named by sequence, time and user), :class:`Pyttsx3Backend` (either of those
+through pyttsx3, where the espeak-ng program is absent: Windows SAPI5, macOS
+NSSpeechSynthesizer), :class:`PrintBackend` (text only). Without
 espeak-ng or a voice for the language the teller falls back to text with one notice
 (``notice``, also given to ``on_notice``), it never crashes.
 
@@ -36,6 +38,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import shutil
 import subprocess
 import sys
@@ -46,7 +49,7 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple, Protocol, TextIO
+from typing import Any, NamedTuple, Protocol, TextIO
 
 from poseapp.errors import DeviceUnavailable
 from poseapp.events import UNKNOWN, PoseEvent, is_composed, label_words, split_label
@@ -195,6 +198,7 @@ class _EspeakBackend:
     "Audio saved to None" on stdout and could play audio through ``os.system('aplay')``
     with ALSA's messages on our stderr). The espeak-ng command is the same synthesizer,
     synchronous, in its own process (no process-wide engine, no lock), 10-30 ms a sentence.
+    Where the program is absent, :class:`Pyttsx3Backend` works around those three problems.
     """
 
     language: str = "es"
@@ -298,11 +302,148 @@ class WavBackend(_EspeakBackend):
         return path
 
 
+class Pyttsx3Backend:
+    """pyttsx3, for machines without the espeak-ng program: its platform driver (SAPI5 on
+    Windows, NSSpeechSynthesizer on macOS, libespeak-ng through ctypes elsewhere), one engine
+    created in the teller's worker thread, one sentence per ``runAndWait``.
+
+    Every sentence is written to a WAV (``save_to_file``); the backend then waits for the
+    driver's ``finished-utterance`` and checks the file, because the espeak driver can return
+    from ``runAndWait`` before the file is written when the machine is busy. Speaking
+    (``directory`` None) plays that WAV itself, as :class:`SpeakBackend` does (aplay; afplay
+    on macOS; winsound on Windows), never through the driver's ``os.system('aplay ...')``.
+    The espeak driver prints "Audio saved to ..." from its synthesis callback: that would land
+    among the headless JSON lines on stdout, and redirecting ``sys.stdout`` (process-wide)
+    would swallow those lines as well, so the driver module's ``print`` is made a no-op.
+    """
+
+    def __init__(self, language: str = "es", voice: str | None = None, rate: int | None = None,
+                 directory: Path | str | None = None, timeout: float = 30.0) -> None:
+        self.language, self.voice, self.rate, self.timeout = language, voice, rate, timeout
+        self.directory = None if directory is None else Path(directory)
+        self.plays = self.directory is None
+        self._engine: object = None
+        self._done = threading.Event()
+
+    def open(self) -> None:
+        try:
+            import pyttsx3  # type: ignore[import-untyped]
+        except ImportError:
+            raise BackendUnavailable("pyttsx3 is not installed (pip install pyttsx3)") from None
+        try:
+            engine = pyttsx3.init()
+        except Exception as exc:  # each driver fails its own way (no libespeak, no SAPI)
+            raise BackendUnavailable(f"pyttsx3 cannot start ({exc})") from None
+        driver = sys.modules.get("pyttsx3.drivers.espeak")
+        if driver is not None:
+            driver.print = lambda *args, **kwargs: None  # type: ignore[attr-defined]
+        engine.connect("finished-utterance", lambda name, completed: self._done.set())
+        voice = self.voice or _pyttsx3_voice(engine, _language(self.language))
+        if voice is None:
+            raise BackendUnavailable(f"pyttsx3 has no voice for language {self.language!r}")
+        engine.setProperty("voice", voice)
+        if self.rate is not None:
+            engine.setProperty("rate", self.rate)
+        self._engine = engine
+        if self.directory is not None:
+            try:
+                self.directory.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise BackendUnavailable(f"cannot write WAVs to {self.directory}: {exc}") from exc
+        else:
+            self._player = _wav_player()
+
+    def render(self, text: str, seq: int, t: float, user: int) -> Path | None:
+        import tempfile
+
+        if self.directory is not None:
+            path = self.directory / f"{seq:04d}_t{t:08.3f}_u{user}.wav"
+        else:
+            handle, name = tempfile.mkstemp(suffix=".wav", prefix="poseapp-say-")
+            os.close(handle)
+            path = Path(name)
+        try:
+            self._done.clear()
+            engine: Any = self._engine
+            engine.save_to_file(text, str(path))
+            engine.runAndWait()
+            if not self._done.wait(self.timeout):
+                raise BackendUnavailable(f"pyttsx3 did not finish {text!r}")
+            try:
+                with wave.open(str(path)) as wav:
+                    if wav.getnframes() == 0:
+                        raise wave.Error("no audio")
+            except (OSError, EOFError, wave.Error) as exc:
+                raise BackendUnavailable(f"pyttsx3 wrote no usable WAV ({exc})") from None
+            if self.directory is not None:
+                return path
+            self._player(path)
+            return None
+        finally:
+            if self.directory is None:
+                with contextlib.suppress(OSError):
+                    path.unlink()
+
+    def close(self) -> None:
+        self._engine = None
+
+
+def _pyttsx3_voice(engine: Any, code: str) -> str | None:
+    """The id of a pyttsx3 voice for the language ``code`` ("es"), if there is one."""
+    def langs(voice: Any) -> list[str]:
+        out = []
+        for item in getattr(voice, "languages", None) or []:
+            if isinstance(item, bytes):
+                item = item.decode(errors="ignore")
+            out.append(str(item).lower().replace("_", "-").lstrip("\x05"))
+        return out
+
+    voices = list(engine.getProperty("voices") or [])
+    for exact in (True, False):
+        for voice in voices:
+            ident = str(voice.id).lower()
+            names = [*langs(voice), ident.rsplit("/", 1)[-1], ident.rsplit(".", 1)[-1]]
+            if any(n == code if exact else n.startswith(code + "-") for n in names):
+                return str(voice.id)
+    return None
+
+
+def _wav_player() -> Callable[[Path], None]:
+    """A function that plays a WAV file to the end on this platform's default sound device."""
+    if sys.platform == "win32":
+        import winsound  # type: ignore[import-not-found]
+
+        return lambda path: winsound.PlaySound(str(path), winsound.SND_FILENAME)
+    program = shutil.which("afplay" if sys.platform == "darwin" else "aplay")
+    if program is None:
+        raise BackendUnavailable("no program to play sound (aplay: Debian package alsa-utils)")
+
+    def play(path: Path) -> None:
+        command = [program, str(path)] if sys.platform == "darwin" else [program, "-q", str(path)]
+        try:
+            done = subprocess.run(command, capture_output=True, timeout=60, check=False)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise BackendUnavailable(f"no sound output: {exc}") from None
+        if done.returncode != 0:
+            reason = _last_line(done.stderr, f"exit status {done.returncode}")
+            raise BackendUnavailable(f"no sound output: {Path(program).name} ({reason})")
+
+    return play
+
+
 def make_backend(no_voice: bool = False, voice_out: Path | str | None = None,
-                 language: str = "es", voice: str | None = None, rate: int | None = None):
-    """The backend for the CLI flags ``--no-voice`` / ``--voice-out DIR`` (default: speak)."""
+                 language: str = "es", voice: str | None = None, rate: int | None = None,
+                 engine: str | None = None):
+    """The backend for the CLI flags ``--no-voice`` / ``--voice-out DIR`` (default: speak).
+
+    ``engine``: "espeak-ng" (the program), "pyttsx3", or None: the espeak-ng program when it
+    is installed, pyttsx3 otherwise (Windows, macOS)."""
     if no_voice:
         return PrintBackend()
+    if engine is None:
+        engine = "espeak-ng" if shutil.which("espeak-ng") else "pyttsx3"
+    if engine == "pyttsx3":
+        return Pyttsx3Backend(language=language, voice=voice, rate=rate, directory=voice_out)
     if voice_out is not None:
         return WavBackend(language=language, voice=voice, rate=rate, directory=Path(voice_out))
     return SpeakBackend(language=language, voice=voice, rate=rate)
