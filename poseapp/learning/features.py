@@ -7,7 +7,7 @@
     Orientation and confidence only (the thesis's M2/M4): 15 x 5 = 75 values.
 ``body`` (the default)
     Ours: placement-free geometry, computed from joint positions only except one feature
-    (``head_yaw_rel_torso_sin``). What each feature assumes is listed below; nothing depends
+    (``head_turn``). What each feature assumes is listed below; nothing depends
     on the sensor's height, distance or sideways offset, on the person's size or place, or
     on the orientation convention, and a position-only source gives the same values but
     that one NaN (missing, which the tree routes like Weka's missing values).
@@ -30,21 +30,30 @@ The body frame
 
 Yaws and the line of sight
     TURNED LEFT/RIGHT/FORWARD is relative to the robot: a person off to the side who faces
-    the sensor is turned *forward*. ``torso_yaw`` is the angle, about up, from the chest's
-    forward to the direction of the sensor as seen from the torso: 0 = facing the sensor,
-    positive = turned towards the person's own left, degrees in (-180, 180]; the wrap is at
-    facing away, a pose no tracker follows. Other angles: ``shoulder_twist`` (shoulder line
+    the sensor is turned *forward*. ``torso_yaw`` is the angle, about up, from the body's
+    forward (square to the shoulder and hip lines) to the direction of the sensor as seen
+    from the torso: 0 = facing the sensor, positive = turned towards the person's own left,
+    degrees in (-180, 180]; the wrap is at facing away, a pose no tracker follows. (The
+    shoulders alone read the simulator's turns a little better, 98.5 % against 98.1 % mean
+    over 8 trainers for 18 poses, but follow the head: a demo teacher seated looking left
+    with the chest turned 15 degrees taught a tree that sent other seated lookers to
+    TURNED, 73 % of the demo's frames against 100 %.) Other angles: ``shoulder_twist`` (shoulder line
     against hip line, about up), ``torso_pitch`` (spine against up in the sagittal plane,
     + = leaning forward), ``raised_arm_yaw_rel_torso`` (the raised arm against forward) and
     ``raised_arm_elevation`` (against the horizontal) all lie well inside (-180, 180).
 
 Orientation: one feature, convention-free
-    ``head_yaw_rel_torso_sin`` is the sine of the angle about up of the rotation that takes
-    the torso's orientation to the head's (q_head * conj(q_torso)), + = looking to the
-    person's left (a head turns less than 90 degrees: no wrap). The sine rather than degrees
-    because a tree puts its threshold half-way between a teacher's forward and looking values:
-    in sines that falls nearer forward, so people who look less far than the teacher are
-    still read (18 poses, 5 trainers: 97.8 % mean, worst 96.1 %; in degrees 97.0 %, 92.8 %).
+    ``head_turn`` is the angle about up of the rotation that takes the torso's orientation
+    to the head's (q_head * conj(q_torso)), + = looking to the person's left, read as
+    ``sin(90 * clip(yaw / 45, -1, 1))`` degrees: it saturates at +-1 from a 45-degree turn (a
+    head turns less than 90 degrees: no wrap). Why: a tree puts its threshold half-way
+    between the teacher's forward and looking values, so a teacher who looks 80 degrees
+    aside (plain sine 0.98) put it near 37 degrees and missed people who look 35-40 degrees;
+    saturated, the teacher's looking frames all read about 1 and the threshold falls near
+    20-25 degrees however far the teacher looks (18 poses, 3 trainers: 98.9 % mean, worst
+    98.6 %, were 97.7 % / 96.1 % with the plain sine; 97.0 % / 92.8 % in degrees before
+    that). Assumes a look aside is a turn of 35 degrees or more and a forward head stays
+    within about 15.
     A relative rotation is the same in every convention that differs from NITE's by a
     rotation of the world or of the joints' local frames (Kinect SDK axes, a convention in
     which facing the sensor reads 180 degrees of yaw), and q / -q give the same value. A
@@ -55,8 +64,19 @@ Orientation: one feature, convention-free
 
 Sitting
     ``thigh_horizontal`` is the horizontal extent of the more horizontal thigh (0 hanging
-    straight down, 1 horizontal) and the thighs' directions are features; with gravity as up
-    they read seated on a chair, on a couch and reclined alike. Knee and hip angles and the
+    straight down, 1 horizontal) and ``thighs_forward`` how far the knees are ahead of the
+    hips: the mean over the seen thighs of each one's component along the hips' forward
+    (square to the hip line, so a chest turned on a chair does not change it), clipped at 0
+    (a leg stepped back is a standing leg); with gravity as up they read seated on a chair,
+    on a couch and reclined alike, and the thighs' own directions are features too. Why
+    ``thighs_forward``: taught on CAD-60 subject 1, a tree on one thigh
+    (``right_thigh_dir_forward``) missed the seated UTKinect people whose right knee points
+    aside (SIT 89.0 %; on ``thighs_forward`` 100 %), and bending down to pick something up
+    makes thighs horizontal but not forward (UTKinect "pickUp": a tree on
+    ``thigh_horizontal`` alone read 3.1 % of the standing frames as seated). Clipped, a
+    standing leg reads 0 whatever its step, which gives it the widest margin between sitting
+    and standing on the CAD-60 splits (unclipped, one split's tree chose the teacher's
+    raised forearm instead: 0 % on that split). Knee and hip angles and the
     hip height above the feet were features and are not: they depend on how a tracker places
     the hip and foot joints and read a reclined sitter (straight legs) as standing; taught on
     CAD-60 subject 1 they sent seated UTKinect people (thighs 37 degrees below horizontal,
@@ -73,9 +93,9 @@ Arms by role
     forearm (within CAD-60, holding out "talking on couch": 65.5 %; without: 99.5 %). Legs
     keep their sides.
 
-What ``body`` holds: 9 named angles and ratios and the unit directions of 7 limbs (the
+What ``body`` holds: 10 named angles and ratios and the unit directions of 7 limbs (the
 raised arm's upper arm, forearm and whole arm; both thighs and shins) in the body frame,
-30 values (see ``feature_names("body")``). Earlier we also tried torso-relative joint
+31 values (see ``feature_names("body")``). Earlier we also tried torso-relative joint
 positions, sign-free joint quaternions and confidences: with one trainer and other people
 testing they lowered the 18-pose accuracy from 85-87 % to 70-77 % (the tree latches on to
 the trainer's personal details), so they are left out.
@@ -140,18 +160,20 @@ _LIMB_END = np.array([_V[e] for _, _, e in LIMBS])
 _LIMB_NAMES = [limb for limb, _, _ in LIMBS]
 _THIGHS = [_LIMB_NAMES.index("left_thigh"), _LIMB_NAMES.index("right_thigh")]
 _RAISED_ARM = _LIMB_NAMES.index("raised_arm")
+
 _AXES = ("right", "up", "forward")
 
 _SCALARS: tuple[str, ...] = (
     "torso_yaw",
     "shoulder_twist",
-    "head_yaw_rel_torso_sin",
+    "head_turn",
     "torso_pitch",
     "raised_hand_height_rel_shoulder",
     "raised_arm_yaw_rel_torso",
     "raised_arm_elevation",
     "raised_arm_reach",
     "thigh_horizontal",
+    "thighs_forward",
 )
 
 
@@ -185,7 +207,7 @@ _NAMES: dict[str, tuple[str, ...]] = {
 }
 
 #: ``body`` features computed from joint orientations although their names do not say "orient".
-_ORIENTATION_DERIVED = frozenset({"head_yaw_rel_torso_sin"})
+_ORIENTATION_DERIVED = frozenset({"head_turn"})
 
 
 def needs_orientations(names: list[str] | tuple[str, ...]) -> bool:
@@ -306,6 +328,20 @@ def _quat_mul_conj(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bw - ax * bx - ay * by - az * bz), axis=-1)
 
 
+#: ``head_turn`` saturates at this head yaw (degrees): see the module docstring.
+HEAD_TURN_FULL_DEG = 45.0
+_HEAD_GAIN = 90.0 / HEAD_TURN_FULL_DEG
+
+
+def _head_turn(yaw: np.ndarray) -> np.ndarray:
+    """sin of the head's yaw (radians) scaled so that HEAD_TURN_FULL_DEG reads +-1, clipped."""
+    return np.sin(np.clip(yaw * _HEAD_GAIN, -0.5 * np.pi, 0.5 * np.pi))
+
+
+def _head_turn_1(yaw: float) -> float:
+    return math.sin(min(max(yaw * _HEAD_GAIN, -0.5 * math.pi), 0.5 * math.pi))
+
+
 def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
     n = pos.shape[0]
     d = len(_NAMES["body"])
@@ -363,7 +399,7 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         rel = _quat_mul_conj(q[:, 1], q[:, 0])
         sign = np.where(rel[:, 3] < 0, -1.0, 1.0)
         # (a turn to the person's left is a negative rotation about up: R_y(-yaw))
-        head_rel = np.sin(-2.0 * np.arctan2(sign * _dot(rel[:, :3], up), np.abs(rel[:, 3])))
+        head_rel = _head_turn(-2.0 * np.arctan2(sign * _dot(rel[:, :3], up), np.abs(rel[:, 3])))
 
         pitch = np.degrees(np.arctan2(_dot(spine, fwd), _dot(spine, up)))
         raised_hand = np.fmax(hand_l, hand_r)
@@ -375,10 +411,17 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         # The more horizontal thigh: 0 hanging straight down, 1 horizontal (either leg can
         # be the one a sensor loses when seated; one horizontal thigh is sitting).
         thigh_h = np.fmax(*np.sqrt(np.clip(1.0 - limb_b[:, _THIGHS, 1] ** 2, 0.0, 1.0)).T)
+        # Knees ahead of the hips: each seen thigh's component along the hips' forward (the
+        # thighs hang from the pelvis, so a chest turned on a chair does not change it).
+        hips_r = _unit(hp - _dot(hp, up)[:, None] * up)
+        hips_f = np.cross(hips_r, up)
+        thighs_f = np.maximum(_dot(limb[:, _THIGHS], hips_f[:, None, :]), 0.0)  # NaN stays
+        seen = np.isfinite(thighs_f)
+        thighs_fwd = np.where(seen, thighs_f, 0.0).sum(axis=1) / seen.sum(axis=1)
 
         col = 0
         for v in (torso_yaw, twist, head_rel, pitch, raised_hand, arm_yaw, arm_elevation, arm_reach,
-                  thigh_h):
+                  thigh_h, thighs_fwd):
             out[:, col] = v
             col += 1
         k = len(LIMBS)
@@ -457,12 +500,13 @@ def _body_frame(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         p = list(p)
         for a, b in zip(_L_ARM, _R_ARM, strict=True):
             p[a], p[b] = p[b], p[a]
-    limbs = []
+    limbs, raw_dirs = [], []
     for a, b in _LIMB_PAIRS:
         d = _sub(p[b], p[a])
         length = _norm(d)
         dx, dy, dz = _div(d[0], length), _div(d[1], length), _div(d[2], length)
         limbs.append((dx * rx + dz * rz, dy, dz * rx - dx * rz))
+        raw_dirs.append((dx, dz))
     torso_yaw = _atan2_deg(-(tx * rx + tz * rz), -(tz * rx - tx * rz))
     head_rel = _NAN
     if cf[_HEAD] > 0.0:  # (an unsure joint's orientation is not used)
@@ -472,7 +516,7 @@ def _body_frame(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         rel_y = aw * by - ax * bz + ay * bw + az * bx
         rel_w = aw * bw - ax * bx - ay * by - az * bz
         sign = -1.0 if rel_w < 0 else 1.0
-        head_rel = math.sin(-2.0 * math.atan2(sign * rel_y, abs(rel_w)))
+        head_rel = _head_turn_1(-2.0 * math.atan2(sign * rel_y, abs(rel_w)))
     pitch = _atan2_deg(spine[2] * rx - spine[0] * rz, spine[1])
     arm_r, arm_u, arm_f = limbs[_RAISED_ARM]
     arm_yaw = _atan2_deg(-arm_r, arm_f)
@@ -483,8 +527,13 @@ def _body_frame(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
         up = limbs[k][1]
         if up == up:
             thigh_h = _nanmax(thigh_h, math.sqrt(min(max(1.0 - up * up, 0.0), 1.0)))
+    norm = math.hypot(hp[0], hp[2])
+    hx, hz = _div(hp[0], norm), _div(hp[2], norm)  # the hips' right; forward (-hz, 0, hx)
+    ahead = [raw_dirs[k][1] * hx - raw_dirs[k][0] * hz for k in _THIGHS]
+    ahead = [max(v, 0.0) for v in ahead if v == v]
+    thighs_fwd = sum(ahead) / len(ahead) if ahead else _NAN
     values = [torso_yaw, twist, head_rel, pitch, _nanmax(hand_l, hand_r), arm_yaw, arm_el,
-              reach, thigh_h]
+              reach, thigh_h, thighs_fwd]
     for limb in limbs:
         values += limb
     return np.array(values, dtype=np.float32)

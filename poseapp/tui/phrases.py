@@ -45,8 +45,8 @@ _SCALARS = {  # the body set's named columns (poseapp/learning/features.py)
     "torso_yaw": "where the chest faces, in degrees from the line of sight to the sensor "
                  "(0 = facing it, + = turned to the person's left)",
     "shoulder_twist": "how far the shoulders are turned against the hips, in degrees",
-    "head_yaw_rel_torso_sin": "how far the head is turned from the chest: the sine of the "
-                              "angle (+ = to the person's left; needs joint orientations)",
+    "head_turn": "how far the head is turned from the chest, -1 to 1 (1 = 45 degrees or more "
+                 "to the person's left; needs joint orientations)",
     "torso_pitch": "how far the upper body leans forward, in degrees",
     "raised_hand_height_rel_shoulder": "height of the higher hand above its shoulder, in body "
                                        "sizes (the raised arm is the pointing one)",
@@ -57,6 +57,8 @@ _SCALARS = {  # the body set's named columns (poseapp/learning/features.py)
                         "(about 1 = arm stretched out)",
     "thigh_horizontal": "how horizontal the more horizontal thigh is (0 = hanging straight "
                         "down, 1 = level: sitting)",
+    "thighs_forward": "how far the knees are ahead of the hips, per thigh length (0 = "
+                      "hanging or behind, about 1 = seated)",
 }
 _AXES = {"right": "the person's own right", "up": "up",
          "forward": "where the chest points"}

@@ -31,8 +31,8 @@ def test_names_and_sizes():
     assert names[-1] == "right_foot_conf"
     assert len(feature_names("orientation")) == 75
     body = feature_names("body")
-    for name in ("torso_yaw", "head_yaw_rel_torso_sin", "raised_hand_height_rel_shoulder",
-                 "thigh_horizontal", "raised_forearm_dir_forward",
+    for name in ("torso_yaw", "head_turn", "raised_hand_height_rel_shoulder",
+                 "thigh_horizontal", "thighs_forward", "raised_forearm_dir_forward",
                  "raised_arm_yaw_rel_torso"):
         assert name in body
     assert len(set(body)) == len(body)
@@ -75,12 +75,15 @@ def test_body_features_mean_what_their_names_say():
     assert 30 < np.median(by["STAND_TURNED_LEFT"][:, yaw]) < 60
     assert -60 < np.median(by["STAND_TURNED_RIGHT"][:, yaw]) < -30
     assert abs(np.median(by["STAND_TURNED_FORWARD"][:, yaw])) < 5
-    head = col["head_yaw_rel_torso_sin"]
-    assert np.median(by["STAND_LOOKING_LEFT"][:, head]) > np.sin(np.radians(40))
-    assert abs(np.median(by["STAND_TURNED_LEFT"][:, head])) < np.sin(np.radians(10))
+    head = col["head_turn"]
+    assert np.median(by["STAND_LOOKING_LEFT"][:, head]) > np.sin(np.radians(80))
+    assert abs(np.median(by["STAND_TURNED_LEFT"][:, head])) < np.sin(np.radians(20))
     thigh = col["right_thigh_dir_up"]
     assert np.median(by["SIT_POINTING_RIGHT"][:, thigh]) > -0.2
     assert np.median(by["STAND_TURNED_FORWARD"][:, thigh]) < -0.9
+    thighs = col["thighs_forward"]
+    assert np.median(by["SIT_POINTING_RIGHT"][:, thighs]) > 0.8
+    assert abs(np.median(by["STAND_TURNED_FORWARD"][:, thighs])) < 0.2
     hand = col["raised_arm_dir_right"]
     assert np.median(by["SIT_POINTING_RIGHT"][:, hand]) > 0.5
     assert np.median(by["SIT_POINTING_RIGHT"][:, col["raised_arm_yaw_rel_torso"]]) < -45
@@ -152,3 +155,80 @@ def test_unsure_joints_are_used_when_plausible():
     assert np.isnan(x[:, names.index("left_thigh_dir_up")]).all()
     assert np.isnan(x[:, names.index("left_shin_dir_up")]).all()  # its child goes with it
     assert np.isfinite(x[:, names.index("right_thigh_dir_up")]).all()
+    # the seen thigh alone still says the person sits
+    assert (x[:, names.index("thighs_forward")] > 0.8).all()
+    assert (x[:, names.index("thigh_horizontal")] > 0.8).all()
+
+
+def _turned(batch, joints, yaw_deg):
+    """The batch with ``joints`` rotated about the vertical through the torso by ``yaw_deg``
+    (+ = to the person's left for a person facing the sensor)."""
+    out = batch.select(slice(None))
+    a = np.radians(yaw_deg)
+    c, s = np.cos(a), np.sin(a)
+    rot = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+    centre = out.pos[:, TORSO : TORSO + 1]
+    out.pos[:, joints] = (out.pos[:, joints] - centre) @ rot.T + centre
+    return out
+
+
+def test_head_turn_saturates_at_45_degrees_and_keeps_its_sign():
+    """A head turned 45 degrees or more reads +-1 (the tree's threshold then falls half-way
+    between the teacher's forward and 45 degrees, however far the teacher looks); smaller
+    turns read the sine of twice the angle; to the person's left is +."""
+    from poseapp.learning.features import HEAD_TURN_FULL_DEG
+
+    assert HEAD_TURN_FULL_DEG == 45.0
+    labels = ("STAND_LOOKING_LEFT", "STAND_LOOKING_RIGHT", "STAND_TURNED_FORWARD")
+    batch = synthetic_batch(labels, 60, noise=0.0)
+    head = compute_features("body", batch)[:, feature_names("body").index("head_turn")]
+    by = {lab: head[batch.labels == lab] for lab in labels}
+    assert (by["STAND_LOOKING_LEFT"] > 0.95).all() and (by["STAND_LOOKING_RIGHT"] < -0.95).all()
+    # (the builder's figures sway a few degrees)
+    assert np.percentile(np.abs(by["STAND_TURNED_FORWARD"]), 95) < 0.35
+    # a pure head yaw of 15 degrees: sin(30 degrees) = 0.5
+    from scipy.spatial.transform import Rotation
+
+    still = synthetic_batch(("STAND_TURNED_FORWARD",), 4, noise=0.0)
+    torso = Rotation.from_quat(still.orient[:, TORSO])
+    for deg, want in ((15.0, 0.5), (-15.0, -0.5), (60.0, 1.0), (-80.0, -1.0)):
+        turned = still.select(slice(None))
+        # a turn to the person's left is a negative rotation about up (R_y(-yaw))
+        turned.orient[:, JOINT_INDEX["head"]] = (
+            Rotation.from_euler("y", -deg, degrees=True) * torso).as_quat()
+        x = compute_features("body", turned)[:, feature_names("body").index("head_turn")]
+        np.testing.assert_allclose(x, want, atol=1e-5)
+        frame = compute_frame_features("body", turned.frame(0))
+        assert abs(frame[feature_names("body").index("head_turn")] - want) < 1e-5
+
+
+def test_thighs_forward_is_measured_from_the_hips_not_the_chest():
+    """A seated person who turns the chest keeps the knees ahead of the hips: thighs_forward
+    stays; a standing person's thighs hang (about 0), whichever way the chest faces."""
+    batch = synthetic_batch(("SIT_TURNED_FORWARD",), 20, noise=0.0, wander=False)
+    names = feature_names("body")
+    col = names.index("thighs_forward")
+    base = compute_features("body", batch)[:, col]
+    assert (base > 0.8).all()
+    upper = [JOINT_INDEX[j] for j in ("head", "neck", "left_shoulder", "left_elbow",
+                                      "left_hand", "right_shoulder", "right_elbow",
+                                      "right_hand")]
+    np.testing.assert_allclose(compute_features("body", _turned(batch, upper, 40.0))[:, col],
+                               base, atol=1e-4)
+    # standing: the thighs hang; a leg stepped back reads 0, not negative (clipped)
+    stand = synthetic_batch(("STAND_TURNED_FORWARD", "STAND_TURNED_LEFT"), 20, noise=0.0)
+    knee, foot, hip = (JOINT_INDEX[f"left_{j}"] for j in ("knee", "foot", "hip"))
+    back = stand.select(slice(None))
+    thigh = back.pos[:, knee] - back.pos[:, hip]
+    forward = compute_features("body", stand)[:, col]
+    assert (forward >= 0).all() and (forward < 0.3).all()
+    # swing the left leg back by 30 degrees about the hips' axis (the person faces -z)
+    a = np.radians(30.0)
+    swung = np.stack((thigh[:, 0], thigh[:, 1] * np.cos(a) - thigh[:, 2] * np.sin(a),
+                      thigh[:, 1] * np.sin(a) + thigh[:, 2] * np.cos(a)), axis=1)
+    shift = back.pos[:, hip] + swung - back.pos[:, knee]
+    back.pos[:, knee] += shift
+    back.pos[:, foot] += shift
+    stepped = compute_features("body", back)[:, col]
+    assert (stepped >= 0).all() and (stepped < 0.3).all()
+    assert np.isfinite(stepped).all()

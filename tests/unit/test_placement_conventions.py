@@ -55,7 +55,7 @@ def test_each_convention_is_recognised_and_fixed(walking, name):
     fixed, _ = normalise(source)
     np.testing.assert_allclose(np.abs(np.einsum("nji,nji->nj", fixed.orient, walking.orient)),
                                1.0, atol=1e-6)  # the same rotations (q or -q)
-    head = feature_names("body").index("head_yaw_rel_torso_sin")
+    head = feature_names("body").index("head_turn")
     np.testing.assert_allclose(compute_features("body", fixed)[:, head],
                                compute_features("body", walking)[:, head], atol=1e-3)
 
