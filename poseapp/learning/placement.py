@@ -11,9 +11,11 @@ How up is estimated, in order:
    the floor in two directions (standard deviation >= ``FLOOR_SPREAD`` m across the
    feet's main direction, e.g. somebody walking about), the floor plane's normal is up.
 2. ``body``: otherwise the median over frames of the body's own up (spine plus shanks,
-   :func:`body_up`): standing and seated on a chair these are vertical. Not trusted
-   alone: a person reclined on a couch lies 30-50 degrees off, so it is used only when
-   within ``MAX_TILT_DEG`` of the camera's y.
+   :func:`body_up`) in the frames where the person stands straight (spine, thighs and
+   shanks within ``STRAIGHT_DEG`` of one line: :func:`standing_straight`); a seated person
+   leans and tilts the shins (20-25 degrees is common), so seated frames do not count.
+   Not trusted alone: a person reclined on a couch lies 30-50 degrees off in one line, so
+   it is used only when within ``MAX_TILT_DEG`` of the camera's y.
 3. ``camera``: else the camera's y (a level sensor).
 
 Every estimate more than ``MAX_TILT_DEG`` from the camera's y is refused in favour of the
@@ -37,6 +39,8 @@ MAX_TILT_DEG = 25.0
 FLOOR_SPREAD = 0.15
 #: Fewest frames an estimate is made from.
 MIN_FRAMES = 15
+#: Spine, thighs and shanks within this of one line (degrees): standing straight.
+STRAIGHT_DEG = 20.0
 
 _Y = np.array([0.0, 1.0, 0.0])
 
@@ -55,6 +59,20 @@ def body_up(pos: np.ndarray) -> np.ndarray:
         seen = (~np.isnan(shanks[..., 0])).sum(axis=1)[:, None]
         shank = np.where(seen > 0, np.nansum(shanks, axis=1) / np.maximum(seen, 1), 0.0)
         return _unit(spine + shank)
+
+
+def standing_straight(pos: np.ndarray) -> np.ndarray:
+    """Per frame, whether spine, thighs and shanks are within ``STRAIGHT_DEG`` of one line
+    (every seen thigh and shank; NaN = lost; a frame with no seen leg is not straight)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        hip_mid = 0.5 * (pos[:, _LHIP] + pos[:, _RHIP])
+        spine = _unit(pos[:, _NECK] - hip_mid)
+        bones = np.stack([_unit(pos[:, a] - pos[:, b]) for a, b in (
+            (_LHIP, _LKNEE), (_RHIP, _RKNEE), (_LKNEE, _LFOOT), (_RKNEE, _RFOOT))], axis=1)
+        cos = np.einsum("nbi,ni->nb", bones, spine)
+        seen = np.isfinite(cos)
+        bent = seen & ~(cos >= np.cos(np.radians(STRAIGHT_DEG)))
+        return seen.any(axis=1) & ~bent.any(axis=1) & np.isfinite(spine).all(axis=1)
 
 
 def _within(up: np.ndarray) -> bool:
@@ -82,7 +100,7 @@ def estimate_up(batch: FrameBatch) -> tuple[np.ndarray, str]:
             if _within(normal):
                 return normal, "floor"
     ups = body_up(pos)
-    ups = ups[np.isfinite(ups).all(axis=1)]
+    ups = ups[np.isfinite(ups).all(axis=1) & standing_straight(pos)]
     if len(ups) >= MIN_FRAMES:
         up = _unit(np.median(ups, axis=0))
         if _within(up):
@@ -124,4 +142,5 @@ def level(batch: FrameBatch, up: np.ndarray | None = None) -> FrameBatch:
     return rotate(batch, levelling_rotation(up))
 
 
-__all__ = ["body_up", "estimate_up", "level", "levelling_rotation", "rotate"]
+__all__ = ["body_up", "estimate_up", "level", "levelling_rotation", "rotate",
+           "standing_straight"]

@@ -69,27 +69,32 @@ class RecognizeSession:
         self.finished = False
         self._users: dict[int, UserView] = {}
         self.checked = False
-        from poseapp.learning.conventions import ConventionGuard
+        from poseapp.learning.source_check import SourceCheck
 
-        self._convention = ConventionGuard()
-        self._convention_said = False
+        #: The source's start (convention check, levelling): learning/source_check.py.
+        self.source_check = SourceCheck()
         #: Frame-level agreement with ground-truth labels, when the frames carry them.
         self.scored = Counter()
 
     def on_frame(self, frame: Frame) -> list[dict[str, Any]]:
-        frame = self._convention(frame)  # another orientation convention: converted, said once
-        if self._convention.worth_saying and not self._convention_said:
-            self._convention_said = True
-            if self._emit is not None:
-                from poseapp.records import Notice
+        out: list[dict[str, Any]] = []
+        self.frames_seen += 1  # (counted and timed as it arrives, also while held back)
+        self.now = max(self.now, float(frame.t))
+        for ready in self.source_check(frame):  # held back for the first 2 s, then converted
+            out += self._take_frame(ready)
+        self._source_notices()
+        return out
 
-                self._emit(Notice(message=self._convention.verdict.message).to_json())
+    def _source_notices(self) -> None:
+        for message in self.source_check.take_notices():
+            if self._emit is not None:
+                self._emit(records.Notice(t=round(self.now, 3), message=message).to_json())
+
+    def _take_frame(self, frame: Frame) -> list[dict[str, Any]]:
         if not self.checked:
             from poseapp.live.tracker import check_stream
 
             self.checked = bool(check_stream(self.model, frame))
-        self.frames_seen += 1
-        self.now = max(self.now, float(frame.t))
         self._users.setdefault(int(frame.user), UserView(int(frame.user), None, 0.0, ""))
         records = [self._announce(event) for event in self.tracker.update(frame)]
         if frame.label is not None:
@@ -106,6 +111,9 @@ class RecognizeSession:
 
     def finish(self, now: float) -> None:
         """End of the stream: let the teller say what is pending, then stop it."""
+        for ready in self.source_check.flush():  # the frames still held at the start
+            self._take_frame(ready)
+        self._source_notices()
         self.finished = True
         if self.teller is not None:
             self.teller.close()

@@ -182,6 +182,10 @@ class TeachSession:
         self.closed = False  # the files are closed (trained, or abandoned)
         self._phrases: dict[str, str] = {}
         self._started = time.time()
+        from poseapp.learning.source_check import SourceCheck
+
+        #: The source's start (convention check, levelling): learning/source_check.py.
+        self.source_check = SourceCheck()
         source = source or {}
         self._record(
             records.Session(
@@ -224,13 +228,26 @@ class TeachSession:
     def on_frame(self, frame: Frame) -> None:
         if self.finished:
             return
+        # (counted and timed as it arrives: the screen shows the frames held back too)
+        self.frames_seen += 1
+        self.now = max(self.now, round(frame.t + self.offset, T_DECIMALS) + 0.0)
+        for ready in self.source_check(frame):  # held back for the first 2 s, then converted
+            self._take_frame(ready)
+        self._source_notices()
+
+    def _source_notices(self) -> None:
+        for message in self.source_check.take_notices():
+            self._record(records.Notice(t=self.now, message=message))
+
+    def _take_frame(self, frame: Frame) -> None:
+        if self.finished:
+            return
         # The time as frames.jsonl stores it: the live labels and a re-read agree exactly.
         t = round(frame.t + self.offset, T_DECIMALS) + 0.0
         if t != frame.t:
             frame = dataclasses.replace(frame, t=t)
         self._guard_write(self.frames.write, frame)
         frame = stored_frame(frame)  # what a re-read gives: training needs no re-read
-        self.frames_seen += 1
         self.now = max(self.now, frame.t)
         self.trainer.add_frame(frame)
         self._tick(frame.t)
@@ -367,6 +384,9 @@ class TeachSession:
         :meth:`complete_training` is called)."""
         if self.finished:
             return self.result()
+        for ready in self.source_check.flush():  # the frames still held at the start
+            self._take_frame(ready)
+        self._source_notices()
         leftover = self.labeler.flush(float("inf"))
         self._early_corrections(self.now)
         for cmd in leftover:
@@ -425,6 +445,10 @@ class TeachSession:
         """
         if self.closed:
             return
+        if not self.finished:  # the frames still held at the start go to frames.jsonl too
+            with contextlib.suppress(OSError, OutputError):
+                for ready in self.source_check.flush():
+                    self._take_frame(ready)
         self.finished = self.closed = True  # also when training was interrupted
         stages, self._stages = self._stages, None
         close = getattr(stages, "close", None)
@@ -454,7 +478,7 @@ class TeachSession:
             for label in order
         )
         return TeachSnapshot(now=self.now, frames_seen=self.frames_seen, counts=counts,
-                             waiting=self.trainer.pending, segment=current, cards=cards,
+                             waiting=self.trainer.pending + self.source_check.holding, segment=current, cards=cards,
                              finished=self.finished, model_path=self.model_path)
 
     def _training_batch(self) -> Any:

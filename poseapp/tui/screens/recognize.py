@@ -141,6 +141,8 @@ class RecognizeScreen(LiveScreen):
                 panel.update_from(lost=True)
         elif isinstance(rec, records.Error):
             self.notice_bar.add(f"error: {rec.message}")
+        elif isinstance(rec, records.Notice):  # e.g. the source's convention or tilt
+            self.notice_bar.add(rec.message)
         elif isinstance(rec, records.End):
             line = "end of the recording"
             if rec.stable_accuracy is not None:
