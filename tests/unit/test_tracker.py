@@ -8,6 +8,7 @@ from builders import PEOPLE, RATE, scenario_frames
 from sklearn.tree import DecisionTreeClassifier
 
 from poseapp.events import ALL_LABELS, UNKNOWN
+from poseapp.learning.features import needs_orientations
 from poseapp.learning.tree import PoseModel
 from poseapp.live.tracker import (
     IncompatibleStream,
@@ -229,7 +230,7 @@ def test_check_stream_refuses_missing_orientations(model, orientation_model, pos
     # the body model is refused only if its tree really splits on orientation features
     used = used_feature_names(pose_model)
     assert used and set(used) <= set(pose_model.feature_names)
-    if any("orient" in n or n.startswith("head_yaw") for n in used):
+    if needs_orientations(used):
         with pytest.raises(IncompatibleStream, match="orientations"):
             check_stream(pose_model, identity_frame())
     else:
