@@ -478,7 +478,8 @@ class TeachSession:
             for label in order
         )
         return TeachSnapshot(now=self.now, frames_seen=self.frames_seen, counts=counts,
-                             waiting=self.trainer.pending + self.source_check.holding, segment=current, cards=cards,
+                             waiting=self.trainer.pending + self.source_check.holding,
+                             segment=current, cards=cards,
                              finished=self.finished, model_path=self.model_path)
 
     def _training_batch(self) -> Any:
