@@ -267,7 +267,9 @@ async def test_demo_runs_teach_tree_recognize_and_scores(tmp_path):
         teach.advance(20.0)
         await pilot.press("u", "x", "enter")  # the teacher is scripted: no undo, no box
         teach.advance(30.0)
-        await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
+        # (the results screen first, then its parts: wait until the tree is mounted)
+        await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen)
+                       and bool(app.screen.query("#tree")))
         assert "decision tree" in str(app.screen.query_one("#tree").render())
         await pilot.press("enter")
         await wait_for(pilot, lambda: isinstance(app.screen, RecognizeScreen))
