@@ -275,7 +275,8 @@ async def test_demo_runs_teach_tree_recognize_and_scores(tmp_path):
         await wait_for(pilot, lambda: isinstance(app.screen, RecognizeScreen))
         recognize = app.drivers[1]
         recognize.advance(41.0)
-        await wait_for(pilot, lambda: isinstance(app.screen, DemoEndScreen))
+        await wait_for(pilot, lambda: isinstance(app.screen, DemoEndScreen)
+                       and bool(app.screen.query("#demo-lines")))
         lines = str(app.screen.query_one("#demo-lines").render())
     assert "announcements" in lines and "frame by frame" in lines
     assert "de pie y girado al frente" in lines and "STAND_TURNED_FORWARD" in lines
