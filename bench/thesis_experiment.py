@@ -63,12 +63,29 @@ def labelled(batch):
     return batch.select(np.array([v is not None for v in batch.labels]) & batch.tracked)
 
 
-def accuracy(model: PoseModel, test, merge: bool = False) -> float:
+#: Without orientations these differ from LOOKING_FORWARD only in the head's turn.
+HEAD_ONLY = ("STAND_LOOKING_LEFT", "STAND_LOOKING_RIGHT", "SIT_LOOKING_LEFT", "SIT_LOOKING_RIGHT")
+
+
+def accuracy(model: PoseModel, test, merge: bool = False, visible: bool = False) -> float:
+    """Share of frames right; ``visible``: with the poses that differ only in the head's
+    turn (LOOKING_LEFT/RIGHT, a forward head) scored as one, as a position-only sensor
+    shows them."""
     pred = model.predict(test)
     truth = test.labels
     if merge:
         pred, truth = merged(pred), merged(truth)
+    if visible:  # what a position-only sensor shows: the head's turn is not part of it
+        pred, truth = head_merged(pred), head_merged(truth)
     return float((pred == truth).mean())
+
+
+def head_merged(labels: np.ndarray) -> np.ndarray:
+    """LOOKING_LEFT/RIGHT scored as TURNED_FORWARD (they differ from it only in the head)."""
+    out = merged(labels)
+    for name in HEAD_ONLY:
+        out[out == name] = name.split("_")[0] + "_TURNED_FORWARD"
+    return out
 
 
 def weka_accuracy(train, test, feature_set: str, workdir: Path) -> float | None:
@@ -178,6 +195,7 @@ def sensors(trainers: list, seconds: float = 5.0) -> None:
           "moving about")
     print(f"{'test sensor':28} {'raw':>7} {'at start':>9} {'min':>7}  {'taught w/o orient':>17}"
           "  check")
+    rows = []
     for name, sensor in SENSORS:
         test = labelled(simulate_batch(12, ALL_LABELS, seconds, wander=True, seed=200,
                                        sensor=sensor))
@@ -188,6 +206,15 @@ def sensors(trainers: list, seconds: float = 5.0) -> None:
         print(f"{name:28} {100 * np.mean(raw):5.1f} % {100 * np.mean(start):7.1f} % "
               f"{100 * np.min(start):5.1f} %  {100 * np.mean(bare):15.1f} %  "
               f"{convention or '-'}, up from {how}")
+        if not sensor.orientations:
+            rows.append((name, [accuracy(m, fixed, merge=True, visible=True) for m, _ in models],
+                         [accuracy(b, fixed, merge=True, visible=True) for _, b in models]))
+    for name, taught, bare in rows:
+        print(f"{name}, the 12 poses a position-only sensor shows (LOOKING_LEFT/RIGHT/FORWARD "
+              "and TURNED_FORWARD of a position scored as one): "
+              f"taught with orientations {100 * np.mean(taught):.1f} % (worst "
+              f"{100 * np.min(taught):.1f} %), without {100 * np.mean(bare):.1f} % (worst "
+              f"{100 * np.min(bare):.1f} %)")
     print()
 
 

@@ -537,3 +537,52 @@ def _body_frame(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.nda
     for limb in limbs:
         values += limb
     return np.array(values, dtype=np.float32)
+
+
+# -- what a position-only source cannot show ---------------------------------------------
+
+
+def _orientations_missing(x: np.ndarray, feature_set: str) -> bool:
+    """Whether the feature matrix carries no orientation at all (every orientation-derived
+    column missing in every frame): a position-only source."""
+    names = feature_names(feature_set)
+    cols = [i for i, n in enumerate(names) if needs_orientations([n])]
+    return bool(cols) and len(x) > 0 and bool(np.isnan(np.asarray(x)[:, cols]).all())
+
+
+def head_turn_families(classes, x: np.ndarray, feature_set: str) -> list[list[str]]:
+    """The taught labels that differ only in the head's turn, per position (families:
+    looking left, looking right, head forward = LOOKING_FORWARD / TURNED_FORWARD), when the
+    frames carry no orientations and two or more families of a position were taught; else
+    []. Only the thesis's labels are judged (a grammar's own labels say nothing of it)."""
+    if not _orientations_missing(x, feature_set):
+        return []
+    taught = {str(c) for c in classes}
+    out = []
+    for position in ("STAND", "SIT"):
+        families = ((f"{position}_LOOKING_LEFT",), (f"{position}_LOOKING_RIGHT",),
+                    (f"{position}_LOOKING_FORWARD", f"{position}_TURNED_FORWARD"))
+        seen = [[c for c in family if c in taught] for family in families]
+        seen = [family for family in seen if family]
+        if len(seen) >= 2:
+            out.append([c for family in seen for c in family])
+    return out
+
+
+def unseen_differences(classes, x: np.ndarray, feature_set: str) -> list[dict]:
+    """One warning per position whose taught labels differ only in the head's turn, which a
+    source without orientations does not report (none when it does)."""
+    out = []
+    for labels in head_turn_families(classes, x, feature_set):
+        forward = [c for c in labels if c.endswith("_FORWARD")]
+        named = [c for c in labels if not c.endswith("_FORWARD")]
+        if forward:
+            named.append(" / ".join(forward))
+        listed = (" and ".join(named) if len(named) == 2
+                  else ", ".join(named[:-1]) + " and " + named[-1])
+        out.append({"kind": "unseen_difference", "labels": labels,
+                    "message": f"{listed} differ only in the head's turn, which this sensor "
+                               "does not report (no joint orientations): they cannot be told "
+                               "apart"})
+    return out
+

@@ -232,3 +232,40 @@ def test_thighs_forward_is_measured_from_the_hips_not_the_chest():
     stepped = compute_features("body", back)[:, col]
     assert (stepped >= 0).all() and (stepped < 0.3).all()
     assert np.isfinite(stepped).all()
+
+
+def test_position_only_teaching_says_which_poses_differ_only_in_the_head_turn():
+    """Taught from frames without orientations, the summary names (once per position) the
+    taught poses that differ only in the head's turn, which such a sensor does not give; with
+    orientations, or when no such pair was taught, it says nothing of the kind."""
+    from poseapp.learning.tree import PoseModel
+
+    labels = ("STAND_LOOKING_LEFT", "STAND_LOOKING_FORWARD", "STAND_POINTING_RIGHT",
+              "SIT_LOOKING_RIGHT", "SIT_TURNED_LEFT")
+    batch = synthetic_batch(labels, 40)
+    bare = batch.select(slice(None))
+    bare.orient = np.full_like(bare.orient, np.nan)
+
+    def unseen(model):
+        return [w for w in model.training_summary["warnings"]
+                if w["kind"] == "unseen_difference"]
+
+    said = unseen(PoseModel().fit(bare))
+    assert len(said) == 1
+    assert said[0]["labels"] == ["STAND_LOOKING_LEFT", "STAND_LOOKING_FORWARD"]
+    assert said[0]["message"].startswith("STAND_LOOKING_LEFT and STAND_LOOKING_FORWARD differ "
+                                         "only in the head's turn, which this sensor does not "
+                                         "report")
+    assert unseen(PoseModel().fit(batch)) == []  # orientations: the head's turn is seen
+    assert unseen(PoseModel(feature_set="all").fit(batch)) == []
+    # the thesis's sets without orientations say it too; a looking pose alone does not
+    assert len(unseen(PoseModel(feature_set="all").fit(bare))) == 1
+    alone = bare.select(np.array([lab != "STAND_LOOKING_FORWARD" for lab in bare.labels]))
+    assert unseen(PoseModel().fit(alone)) == []
+    # all three head families of a position are named in one line
+    three = synthetic_batch(("SIT_LOOKING_LEFT", "SIT_LOOKING_RIGHT", "SIT_TURNED_FORWARD",
+                             "SIT_POINTING_LEFT"), 40)
+    three.orient = np.full_like(three.orient, np.nan)
+    (line,) = unseen(PoseModel().fit(three))
+    assert line["message"].startswith("SIT_LOOKING_LEFT, SIT_LOOKING_RIGHT and "
+                                      "SIT_TURNED_FORWARD differ only")

@@ -194,3 +194,21 @@ def test_teach_and_recognize_check_the_source_when_it_starts(recordings, capsys)
     assert code == 0
     assert [r for r in records if r["event"] == "notice"] == []
     assert [r["label"] for r in records if r["event"] == "pose"] == poses
+
+
+def test_position_only_teaching_says_once_what_it_cannot_see(recordings, capsys):
+    """Taught from a position-only recording, the session says in one line which taught
+    poses differ only in the head's turn; taught with orientations it does not."""
+    work, level, said = recordings
+    bare = observe(level, Sensor(orientations=False))
+    records, _ = teach(capsys, work, write(work / "bare.jsonl", bare), said, "bare")
+    lines = [r["message"] for r in records if r["event"] == "warning"
+             and "head's turn" in r["message"]]
+    assert lines == ["STAND_LOOKING_LEFT, STAND_LOOKING_RIGHT and STAND_TURNED_FORWARD differ "
+                     "only in the head's turn, which this sensor does not report (no joint "
+                     "orientations): they cannot be told apart"]
+    assert not [r for r in records if r["event"] == "warning" and "teach them again" in
+                r["message"] and "LOOKING" in r["message"]]
+    records, _ = teach(capsys, work, write(work / "level-again.jsonl", level), said,
+                       "level-again")
+    assert not [r for r in records if "head's turn" in str(r.get("message", ""))]

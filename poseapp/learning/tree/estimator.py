@@ -26,6 +26,7 @@ from poseapp.learning.features import (
     compute_frame_features,
     feature_names,
     needs_orientations,
+    unseen_differences,
 )
 from poseapp.learning.model_selection import (
     ESTIMATES,
@@ -213,6 +214,10 @@ class PoseModel:
             warnings.append({"kind": "no_cross_validation", "labels": [],
                              "message": "too little data for cross-validation: the tree is not "
                                         "pruned and its accuracy on new people is unknown"})
+        unseen = unseen_differences(classes, x, best)  # position-only: what cannot be seen
+        if unseen:  # (then "teach them again" would be false advice for those pairs)
+            warnings = [w for w in warnings if not (w["kind"] == "confused_labels" and any(
+                set(w["labels"]) <= set(u["labels"]) for u in unseen))] + unseen
         counts = {str(c): int((y_idx == i).sum()) for i, c in enumerate(classes)}
         for label, count in counts.items():
             if count < 30:
