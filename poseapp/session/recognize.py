@@ -80,9 +80,10 @@ class RecognizeSession:
         out: list[dict[str, Any]] = []
         self.frames_seen += 1  # (counted and timed as it arrives, also while held back)
         self.now = max(self.now, float(frame.t))
-        for ready in self.source_check(frame):  # held back for the first 2 s, then converted
-            out += self._take_frame(ready)
-        self._source_notices()
+        ready = self.source_check(frame)  # held back for the first 2 s, then converted
+        self._source_notices()  # (said before the frames it concerns)
+        for held in ready:
+            out += self._take_frame(held)
         return out
 
     def _source_notices(self) -> None:

@@ -231,9 +231,10 @@ class TeachSession:
         # (counted and timed as it arrives: the screen shows the frames held back too)
         self.frames_seen += 1
         self.now = max(self.now, round(frame.t + self.offset, T_DECIMALS) + 0.0)
-        for ready in self.source_check(frame):  # held back for the first 2 s, then converted
-            self._take_frame(ready)
-        self._source_notices()
+        ready = self.source_check(frame)  # held back for the first 2 s, then converted
+        self._source_notices()  # (said before the frames it concerns)
+        for held in ready:
+            self._take_frame(held)
 
     def _source_notices(self) -> None:
         for message in self.source_check.take_notices():

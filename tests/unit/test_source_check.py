@@ -176,6 +176,8 @@ def test_teach_and_recognize_check_the_source_when_it_starts(recordings, capsys)
     notices = [r["message"] for r in records if r["event"] == "notice"]
     assert len(notices) == 2
     assert "nite-mirrored" in notices[0] and "tilted" in notices[1] and "down" in notices[1]
+    said_first = [r["event"] for r in records if r["event"] in ("notice", "pose")]
+    assert said_first[:2] == ["notice", "notice"]  # before the poses they concern
     poses = [r["label"] for r in records if r["event"] == "pose"]
     assert poses == ["STAND_TURNED_FORWARD", "STAND_LOOKING_LEFT", "STAND_LOOKING_RIGHT",
                      "STAND_POINTING_RIGHT"]
