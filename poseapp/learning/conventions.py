@@ -154,7 +154,9 @@ def normalise(batch: FrameBatch) -> tuple[FrameBatch, ConventionCheck]:
 
 
 class ConventionGuard:
-    """A live source's convention check: frames pass through unchanged (NITE assumed) until
+    """A live source's convention check (the sessions use ``poseapp.learning.source_check``,
+    which also levels and holds the first frames back): frames pass through unchanged
+    (NITE assumed) until
     ``window`` tracked frames with orientations were seen; then the convention is decided
     once, ``verdict`` is set (its ``message`` is the line to show) and every later frame is
     converted to NITE's (or loses its orientations when no convention fits)."""

@@ -51,7 +51,7 @@ Orientation: one feature, convention-free
     aside (plain sine 0.98) put it near 37 degrees and missed people who look 35-40 degrees;
     saturated, the teacher's looking frames all read about 1 and the threshold falls near
     20-25 degrees however far the teacher looks (18 poses, 3 trainers: 98.9 % mean, worst
-    98.6 %, were 97.7 % / 96.1 % with the plain sine; 97.0 % / 92.8 % in degrees before
+    98.5 %, were 97.7 % / 96.1 % with the plain sine; 97.0 % / 92.8 % in degrees before
     that). Assumes a look aside is a turn of 35 degrees or more and a forward head stays
     within about 15.
     A relative rotation is the same in every convention that differs from NITE's by a
