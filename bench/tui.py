@@ -131,9 +131,14 @@ async def cpu_while_showing(workdir: Path, grammar, frames, seconds: float,
 async def idle_costs(workdir: Path, grammar, seconds: float) -> dict[str, float]:
     """CPU % of the teach screen: a live source delivering nothing (UDP, no sender), a body
     standing still (the same frame at 30 frames/s) and the default simulator streaming."""
+    import socket
+
     from poseapp.sources import open_source
 
-    udp = open_source("udp://127.0.0.1:0")
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:  # a free port
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    udp = open_source(f"udp://127.0.0.1:{port}")
     try:
         quiet = await cpu_while_showing(workdir / "udp", grammar, udp, seconds)
     finally:
@@ -145,13 +150,14 @@ async def idle_costs(workdir: Path, grammar, seconds: float) -> dict[str, float]
 
 
 async def refreshes_while_training(workdir: Path, grammar, frames: list, said: list,
-                                   child: bool, speed: float) -> dict[str, float]:
+                                   child: str, speed: float) -> dict[str, float]:
     """An 18 poses x 20 s session replayed at ``speed`` with its transcript; the screen's
     refreshes from "para" to the tree on screen, and the app's 24 Hz probe timer from
     "para" to the cross-validated figures (the results screen has no timer of its own).
 
-    ``child``: train as the TUI does now (a child process, the tree first); else in the
-    session thread, in process, cross-validating before the tree is shown (as before).
+    ``child``: ``child`` trains as the TUI does now (a child process, the tree first);
+    ``thread`` the same steps in the session thread (in process, cross-validated before the
+    tree is shown); ``before`` as the session did before this round, in its thread.
     """
     from poseapp.session.runner import TranscriptFeed
     from poseapp.session.teach import TeachSession
@@ -162,9 +168,24 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
 
     warm_up()
 
+    def as_before(batch, feature_set, language):
+        """What the session did before this round, in its own thread: re-read the folder,
+        rewrite dataset.arff, cross-validate, and only then the tree."""
+        from poseapp.learning.tree import PoseModel
+        from poseapp.session import store
+
+        again, _ = store.load_session(workdir)
+        store.rewrite_dataset(workdir / store.DATASET, again,
+                              labels=store.dataset_labels(grammar, None, again))
+        model = PoseModel(feature_set=feature_set, language=language).fit(batch)
+        yield model
+        yield model
+
+    fits = {"child": fit_in_child, "thread": None, "before": as_before}
+
     def make_session(emit):
-        return TeachSession(workdir, grammar, emit=emit, fit=fit_in_child if child else None,
-                            validate_later=child)
+        return TeachSession(workdir, grammar, emit=emit, fit=fits[child],
+                            validate_later=child == "child")
 
     driver = TeachDriver(make_session, frame_source(iter(frames)), TranscriptFeed(said),
                          SessionClock(speed=speed))
@@ -191,10 +212,19 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
         original(self)
 
     TeachScreen.refresh_frame = timed  # type: ignore[method-assign]
+    from poseapp.tui.screens import ResultScreen
+
+    def probe() -> None:
+        now = time.perf_counter()
+        probes.append(now)
+        if "mounted" not in marks and isinstance(app.screen, ResultScreen) \
+                and app.screen.is_mounted:
+            marks["mounted"] = now
+
     try:
         async with app.run_test(size=SIZE) as pilot:
-            app.set_interval(1 / 24, lambda: probes.append(time.perf_counter()))
-            end = "validated" if child else "result"
+            app.set_interval(1 / 24, probe)
+            end = "validated" if child == "child" else "result"
             while end not in marks:
                 await pilot.pause(0.05)
             await pilot.pause(0.2)
@@ -208,6 +238,11 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
         gap = max(y - x for x, y in zip(edges, edges[1:], strict=False))
         return len(inside) / max(b - a, 1e-9), gap * 1000
 
+    def gap_start(stamps: list[float], a: float, b: float) -> float:
+        edges = [a, *[s for s in stamps if a <= s <= b], b]
+        x, _ = max(zip(edges, edges[1:], strict=False), key=lambda p: p[1] - p[0])
+        return (x - a) * 1000
+
     screen_rate, screen_gap = rate(refreshes, stop, tree)
     probe_rate, probe_gap = rate(probes, stop, tree)
     rows = {"stop_to_tree_s": tree - stop,
@@ -215,11 +250,14 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
             "screen_longest_gap_ms_stop_to_tree": screen_gap,
             "timer_ticks_per_s_stop_to_tree": probe_rate,
             "timer_longest_gap_ms_stop_to_tree": probe_gap}
-    if child:
+    if child == "child":
         after_rate, after_gap = rate(probes, tree, done)
         rows.update({"stop_to_cross_validated_s": done - stop,
                      "timer_ticks_per_s_tree_to_validated": after_rate,
-                     "timer_longest_gap_ms_tree_to_validated": after_gap})
+                     "timer_longest_gap_ms_tree_to_validated": after_gap,
+                     "  (it starts this many ms after the tree)": gap_start(probes, tree, done),
+                     "results screen mounted, ms after the tree": (
+                         marks.get("mounted", tree) - tree) * 1000})
     return rows
 
 
@@ -272,12 +310,14 @@ async def main() -> None:
             frames, said = list(iter_script_frames(script)), script.transcript()
             print(f"\n18 poses x {args.seconds:g} s ({len(frames)} frames) replayed at "
                   f"{args.speed:g}x; load average {os.getloadavg()[0]:.1f}")
-            for child in (False, True):
-                print("-- training " + ("in a child process, the tree first (now)" if child
-                                        else "in the session thread, cross-validated first "
-                                        "(before)"))
-                show(await refreshes_while_training(Path(tmp) / f"t{int(child)}", grammar,
-                                                    frames, said, child, args.speed))
+            titles = {"before": "before this round: re-read, ARFF rewrite, cross-validation "
+                                "and tree in the session thread",
+                      "thread": "this round's steps in the session thread (headless-like)",
+                      "child": "now: a child process, the tree first"}
+            for kind, title in titles.items():
+                print(f"-- {title}")
+                show(await refreshes_while_training(Path(tmp) / kind, grammar, frames, said,
+                                                    kind, args.speed))
         if args.only in ("all", "idle"):
             print(f"\nteach screen CPU over {args.idle_seconds:g} s (whole process, every "
                   f"thread); load average {os.getloadavg()[0]:.1f}")

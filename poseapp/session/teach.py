@@ -412,6 +412,15 @@ class TeachSession:
         self.complete_training()
         return self.result()
 
+    def warm_up_training(self) -> None:
+        """Get the training ready before it is needed: a child-process training starts its
+        forkserver now (numpy and the learning code imported once, off the frame path), so
+        the tree after "para" does not wait for the imports. Nothing to do in process."""
+        from poseapp.session import training
+
+        if self._fit is training.fit_in_child:
+            training.warm_up()
+
     @property
     def validation_pending(self) -> bool:
         """The tree is saved; its cross-validation is still to come (``validate_later``)."""

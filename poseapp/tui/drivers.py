@@ -423,6 +423,7 @@ class TeachDriver(SessionDriver):
         return str(self.session.grammar.language)
 
     def _prepare(self) -> None:
+        self.session.warm_up_training()  # the training child's imports, now, off the UI
         speech = self._speech
         if speech is None:
             return
