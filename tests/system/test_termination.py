@@ -84,6 +84,11 @@ def test_tui_teach_killed_restores_the_terminal_and_says_how_to_go_on(tmp_path):
                     "-c", str(tmp_path), command], check=True, env=env)
     try:
         wait_for_file_lines(out / "frames.jsonl", 40)
+        deadline = time.monotonic() + 30  # and the screen is up (its handlers installed)
+        while time.monotonic() < deadline and "f1 help" not in subprocess.run(
+                [tmux, "capture-pane", "-p", "-t", name], capture_output=True, text=True,
+                check=False).stdout:
+            time.sleep(0.2)
         pid = subprocess.run([tmux, "list-panes", "-t", name, "-F", "#{pane_pid}"],
                              capture_output=True, text=True, check=True).stdout.strip()
         # The pane runs the shell; its child is poseapp.
