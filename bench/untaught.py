@@ -1,16 +1,27 @@
 """Untaught poses: 9 of the 18 simulator poses taught by one person, all 18 shown by others.
 
-Reports the fraction of untaught frames that recognition rejects ("none of the taught
-poses", UNKNOWN) and the fraction of taught frames of other people it wrongly rejects, for
+For each 9/9 split (the alternate labels, STAND taught / SIT shown, and random splits with
+fixed seeds) and each simulated teacher, trains a model the way ``poseapp train`` does
+(``PoseModel().fit``) on the teacher's 9 poses and shows it other people doing all 18.
+Reports the fraction of untaught frames rejected ("none of the taught poses", UNKNOWN) and
+of the taught frames of other people wrongly rejected, per split and per untaught pose, at
 the default threshold and a few others. Targets (issue 11): >= 90 % and <= 2 %.
 
-Run: python bench/untaught.py [--trainers 3] [--seconds 10]
+Frames of a pose that is the same body pose as a taught one (TURNED_FORWARD and
+LOOKING_FORWARD of one position) cannot be told from it; they are counted apart ("same
+body pose") and not as untaught.
+
+The tolerances were chosen on teachers of seeds 100-104 and people of seed 900; the
+defaults here are other seeds.
+
+Run: python bench/untaught.py [--teachers 3] [--seconds 10] [--people 6] [--random-splits 4]
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -18,51 +29,100 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from poseapp.events import ALL_LABELS  # noqa: E402
-from poseapp.learning.novelty import THRESHOLD_FACTOR  # noqa: E402
+from poseapp.learning.model_selection import SAME_BODY_POSE  # noqa: E402
+from poseapp.learning.novelty import PosePartsModel  # noqa: E402
 from poseapp.learning.tree import PoseModel  # noqa: E402
 from poseapp.sim.simulator import random_people, simulate_batch  # noqa: E402
+
+THRESHOLDS = (0.0, 0.25, 0.5, 1.0)
 
 
 def labelled(batch):
     return batch.select(batch.tracked & np.array([v is not None for v in batch.labels]))
 
 
+def splits(random_splits: int) -> list[tuple[str, list[str]]]:
+    out = [("alternate", list(ALL_LABELS[::2])),
+           ("STAND taught, SIT shown", [lab for lab in ALL_LABELS if lab.startswith("STAND")])]
+    for seed in range(1, random_splits + 1):
+        rng = np.random.default_rng(seed)
+        out.append((f"random seed {seed}",
+                    sorted(rng.choice(np.array(ALL_LABELS), 9, replace=False).tolist())))
+    return out
+
+
+def same_as_taught(label: str, taught: list[str]) -> bool:
+    return any(label in pair and (set(pair) - {label}) <= set(taught) for pair in SAME_BODY_POSE)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trainers", type=int, default=3)
+    parser.add_argument("--teachers", type=int, default=3)
+    parser.add_argument("--teacher-seed", type=int, default=200)
     parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--people", type=int, default=6)
+    parser.add_argument("--people-seed", type=int, default=901)
+    parser.add_argument("--random-splits", type=int, default=4)
     args = parser.parse_args()
-    taught = list(ALL_LABELS[::2])
-    print(f"taught: {', '.join(taught)}")
-    factors = sorted({THRESHOLD_FACTOR, 1.0, 1.5, 3.0, 4.0})
-    print(f"{'trainer':>7} " + " ".join(f"{'x' + str(f):>17}" for f in factors)
-          + "   (untaught rejected / taught rejected)")
-    totals = {f: [0, 0, 0, 0] for f in factors}
-    others = labelled(simulate_batch(random_people(6, seed=900), ALL_LABELS, 3.0, wander=True,
-                                     seed=900))
-    for trainer in range(args.trainers):
-        person = random_people(1, seed=100 + trainer)
-        train = labelled(simulate_batch(person, taught, args.seconds, wander=True,
-                                        seed=100 + trainer))
-        model = PoseModel().fit(train)
-        x = model.features(others)
-        is_taught = np.isin(others.labels.astype(str), taught)
-        predicted = np.argmax(model.predict_proba_features(x), axis=1)
-        score = model.novelty_.score(x, predicted)
-        base = model.novelty_.threshold / THRESHOLD_FACTOR
-        cells = []
-        for f in factors:
-            rejected = score > base * f
-            u, t = rejected[~is_taught], rejected[is_taught]
-            totals[f][0] += int(u.sum())
-            totals[f][1] += len(u)
-            totals[f][2] += int(t.sum())
-            totals[f][3] += len(t)
-            cells.append(f"{100 * u.mean():6.1f} % / {100 * t.mean():4.1f} %")
-        print(f"{trainer + 1:>7} " + " ".join(f"{c:>17}" for c in cells))
-    cells = [f"{100 * a / b:6.1f} % / {100 * c / d:4.1f} %" for a, b, c, d in totals.values()]
-    print(f"{'all':>7} " + " ".join(f"{c:>17}" for c in cells))
-    print(f"default factor: x{THRESHOLD_FACTOR}; test: {len(others)} frames of 6 other people")
+    start = time.perf_counter()
+    others = labelled(simulate_batch(random_people(args.people, seed=args.people_seed),
+                                     ALL_LABELS, 3.0, wander=True, seed=args.people_seed))
+    truth = others.labels.astype(str)
+    recordings = []
+    for i in range(args.teachers):
+        seed = args.teacher_seed + i
+        recordings.append(labelled(simulate_batch(random_people(1, seed=seed), ALL_LABELS,
+                                                  args.seconds, wander=True, seed=seed)))
+    print(f"{args.teachers} teachers (seeds {args.teacher_seed}-"
+          f"{args.teacher_seed + args.teachers - 1}, {args.seconds:g} s a pose), "
+          f"{args.people} other people (seed {args.people_seed}, {len(others)} frames)")
+    print("rejected at threshold " + " / ".join(f"{t:g}" for t in THRESHOLDS)
+          + " (default first in brackets): untaught frames | taught frames of other people")
+    pooled = np.zeros((len(THRESHOLDS), 4))
+    for name, taught in splits(args.random_splits):
+        is_taught = np.isin(truth, taught)
+        same = np.array([same_as_taught(lab, taught) for lab in truth])
+        untaught = ~is_taught & ~same
+        tally = np.zeros((len(THRESHOLDS), 4))
+        per_pose: dict[str, list[int]] = {}
+        default = None
+        for train in recordings:
+            use = np.isin(train.labels.astype(str), taught)
+            model = PoseModel().fit(train.select(use))
+            x = model.features(others)
+            novelty = model.novelty_
+            rejected = model.untaught(x)
+            default = getattr(novelty, "threshold", None)
+            if isinstance(novelty, PosePartsModel):
+                score = novelty.score(x)
+                table = [score > t for t in THRESHOLDS]
+            else:
+                table = [rejected] * len(THRESHOLDS)
+            for k, r in enumerate(table):
+                tally[k] += [r[untaught].sum(), untaught.sum(), r[is_taught].sum(),
+                             is_taught.sum()]
+            for label in ALL_LABELS:
+                m = truth == label
+                cell = per_pose.setdefault(label, [0, 0])
+                cell[0] += int(rejected[m].sum())
+                cell[1] += int(m.sum())
+        pooled += tally
+        cells = " / ".join(f"{100 * a / b:5.1f}" for a, b, _, _ in tally)
+        cells_t = " / ".join(f"{100 * c / d:4.1f}" for _, _, c, d in tally)
+        print(f"\n{name} (threshold {default:g}): untaught {cells} % | taught {cells_t} %")
+        print("  taught:   " + ", ".join(
+            f"{lab} {100 * per_pose[lab][0] / per_pose[lab][1]:.1f}" for lab in taught))
+        print("  untaught: " + ", ".join(
+            f"{lab} {100 * per_pose[lab][0] / per_pose[lab][1]:.0f}" for lab in ALL_LABELS
+            if lab not in taught and not same_as_taught(lab, taught)))
+        twins = [lab for lab in ALL_LABELS if lab not in taught and same_as_taught(lab, taught)]
+        if twins:
+            print("  same body pose as a taught one (not counted): " + ", ".join(
+                f"{lab} {100 * per_pose[lab][0] / per_pose[lab][1]:.0f}" for lab in twins))
+    cells = " / ".join(f"{100 * a / b:5.1f}" for a, b, _, _ in pooled)
+    cells_t = " / ".join(f"{100 * c / d:4.1f}" for _, _, c, d in pooled)
+    print(f"\nall splits: untaught {cells} % | taught {cells_t} %  (targets >= 90 % | <= 2 %)")
+    print(f"{time.perf_counter() - start:.0f} s wall")
 
 
 if __name__ == "__main__":

@@ -183,6 +183,13 @@ def teach_headless(args: argparse.Namespace) -> int:
     return 0
 
 
+def tracker_settings(args: argparse.Namespace) -> Any:
+    """The recognition settings the command line chose (``--no-reject-untaught``)."""
+    from poseapp.live.tracker import TrackerSettings
+
+    return TrackerSettings(reject_untaught=getattr(args, "reject_untaught", True))
+
+
 def recognize_headless(args: argparse.Namespace) -> int:
     from poseapp.live.teller import spoken_record
     from poseapp.live.tracker import IncompatibleStream
@@ -212,7 +219,8 @@ def recognize_headless(args: argparse.Namespace) -> int:
         on_notice=lambda message: printer(records.Notice(message=message).to_json()),
         on_spoken=lambda said: emit(spoken_record(said)) if said.played else None,
     )
-    session = RecognizeSession(model, teller=teller, emit=emit)
+    session = RecognizeSession(model, teller=teller, settings=tracker_settings(args),
+                               emit=emit)
 
     def warn(message: str) -> None:
         emit(records.Warning(message=message).to_json())
@@ -414,7 +422,8 @@ def recognize_tui(args: argparse.Namespace) -> int:
     notices = [f"pose events also go to {sink.description}"] if sink is not None else []
     try:
         events = run_recognize_tui(model, frames, teller=teller, events_out=sink,
-                                   notices=notices, model_path=args.model)
+                                   notices=notices, model_path=args.model,
+                                   settings=tracker_settings(args))
     finally:
         if sink is not None:
             sink.close()

@@ -25,6 +25,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     voice.add_argument("--no-voice", action="store_true", help="print only, do not speak")
     p.add_argument("--realtime", action="store_true", help="replay at the recording's pace")
     p.add_argument(
+        "--no-reject-untaught", dest="reject_untaught", action="store_false",
+        help="always announce the nearest taught pose, even for a pose far from all of them "
+        "(by default such frames are 'none of the taught poses')",
+    )
+    p.add_argument(
         "--events-out", metavar="udp://HOST:PORT|osc://HOST:PORT",
         help="also send each pose event: a JSON record per UDP datagram, or OSC /poseapp/pose "
         "(user, label, confidence, t) and /poseapp/lost (user)",

@@ -1,27 +1,85 @@
 """Untaught poses: is a frame far from everything that was taught?
 
 A decision tree always answers with one of its classes, even for a pose it never saw. The
-novelty model keeps, per taught class, a robust centre (median) and spread (interquartile
-range / 1.349, at least a tenth of the feature's overall spread) of every feature; a
-frame's score is its largest distance from the centre of the class the tree gives it, in
-those spreads, over the features it has (NaN features do not count). Frames scoring above
-``threshold`` (a multiple of the 99.5th percentile of the training frames' own scores) are
-"none of the taught poses" (UNKNOWN). It is plain arrays, stored as JSON in the model file.
+novelty model says when a frame is "none of the taught poses" (UNKNOWN).
+
+:class:`PosePartsModel` (models of the ``body`` feature set, since poseapp 0.2, model file
+novelty ``kind: "pose-parts"``) compares what a pose is made of, in degrees:
+
+- ``torso_yaw``: where the torso faces (turned poses);
+- ``head_yaw``: where the head looks against the torso (looking poses; from orientations,
+  so not compared on a position-only stream);
+- ``arm_yaw`` and ``arm_elevation`` of the raised arm, when it is raised (its elevation at
+  least ``ARM_RAISED_DEG``; pointing poses), and whether it is raised at all;
+- the direction of each thigh (sitting or standing).
+
+Per taught class it keeps the teacher's own range of each part (5th to 95th percentile)
+and widens it by what separates people taking the same pose (measured on simulated
+people, BENCHMARKS.md): a turn, a look or a pointing direction is an *amount* that people
+take to about half or twice the teacher's (``AMOUNT_RATIO``), and never tighter than
+``MIN_TOLERANCE_DEG`` either side; a pointing arm's elevation varies by
+``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``. Other features (the
+resting arm, the elbows, the lean, the shins) are personal and not compared. While the
+arm is raised the head is not compared either: people follow a pointing arm with their
+head by very different amounts (20-90 % of the way in the simulator).
+
+A frame's score against a class is its largest excess beyond that widened range, as a
+fraction of the widening (0 inside it; a raised arm where the class has none, or the other
+way round, scores ``FAR``); its score is the smallest over the taught classes (the nearest
+one, not only the one the tree chose). Frames scoring above ``threshold`` are untaught.
+
+:class:`ClassSpreadModel` is the earlier model (per-class median and spread of every
+feature, max-z against the class the tree chose, threshold from the training frames' own
+scores): model files without ``kind`` still load with it, and models of the ``all`` and
+``orientation`` feature sets (which have no body parts to compare) use it. It rejects
+almost nothing (1.1 % of untaught frames, BENCHMARKS.md).
+
+Both are plain arrays, stored as JSON in the model file.
 """
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-#: The threshold is this multiple of the training frames' 99.5th-percentile score.
+#: Kinds of novelty model a model file may hold (``novelty.kind``; none: the class-spread one).
+KINDS = ("class-spread", "pose-parts")
+
+#: ClassSpreadModel: the threshold is this multiple of the training frames' 99.5th percentile.
 THRESHOLD_FACTOR = 2.0
 _QUANTILE = 99.5
+
+# --- PosePartsModel's tolerances (degrees). Chosen on simulated teachers and people
+# (bench/untaught.py, seeds apart from the ones reported); BENCHMARKS.md has the sweep.
+#: A raised arm: elevation of the whole arm (shoulder to hand) at least this.
+ARM_RAISED_DEG = -40.0
+#: People take a turn, a look or a pointing direction to between 1/ratio and ratio times
+#: the teacher's amount.
+AMOUNT_RATIO = 2.0
+#: ... and at least this much either side of the teacher's range.
+MIN_TOLERANCE_DEG = 20.0
+#: A pointing arm's elevation: this much either side of the teacher's range.
+ELEVATION_TOLERANCE_DEG = 40.0
+#: A thigh's direction: this many degrees beyond the teacher's own largest deviation.
+THIGH_TOLERANCE_DEG = 25.0
+#: Frames scoring above this (a fraction of the widening) are untaught.
+PARTS_THRESHOLD = 0.25
+#: The score of a raised arm against a class without one (and the other way round).
+FAR = 5.0
+_PERCENTILE = 5.0
+
+#: The body features the parts are read from.
+PART_FEATURES = ("torso_yaw", "head_yaw_rel_torso_sin", "raised_arm_yaw_rel_torso",
+                 "raised_arm_elevation",
+                 *(f"{side}_thigh_dir_{axis}" for side in ("left", "right")
+                   for axis in ("right", "up", "forward")))
+#: The angle parts, in the order of the interval arrays.
+ANGLE_PARTS = ("torso_yaw", "head_yaw", "arm_yaw", "arm_elevation")
 
 
 @contextmanager
@@ -32,15 +90,241 @@ def _quiet_nan_statistics() -> Iterator[None]:
         yield
 
 
+def has_parts(names: Sequence[str]) -> bool:
+    """Whether a feature table with these columns holds the body parts (``body`` set)."""
+    return all(name in names for name in PART_FEATURES)
+
+
+def fit_novelty(x: np.ndarray, y: np.ndarray, k: int, predicted: np.ndarray,
+                names: Sequence[str]) -> PosePartsModel | ClassSpreadModel:
+    """The novelty model for a training table: pose parts when the features have them."""
+    if has_parts(names):
+        return PosePartsModel.fit(x, y, k, names)
+    return ClassSpreadModel.fit(x, y, k, predicted)
+
+
+def novelty_from_json(data: Any, k: int, names: Sequence[str]
+                      ) -> PosePartsModel | ClassSpreadModel:
+    """Rebuild a stored novelty model; ValueError saying what is wrong."""
+    if not isinstance(data, dict):
+        raise ValueError("the novelty model is not an object")
+    kind = data.get("kind", "class-spread")
+    if kind == "class-spread":
+        return ClassSpreadModel.from_json(data, k, len(names))
+    if kind == "pose-parts":
+        if not has_parts(names):
+            raise ValueError("the novelty model compares body parts, but the model's features "
+                             "have none")
+        return PosePartsModel.from_json(data, k, names)
+    raise ValueError(f"unknown novelty model kind {kind!r} (made by a newer poseapp?): "
+                     f"expected one of {', '.join(KINDS)}")
+
+
+# --------------------------------------------------------------------------- pose parts
+def _parts(x: np.ndarray, index: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(angles (n, 4) degrees, arm raised (n,) float: 1, 0 or NaN, thighs (n, 2, 3))."""
+    x = np.asarray(x, dtype=np.float64)
+    cols = x[:, list(index)]
+    with np.errstate(invalid="ignore"):
+        head = np.degrees(np.arcsin(np.clip(cols[:, 1], -1.0, 1.0)))
+        elevation = cols[:, 3]
+        raised = np.where(np.isnan(elevation), np.nan, (elevation >= ARM_RAISED_DEG) * 1.0)
+        arm_yaw = np.where(raised == 1.0, cols[:, 2], np.nan)
+        arm_el = np.where(raised == 1.0, elevation, np.nan)
+    angles = np.stack((cols[:, 0], head, arm_yaw, arm_el), axis=1)
+    thighs = cols[:, 4:10].reshape(-1, 2, 3)
+    return angles, raised, thighs
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _amount_interval(lo: float, hi: float) -> tuple[float, float, float, float]:
+    """Widen the teacher's range [lo, hi] of a signed amount (degrees from neutral): each end
+    by its ratio away from zero, or toward zero, and at least MIN_TOLERANCE_DEG."""
+    def widen(b: float, outward: bool) -> float:
+        share = (AMOUNT_RATIO - 1.0) if outward else (1.0 - 1.0 / AMOUNT_RATIO)
+        return max(MIN_TOLERANCE_DEG, share * abs(b))
+
+    return lo, hi, widen(lo, lo < 0), widen(hi, hi > 0)
+
+
 @dataclass
-class NoveltyModel:
+class PosePartsModel:
+    """Per taught class, the widened range of each body part (see the module docstring)."""
+
+    index: np.ndarray  # (10,) columns of PART_FEATURES in the feature table
+    lo: np.ndarray  # (k, 4) the teacher's range of each angle part (NaN: not compared)
+    hi: np.ndarray  # (k, 4)
+    tol_lo: np.ndarray  # (k, 4) widening below lo, > 0
+    tol_hi: np.ndarray  # (k, 4) widening above hi, > 0
+    raised: np.ndarray  # (k,) whether the class holds the arm raised (1, 0; NaN: unknown)
+    thigh: np.ndarray  # (k, 2, 3) unit direction of each thigh (NaN: unknown)
+    thigh_allow: np.ndarray  # (k, 2) degrees: the teacher's largest deviation + tolerance
+    threshold: float = PARTS_THRESHOLD
+
+    kind = "pose-parts"
+
+    @classmethod
+    def fit(cls, x: np.ndarray, y: np.ndarray, k: int, names: Sequence[str]) -> PosePartsModel:
+        """From training features ``x`` (columns ``names``) and class indices ``y``."""
+        index = np.array([list(names).index(n) for n in PART_FEATURES])
+        angles, raised, thighs = _parts(x, index)
+        y = np.asarray(y)
+        lo = np.full((k, 4), np.nan)
+        hi = np.full((k, 4), np.nan)
+        tol_lo = np.full((k, 4), MIN_TOLERANCE_DEG)
+        tol_hi = np.full((k, 4), MIN_TOLERANCE_DEG)
+        up = np.full(k, np.nan)
+        thigh = np.full((k, 2, 3), np.nan)
+        thigh_allow = np.full((k, 2), 180.0)
+        for c in range(k):
+            rows = y == c
+            if not rows.any():
+                continue
+            with _quiet_nan_statistics():
+                share = np.nanmean(raised[rows])
+                up[c] = np.nan if np.isnan(share) else float(share > 0.5)
+                q = np.nanpercentile(angles[rows], [_PERCENTILE, 100 - _PERCENTILE], axis=0)
+            for part in range(4):
+                a, b = q[0, part], q[1, part]
+                if np.isnan(a) or np.isnan(b):
+                    continue
+                if part >= 2 and up[c] != 1.0:
+                    continue  # the arm's direction is compared only for a raised arm
+                if part == 1 and up[c] == 1.0:
+                    continue  # the head follows a pointing arm by a personal amount
+                if part == 3:
+                    lo[c, part], hi[c, part] = a, b
+                    tol_lo[c, part] = tol_hi[c, part] = ELEVATION_TOLERANCE_DEG
+                else:
+                    lo[c, part], hi[c, part], tol_lo[c, part], tol_hi[c, part] = \
+                        _amount_interval(a, b)
+            for side in range(2):
+                v = thighs[rows, side]
+                with _quiet_nan_statistics():
+                    ref = _unit(np.nanmedian(v, axis=0))
+                if np.isnan(ref).any():
+                    continue
+                dev = _angle(v, ref)
+                dev = dev[np.isfinite(dev)]
+                thigh[c, side] = ref
+                thigh_allow[c, side] = float(np.percentile(dev, 100 - _PERCENTILE)) \
+                    + THIGH_TOLERANCE_DEG
+        return cls(index, lo, hi, tol_lo, tol_hi, up, thigh, thigh_allow)
+
+    def class_scores(self, x: np.ndarray) -> np.ndarray:
+        """(n, k): each frame's excess beyond each class's widened ranges (<= 0 inside)."""
+        angles, raised, thighs = _parts(x, self.index)
+        with np.errstate(invalid="ignore"):
+            below = (self.lo[None] - angles[:, None]) / self.tol_lo[None]
+            above = (angles[:, None] - self.hi[None]) / self.tol_hi[None]
+            e = np.fmax(below, above) - 1.0  # beyond the widening; NaN: not compared
+            score = np.nanmax(np.where(np.isnan(e), -np.inf, e), axis=2)
+            mismatch = (raised[:, None] != self.raised[None]) & ~np.isnan(raised)[:, None] \
+                & ~np.isnan(self.raised)[None]
+            score = np.where(mismatch, np.maximum(score, FAR), score)
+            for side in range(2):
+                dev = _angle_many(thighs[:, side], self.thigh[:, side])  # (n, k)
+                t = (dev - self.thigh_allow[None, :, side]) / THIGH_TOLERANCE_DEG
+                score = np.fmax(score, np.where(np.isnan(t), -np.inf, t))
+        return score
+
+    def score(self, x: np.ndarray, predicted: np.ndarray | None = None) -> np.ndarray:
+        """Each frame's score against the nearest taught class (``predicted`` is unused:
+        the nearest class, not only the tree's, decides)."""
+        s = self.class_scores(x)
+        if s.shape[1] == 0:
+            return np.zeros(len(s))
+        return np.maximum(s.min(axis=1), 0.0)
+
+    def untaught(self, x: np.ndarray, predicted: np.ndarray | None = None) -> np.ndarray:
+        return self.score(x) > self.threshold
+
+    def to_json(self) -> dict[str, Any]:
+        def clean(a: np.ndarray) -> list:
+            return np.where(np.isnan(a), None, a).tolist()
+
+        return {"kind": self.kind, "version": 1, "features": list(PART_FEATURES),
+                "arm_raised_deg": ARM_RAISED_DEG, "thigh_tolerance_deg": THIGH_TOLERANCE_DEG,
+                "lo": clean(self.lo), "hi": clean(self.hi),
+                "tol_lo": self.tol_lo.tolist(), "tol_hi": self.tol_hi.tolist(),
+                "raised": clean(self.raised), "thigh": clean(self.thigh),
+                "thigh_allow": self.thigh_allow.tolist(), "threshold": float(self.threshold)}
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any], k: int, names: Sequence[str]) -> PosePartsModel:
+        if data.get("version") != 1:
+            raise ValueError(f"pose-parts novelty model version {data.get('version')!r} is not "
+                             "supported (made by a newer poseapp?)")
+        if data.get("features") != list(PART_FEATURES):
+            raise ValueError("the novelty model reads other body features than this poseapp's")
+        if (data.get("arm_raised_deg") != ARM_RAISED_DEG
+                or data.get("thigh_tolerance_deg") != THIGH_TOLERANCE_DEG):
+            raise ValueError("the novelty model was made with other part settings: retrain")
+
+        def arr(key: str, shape: tuple[int, ...], nan_ok: bool) -> np.ndarray:
+            raw = data.get(key)
+            try:
+                a = np.array(raw, dtype=np.float64) if raw is not None else None
+            except (TypeError, ValueError, OverflowError):
+                a = None
+            if a is None or a.shape != shape:
+                raise ValueError(f"the novelty model's {key!r} is not an array of shape {shape}")
+            bad = np.isinf(a) if nan_ok else ~np.isfinite(a)
+            if bad.any():
+                raise ValueError(f"the novelty model's {key!r} holds a non-finite number")
+            return a
+
+        lo, hi = arr("lo", (k, 4), True), arr("hi", (k, 4), True)
+        tol_lo, tol_hi = arr("tol_lo", (k, 4), False), arr("tol_hi", (k, 4), False)
+        raised, thigh = arr("raised", (k,), True), arr("thigh", (k, 2, 3), True)
+        thigh_allow = arr("thigh_allow", (k, 2), False)
+        try:
+            threshold = float(data.get("threshold"))
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError("the novelty model's threshold is not a number") from None
+        if ((tol_lo <= 0).any() or (tol_hi <= 0).any() or not np.isfinite(threshold)
+                or threshold < 0 or (thigh_allow < 0).any()
+                or not np.isin(raised[~np.isnan(raised)], (0.0, 1.0)).all()):
+            raise ValueError("the novelty model's numbers are out of range (tolerances must be "
+                             "positive)")
+        index = np.array([list(names).index(n) for n in PART_FEATURES])
+        return cls(index, lo, hi, tol_lo, tol_hi, raised, thigh, thigh_allow, threshold)
+
+
+def _angle(v: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Degrees between the rows of ``v`` (n, 3) and ``ref`` (3,)."""
+    with np.errstate(invalid="ignore"):
+        return np.degrees(np.arccos(np.clip(_unit(v) @ ref, -1.0, 1.0)))
+
+
+def _angle_many(v: np.ndarray, refs: np.ndarray) -> np.ndarray:
+    """Degrees between the rows of ``v`` (n, 3) and each of ``refs`` (k, 3): (n, k)."""
+    with np.errstate(invalid="ignore"):
+        return np.degrees(np.arccos(np.clip(_unit(v) @ refs.T, -1.0, 1.0)))
+
+
+# --------------------------------------------------------------------------- class spread
+@dataclass
+class ClassSpreadModel:
+    """Per-class robust centre (median) and spread (IQR / 1.349, at least a tenth of the
+    feature's overall spread) of every feature; a frame's score is its largest distance
+    from the centre of the class the tree gives it, in those spreads, over the features it
+    has; above ``threshold`` (THRESHOLD_FACTOR x the training frames' 99.5th percentile
+    score) it is untaught. The model of poseapp files before pose parts."""
+
     center: np.ndarray  # (k, d)
     scale: np.ndarray  # (k, d), > 0
     threshold: float
 
+    kind = "class-spread"
+
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, k: int, predicted: np.ndarray,
-            factor: float = THRESHOLD_FACTOR) -> NoveltyModel:
+            factor: float = THRESHOLD_FACTOR) -> ClassSpreadModel:
         """From training features ``x``, class indices ``y`` and the tree's own answers."""
         x = np.asarray(x, dtype=np.float64)
         d = x.shape[1]
@@ -75,11 +359,11 @@ class NoveltyModel:
         return self.score(x, predicted) > self.threshold
 
     def to_json(self) -> dict[str, Any]:
-        return {"center": self.center.tolist(), "scale": self.scale.tolist(),
+        return {"kind": self.kind, "center": self.center.tolist(), "scale": self.scale.tolist(),
                 "threshold": float(self.threshold)}
 
     @classmethod
-    def from_json(cls, data: Any, k: int, d: int) -> NoveltyModel:
+    def from_json(cls, data: Any, k: int, d: int) -> ClassSpreadModel:
         """Validate and rebuild; ValueError saying what is wrong."""
         if not isinstance(data, dict):
             raise ValueError("the novelty model is not an object")
@@ -95,3 +379,7 @@ class NoveltyModel:
                 or not np.isfinite(threshold) or threshold <= 0):
             raise ValueError("the novelty model's numbers must be finite (spreads positive)")
         return cls(center, scale, threshold)
+
+
+#: The name earlier poseapp code imported.
+NoveltyModel = ClassSpreadModel

@@ -58,7 +58,9 @@ class TrackerSettings:
     - ``dwell`` (0.4): how long it must keep winning before it is announced.
     - ``unknown_after`` (1.0): how long nothing may be confident before UNKNOWN is announced.
     - ``lost_timeout`` (0.5): a user not seen for this long is forgotten (label None).
-    - ``reject_untaught`` (False): treat frames the model calls untaught as no pose.
+    - ``reject_untaught`` (True): frames the model calls untaught (far from every taught
+      pose: ``PoseModel.untaught``) count as no pose at all, so UNKNOWN ("none of the
+      taught poses") follows instead of the nearest taught pose.
     """
 
     smoothing: float = 0.25
@@ -67,10 +69,10 @@ class TrackerSettings:
     dwell: float = 0.4
     unknown_after: float = 1.0
     lost_timeout: float = 0.5
-    #: Frames the model calls untaught (far from every taught pose) count as no pose at all,
-    #: so UNKNOWN follows. Off by default: bench/untaught.py measures far too few untaught
-    #: frames caught for it to help yet (BENCHMARKS.md).
-    reject_untaught: bool = False
+    #: On by default: with 9 of 18 simulated poses taught, bench/untaught.py measures most
+    #: untaught frames rejected and about 1 % of other people's taught frames (BENCHMARKS.md).
+    #: ``poseapp recognize --no-reject-untaught`` turns it off.
+    reject_untaught: bool = True
 
     def __post_init__(self) -> None:
         for name in ("smoothing", "margin", "dwell", "unknown_after", "lost_timeout"):

@@ -230,8 +230,9 @@ def test_recognize_a_video_with_a_model_taught_on_the_simulator(camera, tmp_path
     assert main(["teach", "--headless", "--frames", str(frames), "--transcript",
                  str(tmp_path / "speech.tsv"), "-o", str(tmp_path / "s")]) == 0
     capsys.readouterr()
-    assert main(["recognize", "--headless", "--model", str(tmp_path / "s" / "model.json"),
-                 "--video", str(VIDEO), "--no-voice"]) == 0
+    model = str(tmp_path / "s" / "model.json")
+    assert main(["recognize", "--headless", "--model", model, "--video", str(VIDEO),
+                 "--no-voice", "--no-reject-untaught"]) == 0
     out, err = capsys.readouterr()
     assert "one person" in err
     records = [json.loads(line) for line in out.splitlines()]
@@ -240,6 +241,14 @@ def test_recognize_a_video_with_a_model_taught_on_the_simulator(camera, tmp_path
     assert poses and all(r["label"].startswith("STAND_") for r in poses)
     summary = records[-1]
     assert summary["event"] == "summary" and summary["frames"] == VIDEO_FRAMES
+    # By default frames far from every taught pose are none of them: this walker's chest is
+    # turned some 130 degrees from the sensor, which no taught pose (forward, turned left
+    # 75 degrees, seated) is; nothing seated is announced either way.
+    assert main(["recognize", "--headless", "--model", model, "--video", str(VIDEO),
+                 "--no-voice"]) == 0
+    records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    labels = {r["label"] for r in records if r["event"] == "pose"}
+    assert labels and all(label == "UNKNOWN" or label.startswith("STAND_") for label in labels)
 
 
 def test_teach_with_a_missing_camera_says_so_in_one_line(camera, tmp_path, capfd):
@@ -281,6 +290,11 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
             assert "dropped" in status and f"{source.stats.dropped} dropped" in status
             panels = list(app.screen.query(UserPanel))
             assert [p.user for p in panels] == [1]
-            assert panels[0].label.startswith("STAND_")
+            # standing, or (this walker's chest is turned ~130 degrees from the sensor,
+            # unlike any taught pose) "none of the taught poses"; never seated
+            label = panels[0].label
+            assert label == "UNKNOWN" or label.startswith("STAND_")
+            if label == "UNKNOWN":
+                assert "none of the taught poses" in panels[0].describe().plain
     finally:
         source.close()

@@ -1,72 +1,251 @@
-"""Untaught poses: the novelty model in the model file, evaluate's report, the live hook."""
+"""Untaught poses: the pose-parts novelty model, the model file, evaluate's report, the
+live hook (on by default) and recognize's command line."""
 
 from __future__ import annotations
 
+import copy
 import json
 
 import numpy as np
 import pytest
-from builders import TURNED, synthetic_batch
 
 from poseapp.cli import main
+from poseapp.events import ALL_LABELS, UNKNOWN
 from poseapp.formats.jsonl import write_frames
+from poseapp.learning.features import feature_names
+from poseapp.learning.modelfile import canonical_digest
+from poseapp.learning.novelty import (
+    FAR,
+    ClassSpreadModel,
+    PosePartsModel,
+    has_parts,
+    novelty_from_json,
+)
 from poseapp.learning.tree import ModelFileError, PoseModel
+from poseapp.live.teller import sentence
 from poseapp.live.tracker import PoseTracker, TrackerSettings
+from poseapp.sim.simulator import random_people, simulate_batch
+
+TAUGHT = ("STAND_TURNED_LEFT", "STAND_LOOKING_FORWARD", "STAND_POINTING_RIGHT",
+          "SIT_LOOKING_LEFT")
+#: Untaught poses that differ from every taught one in one body part at least.
+UNTAUGHT = ("STAND_TURNED_RIGHT", "STAND_LOOKING_RIGHT", "STAND_POINTING_LEFT",
+            "SIT_POINTING_FORWARD", "SIT_TURNED_RIGHT")
+NAMES = feature_names("body")
+
+
+def labelled(batch):
+    return batch.select(batch.tracked & np.array([v is not None for v in batch.labels]))
 
 
 @pytest.fixture(scope="module")
-def model() -> PoseModel:
-    return PoseModel().fit(synthetic_batch(TURNED[:2], 300, seed=1, wander=False))
+def teacher():
+    return labelled(simulate_batch(random_people(1, seed=31), TAUGHT, 6.0, wander=True, seed=31))
 
 
-def test_novelty_model_survives_the_model_file_and_is_validated(model, tmp_path):
+@pytest.fixture(scope="module")
+def others():
+    """Two other people doing the taught and the untaught poses."""
+    return labelled(simulate_batch(random_people(2, seed=77), TAUGHT + UNTAUGHT, 3.0,
+                                   wander=True, seed=77))
+
+
+@pytest.fixture(scope="module")
+def model(teacher) -> PoseModel:
+    return PoseModel().fit(teacher)
+
+
+def _taught_mask(batch):
+    return np.isin(batch.labels.astype(str), TAUGHT)
+
+
+# ---------------------------------------------------------------- the novelty model itself
+def test_a_body_model_gets_the_pose_parts_model(model):
+    assert has_parts(NAMES)
+    assert isinstance(model.novelty_, PosePartsModel)
+
+
+def test_other_people_taught_poses_pass_and_untaught_poses_are_rejected(model, others):
+    x = model.features(others)
+    rejected = model.untaught(x)
+    taught = _taught_mask(others)
+    assert rejected[taught].mean() <= 0.03
+    for label in UNTAUGHT:
+        share = rejected[others.labels.astype(str) == label].mean()
+        assert share >= 0.8, f"{label}: only {share:.0%} rejected"
+
+
+def test_the_nearest_class_decides_not_the_one_the_tree_chose(model, teacher):
+    x = model.features(teacher)
+    novelty = model.novelty_
+    taught = novelty.score(x) == 0.0
+    assert taught.mean() > 0.97  # the teacher's own frames are inside their classes
+    wrong = (np.argmax(model.predict_proba_features(x), axis=1) + 1) % len(model.classes_)
+    np.testing.assert_array_equal(novelty.untaught(x, wrong), novelty.untaught(x))
+
+
+def test_a_raised_arm_where_no_taught_pose_has_one_is_far(teacher):
+    use = np.isin(teacher.labels.astype(str), ["STAND_TURNED_LEFT", "STAND_LOOKING_FORWARD"])
+    sub = teacher.select(use)
+    x = PoseModel().features(sub)
+    y = np.unique(sub.labels.astype(str), return_inverse=True)[1]
+    novelty = PosePartsModel.fit(x, y, 2, NAMES)
+    arm = x.copy()
+    col = NAMES.index("raised_arm_elevation")
+    arm[:, col] = 10.0  # every frame now holds an arm out
+    assert (novelty.class_scores(arm) >= FAR).all()
+    assert novelty.untaught(arm).all()
+
+
+def test_the_head_is_not_compared_while_the_arm_points(model, teacher):
+    """People follow a pointing arm with the head by very different amounts."""
+    labels = teacher.labels.astype(str)
+    x = model.features(teacher.select(labels == "STAND_POINTING_RIGHT"))
+    head = NAMES.index("head_yaw_rel_torso_sin")
+    turned = x.copy()
+    turned[:, head] = np.sin(np.radians(60.0))  # head turned far left while pointing right
+    assert model.novelty_.score(turned).max() == model.novelty_.score(x).max()
+    # ... but it is while the arms rest: looking far the other way is not looking forward
+    y = model.features(teacher.select(labels == "STAND_LOOKING_FORWARD"))
+    y[:, head] = np.sin(np.radians(-70.0))
+    assert model.novelty_.untaught(y).mean() > 0.9
+
+
+def test_missing_parts_are_not_compared(model, others):
+    """A position-only stream has no head yaw: the other parts still decide."""
+    x = model.features(others)
+    x[:, NAMES.index("head_yaw_rel_torso_sin")] = np.nan
+    rejected = model.untaught(x)
+    labels = others.labels.astype(str)
+    assert rejected[_taught_mask(others)].mean() <= 0.03
+    assert rejected[labels == "SIT_POINTING_FORWARD"].mean() >= 0.8
+    assert np.isfinite(model.novelty_.score(np.full((3, len(NAMES)), np.nan))).all()
+
+
+def test_feature_sets_without_body_parts_keep_the_class_spread_model(teacher):
+    model = PoseModel(feature_set="orientation").fit(teacher)
+    assert isinstance(model.novelty_, ClassSpreadModel)
+    assert model.untaught(model.features(teacher)).mean() < 0.02
+
+
+# ---------------------------------------------------------------- the model file
+def _rewrite(path, change):
+    doc = json.loads(path.read_text())
+    change(doc["payload"])
+    doc["sha256"] = canonical_digest(doc["payload"])
+    path.write_text(json.dumps(doc))
+
+
+def test_the_novelty_model_survives_the_model_file(model, others, tmp_path):
     path = tmp_path / "m.json"
     model.save(path)
     loaded = PoseModel.load(path)
-    x = model.features(synthetic_batch(TURNED, 50, seed=2))
+    x = model.features(others)
     np.testing.assert_array_equal(loaded.untaught(x), model.untaught(x))
-    doc = json.loads(path.read_text())
-    doc["payload"]["novelty"]["scale"][0][0] = -1.0
-    from poseapp.learning.modelfile import canonical_digest
+    assert json.loads(path.read_text())["payload"]["novelty"]["kind"] == "pose-parts"
 
-    doc["sha256"] = canonical_digest(doc["payload"])
-    path.write_text(json.dumps(doc))
-    with pytest.raises(ModelFileError, match="novelty"):
+
+@pytest.mark.parametrize("change, reason", [
+    (lambda p: p["novelty"]["tol_lo"][0].__setitem__(0, -1.0), "out of range"),
+    (lambda p: p["novelty"].__setitem__("lo", [[1.0]]), "shape"),
+    (lambda p: p["novelty"].__setitem__("kind", "hyperspheres"), "unknown novelty model kind"),
+    (lambda p: p["novelty"].__setitem__("version", 9), "version 9 is not supported"),
+    (lambda p: p["novelty"].__setitem__("threshold", "high"), "threshold"),
+])
+def test_a_damaged_novelty_model_is_refused_with_the_reason(model, tmp_path, change, reason):
+    path = tmp_path / "m.json"
+    model.save(path)
+    _rewrite(path, change)
+    with pytest.raises(ModelFileError, match=reason):
         PoseModel.load(path)
 
 
-def test_far_frames_are_untaught_and_taught_frames_are_not(model):
-    taught = synthetic_batch(TURNED[:2], 100, seed=3, wander=False)
-    x = model.features(taught)
-    assert model.untaught(x).mean() < 0.02
-    far = x.copy()
-    far[:, :] = far[:, :] + 50.0 * model.novelty_.scale.max()
-    assert model.untaught(far).all()
-
-
-def test_evaluate_reports_untaught_frames(model, tmp_path, capsys):
-    path = tmp_path / "m.json"
+def test_old_model_files_still_load(model, teacher, tmp_path):
+    """Files from before pose parts hold the class-spread model (no "kind") or none."""
+    path = tmp_path / "old.json"
     model.save(path)
-    frames = tmp_path / "all.jsonl"
-    write_frames(frames, synthetic_batch(TURNED, 60, seed=4, wander=False))
+    x = model.features(teacher)
+    y = np.unique(teacher.labels.astype(str), return_inverse=True)[1]
+    predicted = np.argmax(model.predict_proba_features(x), axis=1)
+    old = ClassSpreadModel.fit(x, y, len(model.classes_), predicted).to_json()
+    del old["kind"]
+    _rewrite(path, lambda p: p.__setitem__("novelty", old))
+    loaded = PoseModel.load(path)
+    assert isinstance(loaded.novelty_, ClassSpreadModel)
+    assert loaded.untaught(x).mean() < 0.02
+    _rewrite(path, lambda p: p.pop("novelty"))
+    assert not PoseModel.load(path).untaught(x).any()  # nothing to tell: nothing rejected
+
+
+def test_novelty_from_json_refuses_parts_for_features_without_them(model):
+    with pytest.raises(ValueError, match="has none|have none"):
+        novelty_from_json(model.novelty_.to_json(), len(model.classes_),
+                          feature_names("orientation"))
+
+
+# ---------------------------------------------------------------- live: on by default
+def test_rejection_is_on_by_default_and_gives_unknown_not_a_pose(model, others):
+    assert TrackerSettings().reject_untaught
+    labels = others.labels.astype(str)
+    shown = others.select((labels == "SIT_POINTING_FORWARD") & (others.user == others.user[0]))
+    cfg = TrackerSettings()
+    batch_events = [e.label for e in PoseTracker(model, cfg).update_batch(shown)]
+    live = PoseTracker(model, cfg)
+    frame_events = [e.label for i in range(len(shown)) for e in live.update(shown.frame(i))]
+    assert frame_events == batch_events == [UNKNOWN]
+    off = PoseTracker(model, TrackerSettings(reject_untaught=False)).update_batch(shown)
+    assert off and all(e.label in TAUGHT for e in off)  # the tree alone names a taught pose
+
+
+def test_taught_poses_of_another_person_are_still_announced(model, others):
+    user = others.user[0]
+    labels = others.labels.astype(str)
+    shown = others.select(_taught_mask(others) & (others.user == user))
+    said = [e.label for e in PoseTracker(model).update_batch(shown)]
+    assert UNKNOWN not in said
+    assert set(said) == set(labels[_taught_mask(others) & (others.user == user)])
+
+
+# ---------------------------------------------------------------- the command line
+@pytest.fixture(scope="module")
+def files(tmp_path_factory, teacher, others):
+    folder = tmp_path_factory.mktemp("untaught")
+    write_frames(folder / "teacher.jsonl", teacher)
+    write_frames(folder / "others.jsonl", others)
+    labels = others.labels.astype(str)
+    pose = others.select(labels == "STAND_POINTING_LEFT")
+    pose.labels[:] = None  # a recording as a user has it: nobody labelled it
+    write_frames(folder / "untaught.jsonl", pose)
+    assert main(["train", str(folder / "teacher.jsonl"), "-o", str(folder / "m.json")]) == 0
+    return folder
+
+
+def test_evaluate_json_reports_rejected_taught_and_untaught_frames(files, others, capsys):
     capsys.readouterr()
-    assert main(["evaluate", "--model", str(path), str(frames), "--json"]) == 0
+    assert main(["evaluate", "--model", str(files / "m.json"), str(files / "others.jsonl"),
+                 "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["untaught"]["frames"] == 60  # the third label was never taught
-    assert 0.0 <= report["untaught"]["rejected"] <= 1.0
-    assert 0.0 <= report["rejected"] <= 0.05
+    untaught = ~_taught_mask(others)
+    assert report["untaught"]["frames"] == int(untaught.sum())
+    assert report["untaught"]["rejected"] >= 0.85
+    assert 0.0 <= report["rejected"] <= 0.03
 
 
-def test_tracker_can_treat_untaught_frames_as_no_pose(model):
-    import copy
+def test_recognize_says_none_of_the_taught_poses_for_an_untaught_pose(files, capsys):
+    capsys.readouterr()
+    assert main(["recognize", "--headless", "--no-voice", "--model", str(files / "m.json"),
+                 "--frames", str(files / "untaught.jsonl")]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line]
+    poses = [r for r in lines if r.get("event") == "pose"]
+    assert poses and all(r["label"] == UNKNOWN for r in poses), poses
+    assert {r["sentence"] for r in poses} == {sentence(UNKNOWN, "es")}  # not a pose's sentence
+    assert main(["recognize", "--headless", "--no-voice", "--no-reject-untaught", "--model",
+                 str(files / "m.json"), "--frames", str(files / "untaught.jsonl")]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line]
+    assert {r["label"] for r in lines if r.get("event") == "pose"} & set(ALL_LABELS)
 
+
+def test_the_strict_threshold_rejects_everything(model, teacher):
     strict = copy.deepcopy(model)
-    strict.novelty_.threshold = 1e-9  # every frame is far from what was taught
-    batch = synthetic_batch(TURNED[:1], 60, seed=5, wander=False)
-    cfg = TrackerSettings(reject_untaught=True, unknown_after=0.5)
-    assert [e.label for e in PoseTracker(strict, cfg).update_batch(batch)] == ["UNKNOWN"]
-    frames = [batch.frame(i) for i in range(len(batch))]
-    live = PoseTracker(strict, cfg)
-    assert [e.label for f in frames for e in live.update(f)] == ["UNKNOWN"]
-    off = PoseTracker(strict, TrackerSettings(unknown_after=0.5)).update_batch(batch)
-    assert [e.label for e in off] == [TURNED[0]]  # off by default: the tree's answer
+    strict.novelty_.threshold = -1.0
+    assert strict.untaught(model.features(teacher)).all()

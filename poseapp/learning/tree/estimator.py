@@ -42,7 +42,12 @@ from poseapp.learning.modelfile import (
     read_model_file,
     write_model_file,
 )
-from poseapp.learning.novelty import NoveltyModel
+from poseapp.learning.novelty import (
+    ClassSpreadModel,
+    PosePartsModel,
+    fit_novelty,
+    novelty_from_json,
+)
 from poseapp.learning.tree.builder import grow_tree, presort, split_tolerance
 from poseapp.learning.tree.export import export_dot, export_text
 from poseapp.learning.tree.pruning import compact, pruned_nodes
@@ -77,7 +82,7 @@ class PoseModel:
         self.cross_validate = cross_validate
         self.classes_: np.ndarray = np.array([], dtype=object)
         self.tree_: TreeArrays | None = None
-        self.novelty_: NoveltyModel | None = None
+        self.novelty_: PosePartsModel | ClassSpreadModel | None = None
         self.training_summary: dict[str, Any] = {}
 
     # ---------------------------------------------------------------- training
@@ -191,7 +196,7 @@ class PoseModel:
         self.classes_ = classes.astype(object)
         self.tree_ = compact(full, pruned_nodes(full, risk, chosen["alpha"]))
         predicted = np.argmax(self.tree_.value[self.tree_.apply(x)], axis=1)
-        self.novelty_ = NoveltyModel.fit(x, y_idx, len(classes), predicted)
+        self.novelty_ = fit_novelty(x, y_idx, len(classes), predicted, feature_names(best))
         # classes absent from a fold's training data still have their own column
         cv = None if chosen["cv"] is None else dict(chosen["cv"])
         warnings = []
@@ -356,8 +361,7 @@ class PoseModel:
         model.training_summary = training if isinstance(training, dict) else {}
         if "novelty" in payload:
             try:
-                model.novelty_ = NoveltyModel.from_json(payload["novelty"], len(classes),
-                                                        len(names))
+                model.novelty_ = novelty_from_json(payload["novelty"], len(classes), names)
             except ValueError as exc:
                 raise ModelFileError(f"{where}: {exc}") from None
         return model
