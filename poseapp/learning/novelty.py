@@ -16,12 +16,15 @@ novelty ``kind: "pose-parts"``) compares what a pose is made of, in degrees:
 Per taught class it keeps the teacher's own range of each part (5th to 95th percentile)
 and widens it by what separates people taking the same pose (measured on simulated
 people, BENCHMARKS.md): a turn, a look or a pointing direction is an *amount* that people
-take to about half or twice the teacher's (``AMOUNT_RATIO``), and never tighter than
-``MIN_TOLERANCE_DEG`` either side; a pointing arm's elevation varies by
+take to between half and twice the teacher's (``AMOUNT_RATIO``; an end of the range within
+``MIN_TOLERANCE_DEG`` of neutral widens by that much); a pointing arm's elevation varies by
 ``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``. Other features (the
 resting arm, the elbows, the lean, the shins) are personal and not compared. While the
 arm is raised the head is not compared either: people follow a pointing arm with their
-head by very different amounts (20-90 % of the way in the simulator).
+head by very different amounts (20-90 % of the way in the simulator). A class holds the
+arm raised, resting, or both (each in at least ``ARM_MODE_SHARE`` of its frames: a label
+taught in several recordings, as CAD-60's standing on the phone, at a whiteboard and
+still); a frame whose arm state the class never holds is far from it.
 
 A frame's score against a class is its largest excess beyond that widened range, as a
 fraction of the widening (0 inside it; a raised arm where the class has none, or the other
@@ -39,10 +42,11 @@ Both are plain arrays, stored as JSON in the model file.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -69,6 +73,9 @@ ELEVATION_TOLERANCE_DEG = 40.0
 THIGH_TOLERANCE_DEG = 25.0
 #: Frames scoring above this (a fraction of the widening) are untaught.
 PARTS_THRESHOLD = 0.25
+#: A class holds the arm raised (or resting) when at least this share of its frames do: a
+#: class may have both (CAD-60's "standing" recordings: on the phone, at a whiteboard, still).
+ARM_MODE_SHARE = 0.1
 #: The score of a raised arm against a class without one (and the other way round).
 FAR = 5.0
 _PERCENTILE = 5.0
@@ -131,6 +138,7 @@ def _parts(x: np.ndarray, index: Sequence[int]) -> tuple[np.ndarray, np.ndarray,
         raised = np.where(np.isnan(elevation), np.nan, (elevation >= ARM_RAISED_DEG) * 1.0)
         arm_yaw = np.where(raised == 1.0, cols[:, 2], np.nan)
         arm_el = np.where(raised == 1.0, elevation, np.nan)
+        head = np.where(raised == 1.0, np.nan, head)  # it follows a pointing arm
     angles = np.stack((cols[:, 0], head, arm_yaw, arm_el), axis=1)
     thighs = cols[:, 4:10].reshape(-1, 2, 3)
     return angles, raised, thighs
@@ -142,11 +150,16 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _amount_interval(lo: float, hi: float) -> tuple[float, float, float, float]:
-    """Widen the teacher's range [lo, hi] of a signed amount (degrees from neutral): each end
-    by its ratio away from zero, or toward zero, and at least MIN_TOLERANCE_DEG."""
+    """Widen the teacher's range [lo, hi] of a signed amount (degrees from neutral). An end
+    more than MIN_TOLERANCE_DEG from neutral is an amount people take to between 1/ratio and
+    ratio times the teacher's; an end nearer neutral widens by MIN_TOLERANCE_DEG (and away
+    from neutral by at least that)."""
     def widen(b: float, outward: bool) -> float:
-        share = (AMOUNT_RATIO - 1.0) if outward else (1.0 - 1.0 / AMOUNT_RATIO)
-        return max(MIN_TOLERANCE_DEG, share * abs(b))
+        if outward:
+            return max(MIN_TOLERANCE_DEG, (AMOUNT_RATIO - 1.0) * abs(b))
+        if abs(b) > MIN_TOLERANCE_DEG:
+            return (1.0 - 1.0 / AMOUNT_RATIO) * abs(b)
+        return MIN_TOLERANCE_DEG
 
     return lo, hi, widen(lo, lo < 0), widen(hi, hi > 0)
 
@@ -160,10 +173,11 @@ class PosePartsModel:
     hi: np.ndarray  # (k, 4)
     tol_lo: np.ndarray  # (k, 4) widening below lo, > 0
     tol_hi: np.ndarray  # (k, 4) widening above hi, > 0
-    raised: np.ndarray  # (k,) whether the class holds the arm raised (1, 0; NaN: unknown)
+    raised: np.ndarray  # (k,) share of the class's frames with the arm raised (NaN: unknown)
     thigh: np.ndarray  # (k, 2, 3) unit direction of each thigh (NaN: unknown)
     thigh_allow: np.ndarray  # (k, 2) degrees: the teacher's largest deviation + tolerance
     threshold: float = PARTS_THRESHOLD
+    _cache: list[tuple] | None = field(default=None, init=False, repr=False, compare=False)
 
     kind = "pose-parts"
 
@@ -185,17 +199,16 @@ class PosePartsModel:
             if not rows.any():
                 continue
             with _quiet_nan_statistics():
-                share = np.nanmean(raised[rows])
-                up[c] = np.nan if np.isnan(share) else float(share > 0.5)
+                up[c] = np.nanmean(raised[rows])
                 q = np.nanpercentile(angles[rows], [_PERCENTILE, 100 - _PERCENTILE], axis=0)
             for part in range(4):
                 a, b = q[0, part], q[1, part]
                 if np.isnan(a) or np.isnan(b):
                     continue
-                if part >= 2 and up[c] != 1.0:
-                    continue  # the arm's direction is compared only for a raised arm
-                if part == 1 and up[c] == 1.0:
-                    continue  # the head follows a pointing arm by a personal amount
+                if part >= 2 and not up[c] >= ARM_MODE_SHARE:
+                    continue  # a few stray frames with the arm up do not make a pointing pose
+                if part == 1 and not 1.0 - up[c] >= ARM_MODE_SHARE:
+                    continue  # (the head of frames with the arms down)
                 if part == 3:
                     lo[c, part], hi[c, part] = a, b
                     tol_lo[c, part] = tol_hi[c, part] = ELEVATION_TOLERANCE_DEG
@@ -223,8 +236,9 @@ class PosePartsModel:
             above = (angles[:, None] - self.hi[None]) / self.tol_hi[None]
             e = np.fmax(below, above) - 1.0  # beyond the widening; NaN: not compared
             score = np.nanmax(np.where(np.isnan(e), -np.inf, e), axis=2)
-            mismatch = (raised[:, None] != self.raised[None]) & ~np.isnan(raised)[:, None] \
-                & ~np.isnan(self.raised)[None]
+            share = self.raised[None]
+            mismatch = ((raised[:, None] == 1.0) & (share < ARM_MODE_SHARE)) \
+                | ((raised[:, None] == 0.0) & (1.0 - share < ARM_MODE_SHARE))
             score = np.where(mismatch, np.maximum(score, FAR), score)
             for side in range(2):
                 dev = _angle_many(thighs[:, side], self.thigh[:, side])  # (n, k)
@@ -242,6 +256,55 @@ class PosePartsModel:
 
     def untaught(self, x: np.ndarray, predicted: np.ndarray | None = None) -> np.ndarray:
         return self.score(x) > self.threshold
+
+    def untaught_one(self, x: Sequence[float], first: int = 0) -> bool:
+        """``untaught`` of one feature row in plain Python (the live path: numpy's per-call
+        cost dominates for one row). Class ``first`` (the tree's answer) is tried first and
+        the search stops at the first class the frame fits, so a taught frame costs a few
+        microseconds."""
+        rows = self._rows()
+        values = [float(x[i]) for i in self.index.tolist()]
+        yaw, head_sin, arm_yaw, elevation = values[:4]
+        if head_sin == head_sin:
+            head_sin = math.degrees(math.asin(min(1.0, max(-1.0, head_sin))))
+        raised = math.nan if elevation != elevation else float(elevation >= ARM_RAISED_DEG)
+        if raised != 1.0:
+            arm_yaw = elevation = math.nan
+        else:
+            head_sin = math.nan  # the head follows a pointing arm by a personal amount
+        angles = (yaw, head_sin, arm_yaw, elevation)
+        thighs = (_unit3(values[4:7]), _unit3(values[7:10]))
+        order = [first, *(c for c in range(len(rows)) if c != first)] \
+            if 0 <= first < len(rows) else range(len(rows))
+        for c in order:
+            if self._score_one(rows[c], angles, raised, thighs) <= self.threshold:
+                return False
+        return bool(rows)
+
+    def _score_one(self, row: tuple, angles: tuple, raised: float, thighs: tuple) -> float:
+        lo, hi, tol_lo, tol_hi, up, refs, allow = row
+        score = -math.inf
+        for v, a, b, ta, tb in zip(angles, lo, hi, tol_lo, tol_hi, strict=True):
+            if v == v and a == a:
+                score = max(score, (a - v) / ta - 1.0, (v - b) / tb - 1.0)
+        if (raised == 1.0 and up < ARM_MODE_SHARE) or (
+                raised == 0.0 and 1.0 - up < ARM_MODE_SHARE):
+            score = max(score, FAR)
+        for t, ref, limit in zip(thighs, refs, allow, strict=True):
+            if t is not None and ref[0] == ref[0]:
+                dot = min(1.0, max(-1.0, t[0] * ref[0] + t[1] * ref[1] + t[2] * ref[2]))
+                score = max(score, (math.degrees(math.acos(dot)) - limit) / THIGH_TOLERANCE_DEG)
+        return max(score, 0.0)
+
+    def _rows(self) -> list[tuple]:
+        if self._cache is None:
+            self._cache = [
+                (tuple(self.lo[c].tolist()), tuple(self.hi[c].tolist()),
+                 tuple(self.tol_lo[c].tolist()), tuple(self.tol_hi[c].tolist()),
+                 float(self.raised[c]), tuple(tuple(r) for r in self.thigh[c].tolist()),
+                 tuple(self.thigh_allow[c].tolist()))
+                for c in range(len(self.lo))]
+        return self._cache
 
     def to_json(self) -> dict[str, Any]:
         def clean(a: np.ndarray) -> list:
@@ -288,11 +351,18 @@ class PosePartsModel:
             raise ValueError("the novelty model's threshold is not a number") from None
         if ((tol_lo <= 0).any() or (tol_hi <= 0).any() or not np.isfinite(threshold)
                 or threshold < 0 or (thigh_allow < 0).any()
-                or not np.isin(raised[~np.isnan(raised)], (0.0, 1.0)).all()):
+                or ((raised < 0) | (raised > 1)).any()):
             raise ValueError("the novelty model's numbers are out of range (tolerances must be "
                              "positive)")
         index = np.array([list(names).index(n) for n in PART_FEATURES])
         return cls(index, lo, hi, tol_lo, tol_hi, raised, thigh, thigh_allow, threshold)
+
+
+def _unit3(v: Sequence[float]) -> tuple[float, float, float] | None:
+    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if not n > 0.0:  # NaN or zero: not compared
+        return None
+    return v[0] / n, v[1] / n, v[2] / n
 
 
 def _angle(v: np.ndarray, ref: np.ndarray) -> np.ndarray:

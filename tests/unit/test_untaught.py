@@ -249,3 +249,37 @@ def test_the_strict_threshold_rejects_everything(model, teacher):
     strict = copy.deepcopy(model)
     strict.novelty_.threshold = -1.0
     assert strict.untaught(model.features(teacher)).all()
+
+
+def test_the_one_frame_path_decides_as_the_table_path(model, others):
+    """The live path (plain Python, nearest class searched from the tree's answer) gives the
+    batch path's answer on every frame, taught or not, with parts missing or not."""
+    x = model.features(others).astype(np.float64)
+    rng = np.random.default_rng(0)
+    x[rng.random(len(x)) < 0.2, NAMES.index("head_yaw_rel_torso_sin")] = np.nan
+    x[rng.random(len(x)) < 0.1, NAMES.index("left_thigh_dir_up")] = np.nan
+    x[rng.random(len(x)) < 0.05, NAMES.index("raised_arm_elevation")] = np.nan
+    novelty = model.novelty_
+    table = novelty.untaught(x)
+    first = np.argmax(model.predict_proba_features(x), axis=1)
+    one = np.array([novelty.untaught_one(row, int(c)) for row, c in zip(x, first, strict=True)])
+    np.testing.assert_array_equal(one, table)
+    assert 0.1 < table.mean() < 0.9  # both kinds of frame were there
+
+
+def test_a_class_taught_with_the_arm_both_raised_and_resting_accepts_both(teacher):
+    """One label from several recordings (CAD-60's standing: on the phone, at a whiteboard,
+    still): frames of either arm state are taught; a state the class never held is not."""
+    labels = teacher.labels.astype(str)
+    mixed = teacher.select(np.isin(labels, ["STAND_LOOKING_FORWARD", "STAND_POINTING_RIGHT",
+                                            "SIT_LOOKING_LEFT"]))
+    y_names = mixed.labels.astype(str)
+    merged = np.where(y_names == "SIT_LOOKING_LEFT", 1, 0)  # standing = forward + pointing
+    x = PoseModel().features(mixed)
+    novelty = PosePartsModel.fit(x, merged, 2, NAMES)
+    assert 0.3 < novelty.raised[0] < 0.7 and novelty.raised[1] == 0.0
+    assert novelty.untaught(x).mean() < 0.02
+    sitting = x[merged == 1].copy()
+    sitting[:, NAMES.index("raised_arm_elevation")] = 10.0  # seated, but with an arm out
+    scores = novelty.class_scores(sitting)
+    assert (scores[:, 1] >= FAR).all()

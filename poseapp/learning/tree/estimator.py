@@ -285,9 +285,12 @@ class PoseModel:
         tree = self._check_fitted()
         x = compute_frame_features(self.feature_set, frame)
         proba = tree.predict_proba_one(x)
-        if (reject_untaught and self.novelty_ is not None
-                and self.novelty_.untaught(x[None], np.array([int(np.argmax(proba))]))[0]):
-            return np.zeros(len(proba))
+        novelty = self.novelty_
+        if reject_untaught and novelty is not None:
+            top = int(np.argmax(proba))
+            one = getattr(novelty, "untaught_one", None)
+            if one(x, top) if one is not None else novelty.untaught(x[None], np.array([top]))[0]:
+                return np.zeros(len(proba))
         return proba
 
     def untaught(self, x: np.ndarray) -> np.ndarray:
