@@ -105,7 +105,14 @@ def test_scenario_gives_exactly_the_expected_events(pose_model):
     check_expected(events)
     pose_events = [e for e in events if e.label not in (None, UNKNOWN)]
     assert all(e.confidence >= 0.6 for e in pose_events)
-    assert all(abs(sum(e.probabilities.values()) - 1) < 1e-6 for e in pose_events)
+    # a frame called untaught (here 3 mid-transition frames) counts as no pose: the smoothed
+    # probabilities then sum to less than 1 for a while; without that they sum to 1
+    assert all(0.6 <= sum(e.probabilities.values()) <= 1 + 1e-6 for e in pose_events)
+    plain = PoseTracker(pose_model, TrackerSettings(reject_untaught=False))
+    plain_events = [e for f in frames for e in plain.update(f)]
+    check_expected(plain_events)
+    assert all(abs(sum(e.probabilities.values()) - 1) < 1e-6 for e in plain_events
+               if e.label not in (None, UNKNOWN))
 
 
 def test_batch_update_gives_the_same_events(pose_model):
