@@ -14,7 +14,13 @@ body pose") and not as untaught.
 The tolerances were chosen on teachers of seeds 100-104 and people of seed 900; the
 defaults here are other seeds.
 
+``--real`` also reports, on real recordings (../shared/data), how many frames a model taught
+on CAD-60 subject 1 (sit / stand, as bench/cross_sensor.py teaches it) rejects of its own and
+of UTKinect's 10 people, per UTKinect action (a few minutes: every file is converted with
+the CLI).
+
 Run: python bench/untaught.py [--teachers 3] [--seconds 10] [--people 6] [--random-splits 4]
+     [--real]
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from poseapp.events import ALL_LABELS  # noqa: E402
 from poseapp.learning.model_selection import SAME_BODY_POSE  # noqa: E402
@@ -63,6 +70,8 @@ def main() -> None:
     parser.add_argument("--people", type=int, default=6)
     parser.add_argument("--people-seed", type=int, default=901)
     parser.add_argument("--random-splits", type=int, default=4)
+    parser.add_argument("--real", action="store_true",
+                        help="also the CAD-60 -> UTKinect check on real recordings")
     args = parser.parse_args()
     start = time.perf_counter()
     others = labelled(simulate_batch(random_people(args.people, seed=args.people_seed),
@@ -122,7 +131,48 @@ def main() -> None:
     cells = " / ".join(f"{100 * a / b:5.1f}" for a, b, _, _ in pooled)
     cells_t = " / ".join(f"{100 * c / d:4.1f}" for _, _, c, d in pooled)
     print(f"\nall splits: untaught {cells} % | taught {cells_t} %  (targets >= 90 % | <= 2 %)")
+    if args.real:
+        real_data()
     print(f"{time.perf_counter() - start:.0f} s wall")
+
+
+def real_data() -> None:
+    """Rejected frames of a CAD-60 subject 1 model: its own, and UTKinect's by action."""
+    import tempfile
+
+    from cross_sensor import SHARED, SIT, STAND, poseapp, utkinect_labels
+
+    from poseapp.formats.jsonl import read_batch
+    from poseapp.skeleton import FrameBatch
+
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        cad = work / "cad60.jsonl.gz"
+        inputs = [str(SHARED / "cad60-subject1" / f"{r}.txt") for r in STAND + SIT]
+        labels = [x for r in STAND + SIT for x in ("--label", "STAND" if r in STAND else "SIT")]
+        poseapp("convert", "cad60", *inputs, *labels, "-o", str(cad))
+        poseapp("train", str(cad), "-o", str(work / "model.json"))
+        model = PoseModel.load(work / "model.json")
+        own = labelled(read_batch(cad)[0])
+        parts, actions = [], []
+        for path in sorted((SHARED / "utkinect").glob("*.txt")):
+            out = work / f"{path.stem}.jsonl"
+            poseapp("convert", "utkinect", str(path), "-o", str(out))
+            batch, _ = read_batch(out)
+            batch.labels = utkinect_labels(path.stem, len(batch), 0.2)
+            batch = batch.select(np.array([v is not None for v in batch.labels]))
+            parts.append(batch)
+            actions += [path.stem.split("_")[0]] * len(batch)
+    test, names = FrameBatch.concat(parts), np.array(actions)
+    rejected = model.untaught(model.features(test))
+    print(f"\nreal: taught on CAD-60 subject 1 (SIT / STAND): its own frames rejected "
+          f"{100 * model.untaught(model.features(own)).mean():.1f} %; UTKinect "
+          f"({len(test)} labelled frames of 10 people) {100 * rejected.mean():.1f} %, "
+          f"tree accuracy {100 * (model.predict(test) == test.labels).mean():.1f} %")
+    for action in np.unique(names):
+        m = names == action
+        print(f"  {action:10} {int(m.sum()):5} frames  rejected "
+              f"{100 * rejected[m].mean():5.1f} %")
 
 
 if __name__ == "__main__":
