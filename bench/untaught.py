@@ -95,6 +95,7 @@ def main() -> None:
         tally = np.zeros((len(THRESHOLDS), 4))
         per_pose: dict[str, list[int]] = {}
         default = None
+        per_teacher = []
         for train in recordings:
             use = np.isin(train.labels.astype(str), taught)
             model = PoseModel().fit(train.select(use))
@@ -107,6 +108,7 @@ def main() -> None:
                 table = [score > t for t in THRESHOLDS]
             else:
                 table = [rejected] * len(THRESHOLDS)
+            per_teacher.append((100 * rejected[untaught].mean(), 100 * rejected[is_taught].mean()))
             for k, r in enumerate(table):
                 tally[k] += [r[untaught].sum(), untaught.sum(), r[is_taught].sum(),
                              is_taught.sum()]
@@ -119,6 +121,10 @@ def main() -> None:
         cells = " / ".join(f"{100 * a / b:5.1f}" for a, b, _, _ in tally)
         cells_t = " / ".join(f"{100 * c / d:4.1f}" for _, _, c, d in tally)
         print(f"\n{name} (threshold {default:g}): untaught {cells} % | taught {cells_t} %")
+        if len(per_teacher) > 1:
+            u, t = np.array(per_teacher).T
+            print(f"  per teacher: untaught {u.min():.1f}-{u.max():.1f} %, taught "
+                  f"{t.min():.1f}-{t.max():.1f} %")
         print("  taught:   " + ", ".join(
             f"{lab} {100 * per_pose[lab][0] / per_pose[lab][1]:.1f}" for lab in taught))
         print("  untaught: " + ", ".join(
