@@ -116,5 +116,5 @@ def test_a_real_model_gives_the_same_events_per_frame_and_in_batch(taught, rejec
         assert a.probabilities.keys() == b.probabilities.keys()
     assert many.users == one.users
     if reject:  # rejection changed something here, or the test proves nothing about it
-        plain = PoseTracker(model, TrackerSettings())
+        plain = PoseTracker(model, TrackerSettings(reject_untaught=False))
         assert _key(plain.update_batch(stream)) != _key(got)
