@@ -16,7 +16,8 @@ novelty ``kind: "pose-parts"``) compares what a pose is made of, in degrees:
 Per taught class it keeps the teacher's own range of each part (5th to 95th percentile)
 and widens it by what separates people taking the same pose (measured on simulated
 people, BENCHMARKS.md): a turn, a look or a pointing direction is an *amount* that people
-take to between half and twice the teacher's (``AMOUNT_RATIO``; an end of the range within
+take to between half and twice the teacher's (``AMOUNT_RATIO``; the pose's main movement,
+its largest yaw, up to three times: ``MAIN_OUTWARD_RATIO``; an end of the range within
 ``MIN_TOLERANCE_DEG`` of neutral widens by that much); a pointing arm's elevation varies by
 ``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``. Other features (the
 resting arm, the elbows, the lean, the shins) are personal and not compared. While the
@@ -65,6 +66,10 @@ ARM_RAISED_DEG = -40.0
 #: People take a turn, a look or a pointing direction to between 1/ratio and ratio times
 #: the teacher's amount.
 AMOUNT_RATIO = 2.0
+#: The movement that makes a pose (the class's largest yaw: a turn, a look, a pointing arm)
+#: may go this many times the teacher's amount further: a teacher who turns 20 degrees and a
+#: person who turns 57 take the same pose (the demo's teacher); nothing untaught lies there.
+MAIN_OUTWARD_RATIO = 3.0
 #: ... and at least this much either side of the teacher's range.
 MIN_TOLERANCE_DEG = 20.0
 #: A pointing arm's elevation: this much either side of the teacher's range.
@@ -149,14 +154,31 @@ def _unit(v: np.ndarray) -> np.ndarray:
         return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _amount_interval(lo: float, hi: float) -> tuple[float, float, float, float]:
+def _main_part(angles: np.ndarray, raised_share: float) -> int:
+    """The yaw part (0 torso, 1 head, 2 arm) a class moves most (the movement that makes the
+    pose: a turn, a look, a pointing arm), or -1 when it has none."""
+    with _quiet_nan_statistics():
+        middle = np.abs(np.nanmedian(angles[:, :3], axis=0))
+    if not raised_share >= ARM_MODE_SHARE:
+        middle[2] = np.nan
+    if not 1.0 - raised_share >= ARM_MODE_SHARE:
+        middle[1] = np.nan
+    middle = np.nan_to_num(middle, nan=-1.0)
+    best = int(np.argmax(middle))
+    return best if middle[best] >= 0.0 else -1
+
+
+def _amount_interval(lo: float, hi: float, outward_ratio: float | None = None
+                     ) -> tuple[float, float, float, float]:
     """Widen the teacher's range [lo, hi] of a signed amount (degrees from neutral). An end
     more than MIN_TOLERANCE_DEG from neutral is an amount people take to between 1/ratio and
-    ratio times the teacher's; an end nearer neutral widens by MIN_TOLERANCE_DEG (and away
-    from neutral by at least that)."""
+    ratio times the teacher's (``outward_ratio`` away from neutral, if given); an end nearer
+    neutral widens by MIN_TOLERANCE_DEG (and away from neutral by at least that)."""
+    out = AMOUNT_RATIO if outward_ratio is None else outward_ratio
+
     def widen(b: float, outward: bool) -> float:
         if outward:
-            return max(MIN_TOLERANCE_DEG, (AMOUNT_RATIO - 1.0) * abs(b))
+            return max(MIN_TOLERANCE_DEG, (out - 1.0) * abs(b))
         if abs(b) > MIN_TOLERANCE_DEG:
             return (1.0 - 1.0 / AMOUNT_RATIO) * abs(b)
         return MIN_TOLERANCE_DEG
@@ -201,6 +223,7 @@ class PosePartsModel:
             with _quiet_nan_statistics():
                 up[c] = np.nanmean(raised[rows])
                 q = np.nanpercentile(angles[rows], [_PERCENTILE, 100 - _PERCENTILE], axis=0)
+            main = _main_part(angles[rows], up[c])
             for part in range(4):
                 a, b = q[0, part], q[1, part]
                 if np.isnan(a) or np.isnan(b):
@@ -214,7 +237,7 @@ class PosePartsModel:
                     tol_lo[c, part] = tol_hi[c, part] = ELEVATION_TOLERANCE_DEG
                 else:
                     lo[c, part], hi[c, part], tol_lo[c, part], tol_hi[c, part] = \
-                        _amount_interval(a, b)
+                        _amount_interval(a, b, MAIN_OUTWARD_RATIO if part == main else None)
             for side in range(2):
                 v = thighs[rows, side]
                 with _quiet_nan_statistics():

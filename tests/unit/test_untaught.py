@@ -283,3 +283,21 @@ def test_a_class_taught_with_the_arm_both_raised_and_resting_accepts_both(teache
     sitting[:, NAMES.index("raised_arm_elevation")] = 10.0  # seated, but with an arm out
     scores = novelty.class_scores(sitting)
     assert (scores[:, 1] >= FAR).all()
+
+
+def test_more_of_a_pose_s_own_movement_is_still_that_pose(teacher):
+    """A teacher who turns right by 20 degrees and a person who turns by 57 take the same pose
+    (the demo's teacher did): the movement that makes a class goes up to three times the
+    teacher's amount further; further still it is not that pose."""
+    labels = teacher.labels.astype(str)
+    sub = teacher.select(np.isin(labels, ["STAND_TURNED_RIGHT", "STAND_LOOKING_FORWARD"]))
+    y = (sub.labels.astype(str) == "STAND_TURNED_RIGHT").astype(int)
+    x = PoseModel().features(sub)
+    yaw = NAMES.index("torso_yaw")
+    x[y == 1, yaw] = np.random.default_rng(3).normal(-20.0, 1.5, int(y.sum()))
+    novelty = PosePartsModel.fit(x, y, 2, NAMES)
+    probe = x[y == 1].copy()
+    probe[:, yaw] = -57.0
+    assert not novelty.untaught(probe).any()
+    probe[:, yaw] = -100.0
+    assert novelty.untaught(probe).all()
