@@ -68,7 +68,8 @@ ARM_RAISED_DEG = -40.0
 AMOUNT_RATIO = 2.0
 #: The movement that makes a pose (the class's largest yaw: a turn, a look, a pointing arm)
 #: may go this many times the teacher's amount further: a teacher who turns 20 degrees and a
-#: person who turns 57 take the same pose (the demo's teacher); nothing untaught lies there.
+#: person who turns 57 take the same pose (the demo's teacher); no untaught simulator pose
+#: lies there (bench/untaught.py gives the same figures with 2).
 MAIN_OUTWARD_RATIO = 3.0
 #: ... and at least this much either side of the teacher's range.
 MIN_TOLERANCE_DEG = 20.0
