@@ -8,7 +8,8 @@ novelty ``kind: "pose-parts"``) compares what a pose is made of, in degrees:
 
 - ``torso_yaw``: where the torso faces (turned poses);
 - ``head_yaw``: where the head looks against the torso (looking poses; from orientations,
-  so not compared on a position-only stream);
+  so not compared on a position-only stream; read from ``head_turn``, which saturates at
+  ``HEAD_TURN_FULL_DEG``: a look beyond it reads as that);
 - ``arm_yaw`` and ``arm_elevation`` of the raised arm, when it is raised (its elevation at
   least ``ARM_RAISED_DEG``; pointing poses), and whether it is raised at all;
 - the direction of each thigh (sitting or standing).
@@ -52,6 +53,8 @@ from typing import Any
 
 import numpy as np
 
+from poseapp.learning.features import HEAD_TURN_FULL_DEG
+
 #: Kinds of novelty model a model file may hold (``novelty.kind``; none: the class-spread one).
 KINDS = ("class-spread", "pose-parts")
 
@@ -87,10 +90,12 @@ FAR = 5.0
 _PERCENTILE = 5.0
 
 #: The body features the parts are read from.
-PART_FEATURES = ("torso_yaw", "head_yaw_rel_torso_sin", "raised_arm_yaw_rel_torso",
+PART_FEATURES = ("torso_yaw", "head_turn", "raised_arm_yaw_rel_torso",
                  "raised_arm_elevation",
                  *(f"{side}_thigh_dir_{axis}" for side in ("left", "right")
                    for axis in ("right", "up", "forward")))
+#: head_turn is sin(90 * yaw / HEAD_TURN_FULL_DEG) degrees: asin of it, times this, is the yaw.
+_HEAD_DEG_PER_DEG = HEAD_TURN_FULL_DEG / 90.0
 #: The angle parts, in the order of the interval arrays.
 ANGLE_PARTS = ("torso_yaw", "head_yaw", "arm_yaw", "arm_elevation")
 
@@ -139,7 +144,7 @@ def _parts(x: np.ndarray, index: Sequence[int]) -> tuple[np.ndarray, np.ndarray,
     x = np.asarray(x, dtype=np.float64)
     cols = x[:, list(index)]
     with np.errstate(invalid="ignore"):
-        head = np.degrees(np.arcsin(np.clip(cols[:, 1], -1.0, 1.0)))
+        head = np.degrees(np.arcsin(np.clip(cols[:, 1], -1.0, 1.0))) * _HEAD_DEG_PER_DEG
         elevation = cols[:, 3]
         raised = np.where(np.isnan(elevation), np.nan, (elevation >= ARM_RAISED_DEG) * 1.0)
         arm_yaw = np.where(raised == 1.0, cols[:, 2], np.nan)
@@ -290,7 +295,7 @@ class PosePartsModel:
         values = [float(x[i]) for i in self.index.tolist()]
         yaw, head_sin, arm_yaw, elevation = values[:4]
         if head_sin == head_sin:
-            head_sin = math.degrees(math.asin(min(1.0, max(-1.0, head_sin))))
+            head_sin = math.degrees(math.asin(min(1.0, max(-1.0, head_sin)))) * _HEAD_DEG_PER_DEG
         raised = math.nan if elevation != elevation else float(elevation >= ARM_RAISED_DEG)
         if raised != 1.0:
             arm_yaw = elevation = math.nan

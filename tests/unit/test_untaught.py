@@ -101,20 +101,20 @@ def test_the_head_is_not_compared_while_the_arm_points(model, teacher):
     """People follow a pointing arm with the head by very different amounts."""
     labels = teacher.labels.astype(str)
     x = model.features(teacher.select(labels == "STAND_POINTING_RIGHT"))
-    head = NAMES.index("head_yaw_rel_torso_sin")
+    head = NAMES.index("head_turn")
     turned = x.copy()
-    turned[:, head] = np.sin(np.radians(60.0))  # head turned far left while pointing right
+    turned[:, head] = 1.0  # head turned far left while pointing right
     assert model.novelty_.score(turned).max() == model.novelty_.score(x).max()
     # ... but it is while the arms rest: looking far the other way is not looking forward
     y = model.features(teacher.select(labels == "STAND_LOOKING_FORWARD"))
-    y[:, head] = np.sin(np.radians(-70.0))
+    y[:, head] = -1.0
     assert model.novelty_.untaught(y).mean() > 0.9
 
 
 def test_missing_parts_are_not_compared(model, others):
     """A position-only stream has no head yaw: the other parts still decide."""
     x = model.features(others)
-    x[:, NAMES.index("head_yaw_rel_torso_sin")] = np.nan
+    x[:, NAMES.index("head_turn")] = np.nan
     rejected = model.untaught(x)
     labels = others.labels.astype(str)
     assert rejected[_taught_mask(others)].mean() <= 0.03
@@ -256,7 +256,7 @@ def test_the_one_frame_path_decides_as_the_table_path(model, others):
     batch path's answer on every frame, taught or not, with parts missing or not."""
     x = model.features(others).astype(np.float64)
     rng = np.random.default_rng(0)
-    x[rng.random(len(x)) < 0.2, NAMES.index("head_yaw_rel_torso_sin")] = np.nan
+    x[rng.random(len(x)) < 0.2, NAMES.index("head_turn")] = np.nan
     x[rng.random(len(x)) < 0.1, NAMES.index("left_thigh_dir_up")] = np.nan
     x[rng.random(len(x)) < 0.05, NAMES.index("raised_arm_elevation")] = np.nan
     novelty = model.novelty_
