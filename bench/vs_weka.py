@@ -4,9 +4,9 @@
    set of N frames from some people and a test set from other people, exported once as ARFF
    with the thesis's 120 attributes (``poseapp dataset export``). Weka:
    ``java -cp weka.jar weka.classifiers.trees.J48 -t train.arff -T test.arff``. poseapp:
-   ``poseapp train train.arff --features F -o m.json`` then ``poseapp evaluate --model m.json
-   test.arff``. Whole-process wall time (JVM / Python start, reading the ARFF, training,
-   testing) and test accuracy, at N = 10,000 and 100,000.
+   ``poseapp train train.arff --features F [--split j48] -o m.json`` then ``poseapp evaluate
+   --model m.json test.arff``. Whole-process wall and CPU time (JVM / Python start, reading the
+   ARFF, training, testing) and test accuracy, at N = 10,000 and 100,000.
 2. poseapp's training time (in process, features given) for N up to 1,000,000 frames.
 3. Classification speed: batch frames/s (features + tree) and the per-frame path.
 
@@ -16,7 +16,9 @@ Run: python bench/vs_weka.py [--sizes 10000 100000] [--max-scale 1000000]
 from __future__ import annotations
 
 import argparse
+import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -55,20 +57,27 @@ def tiled(batch: FrameBatch, n: int, rng: np.random.Generator) -> FrameBatch:
     return big
 
 
-def run(cmd: list[str]) -> tuple[float, str]:
+def run(cmd: list[str]) -> tuple[float, str, float]:
+    """(wall seconds, stdout, CPU seconds: user + system of the process and its threads)"""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     took = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd[:4])}... failed: {done.stderr[-500:]}")
-    return took, done.stdout
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return took, done.stdout, cpu
 
 
 def compare(sizes: list[int], workdir: Path) -> None:
     java = shutil.which("java")
     have_weka = java is not None and WEKA_JAR.exists()
     print("== Same ARFF (120 attributes, 18 poses), whole process: Weka J48 vs poseapp ==")
-    print(f"{'train frames':>12} {'test':>6} {'tool':<28} {'wall s':>7} {'accuracy':>9}")
+    print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; CPU = user + "
+          "system of the whole process, what the load does not inflate)")
+    print(f"{'train frames':>12} {'test':>6} {'tool':<28} {'wall s':>7} {'cpu s':>7} "
+          f"{'accuracy':>9}")
     names = feature_names("all")
     for n in sizes:
         train = recording(n, people_seed=300, n_people=4)
@@ -80,27 +89,31 @@ def compare(sizes: list[int], workdir: Path) -> None:
                        sorted(ALL_LABELS))
             paths[name] = str(path)
         if have_weka:
-            took, out = run([java, "-Xmx4g", "-cp", str(WEKA_JAR),
-                             "weka.classifiers.trees.J48", "-t", paths["train"],
-                             "-T", paths["test"]])
+            took, out, weka_cpu = run([java, "-Xmx4g", "-cp", str(WEKA_JAR),
+                                       "weka.classifiers.trees.J48", "-t", paths["train"],
+                                       "-T", paths["test"]])
             part = out[out.find("=== Error on test data ==="):]
             m = re.search(r"Correctly Classified Instances\s+\d+\s+([\d.]+)", part)
             acc = f"{float(m.group(1)):.1f} %" if m else "?"
             print(f"{len(train):12d} {len(test):6d} {'Weka J48 (train+test)':<28} {took:7.1f} "
-                  f"{acc:>9}")
+                  f"{weka_cpu:7.1f} {acc:>9}", flush=True)
         else:
             print(f"{len(train):12d} {len(test):6d} {'Weka J48':<28} {'(no java/weka)':>17}")
-        for fs in ("all", "body"):
-            model = workdir / f"m_{n}_{fs}.json"
-            t_train, _ = run([sys.executable, "-m", "poseapp", "train", paths["train"],
-                              "--features", fs, "-o", str(model)])
-            t_eval, out = run([sys.executable, "-m", "poseapp", "evaluate", "--model", str(model),
-                               paths["test"]])
+        for fs, split in (("all", "auto"), ("all", "j48"), ("body", "auto")):
+            model = workdir / f"m_{n}_{fs}_{split}.json"
+            t_train, _, c_train = run([sys.executable, "-m", "poseapp", "train",
+                                       paths["train"], "--features", fs, "--split", split,
+                                       "-o", str(model)])
+            t_eval, out, c_eval = run([sys.executable, "-m", "poseapp", "evaluate", "--model",
+                                       str(model), paths["test"]])
             m = re.search(r"Correctly Classified Instances\s+\d+\s+([\d.]+)", out)
             acc = f"{float(m.group(1)):.1f} %" if m else "?"
-            label = f"poseapp {fs} (train + evaluate)"
+            label = f"poseapp {fs}{' --split j48' if split == 'j48' else ''} (+ evaluate)"
+            cpu = c_train + c_eval
+            ratio = f", {weka_cpu / cpu:.1f}x less CPU than J48" if have_weka else ""
             print(f"{len(train):12d} {len(test):6d} {label:<28} {t_train + t_eval:7.1f} "
-                  f"{acc:>9}   (train {t_train:.1f} s)")
+                  f"{cpu:7.1f} {acc:>9}   (train {t_train:.1f} s wall, {c_train:.1f} s cpu"
+                  f"{ratio})", flush=True)
     print("accuracy counts TURNED_FORWARD and LOOKING_FORWARD apart here (same body pose), so "
           "about 1/18 of the frames are a coin toss for every tool")
     print()
@@ -157,12 +170,15 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[10000, 100000])
     parser.add_argument("--max-scale", type=int, default=1000000)
     parser.add_argument("--skip-compare", action="store_true")
+    parser.add_argument("--skip-speed", action="store_true",
+                        help="skip the classification speed part")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_compare:
             compare(args.sizes, Path(tmp))
     scaling(args.max_scale)
-    classification_speed()
+    if not args.skip_speed:
+        classification_speed()
 
 
 if __name__ == "__main__":

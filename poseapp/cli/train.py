@@ -47,6 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("inputs", nargs="+", metavar="FRAMES_OR_ARFF_OR_SESSION_DIR")
     p.add_argument("--features", choices=FEATURE_CHOICES, default="body",
                    help="feature set (default: body; auto picks by cross-validation)")
+    p.add_argument("--split", choices=("auto", "j48"), default="auto",
+                   help="how the tree picks its splits: auto (ours: a wide margin for body, "
+                        "the best information gain for all/orientation) or j48 (Weka J48's gain "
+                        "ratio choice; see BENCHMARKS.md for when each is better)")
     p.add_argument("--language", default="es", help="grammar language stored in the model")
     p.add_argument("-o", "--output", required=True, metavar="MODEL",
                    help="model file to write (.json or .json.gz)")
@@ -64,10 +68,11 @@ def run(args: argparse.Namespace) -> int:
     check_output(args.output, args.force)  # before any training
     from poseapp.session.training_data import load_training_data
 
+    _keep_freed_memory()
     data = load_training_data(args.inputs)
     for note in data.notes:
         print(safe(note), file=sys.stderr)
-    model = PoseModel(feature_set=args.features, language=args.language)
+    model = PoseModel(feature_set=args.features, language=args.language, split=args.split)
     try:
         if data.table_set is not None:
             if args.features not in (data.table_set, "auto"):
@@ -88,3 +93,18 @@ def run(args: argparse.Namespace) -> int:
         print(safe(model.describe(), keep_newlines=True))
     print(f"Model saved to {args.output}")
     return 0
+
+
+def _keep_freed_memory() -> None:
+    """Ask glibc's malloc to keep freed memory instead of returning it to the system: growing
+    a tree allocates and frees the same few-megabyte temporaries at every node, and handing
+    them back made 2.1 of 10.5 CPU seconds of system time (page faults) on 100k frames
+    x 120 features; kept, 0.6 s. A short-lived process; nothing happens without glibc."""
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(-3, 1 << 30)  # M_MMAP_THRESHOLD: blocks below 1 GiB come from the heap
+        libc.mallopt(-1, (1 << 31) - 1)  # M_TRIM_THRESHOLD: do not trim the heap's top
+    except (OSError, AttributeError):
+        pass

@@ -9,10 +9,11 @@ from builders import TURNED, synthetic_batch
 
 from poseapp.events import ALL_LABELS
 from poseapp.learning.features import compute_features
-from poseapp.learning.model_selection import group_k_fold, same_pose_groups
+from poseapp.learning.model_selection import ALPHA_GRID, group_k_fold, same_pose_groups
 from poseapp.learning.modelfile import TreeArrays
-from poseapp.learning.tree.builder import grow_tree, split_tolerance
+from poseapp.learning.tree.builder import J48_CHOICE, grow_tree, split_tolerance
 from poseapp.learning.tree.export import export_text
+from poseapp.learning.tree.pruning import compact, pruned_nodes
 
 
 def _datasets():
@@ -61,6 +62,105 @@ def test_builder_grows_the_reference_trees(case):
     np.testing.assert_allclose(risk, ref_risk, rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.parametrize("case", list(_datasets()), ids=lambda c: c[0])
+def test_growing_for_a_pruning_strength_gives_the_same_pruned_tree(case):
+    """``grow_tree(alpha=a)`` stops where pruning at ``a`` would cut anyway: once pruned,
+    bit for bit the tree grown in full and pruned at ``a``."""
+    _, x, y, group, tolerance = case
+    k = int(y.max()) + 1
+    full, risk = grow_tree(x, y, k, group, tolerance)
+    alphas = np.unique(np.concatenate((ALPHA_GRID, np.sort(risk)[:: max(len(risk) // 8, 1)])))
+    cut_short = 0
+    for alpha in alphas:
+        want = compact(full, pruned_nodes(full, risk, alpha))
+        short, short_risk = grow_tree(x, y, k, group, tolerance, alpha=alpha)
+        _same_tree(compact(short, pruned_nodes(short, short_risk, alpha)), want)
+        assert short.n_nodes <= full.n_nodes
+        cut_short += short.n_nodes < full.n_nodes
+    assert cut_short > 0  # the early stop happened, or this proves nothing
+
+
+def _clog(c):
+    c = np.asarray(c, dtype=np.float64)
+    return float((c[c > 0] * np.log2(c[c > 0])).sum())
+
+
+def _j48_node(x: np.ndarray, y: np.ndarray, k: int):
+    """Weka's C45Split + C45ModelSelection on one node, written plainly (class counts by
+    bincount at every cut): (feature, threshold) or None."""
+    n, d = x.shape
+    old = _clog(len(y)) - _clog(np.bincount(y, minlength=k))
+    models = []
+    for j in range(d):
+        order = np.argsort(x[:, j], kind="stable")
+        v, ys = x[order, j], y[order]
+        min_split = 0.1 * n / k
+        min_split = 2 if min_split <= 2 else min(min_split, 25)
+        best, best_i, tried = -np.inf, -1, 0
+        for i in range(n - 1):
+            left = i + 1
+            if not v[i + 1] - v[i] > 1e-5 or left < min_split or n - left < min_split:
+                continue
+            tried += 1
+            new = sum(_clog(len(part)) - _clog(np.bincount(part, minlength=k))
+                      for part in (ys[:left], ys[left:]))
+            if (old - new) / n > best:
+                best, best_i = (old - new) / n, i
+        if tried == 0 or best - np.log2(tried) / n <= 0:
+            continue
+        gain = best - np.log2(tried) / n
+        p = np.array([best_i + 1, n - best_i - 1]) / n
+        ratio = gain / float(-(p * np.log2(p)).sum())
+        models.append((j, gain, ratio, 0.5 * (float(v[best_i]) + float(v[best_i + 1]))))
+    if not models:
+        return None
+    average = np.mean([g for _, g, _, _ in models])
+    chosen, best_ratio = None, 0.0
+    for j, gain, ratio, thr in models:
+        if gain >= average - 1e-3 and ratio - best_ratio > 1e-6:
+            chosen, best_ratio = (j, thr), ratio
+    return chosen
+
+
+def _j48_tree(x, y, k):
+    if len(y) < 4 or len(np.unique(y)) == 1:
+        return None
+    split = _j48_node(x, y, k)
+    if split is None:
+        return None
+    j, thr = split
+    left = x[:, j] <= thr
+    return (j, thr, _j48_tree(x[left], y[left], k), _j48_tree(x[~left], y[~left], k))
+
+
+def _nested(tree: TreeArrays, node: int = 0):
+    if tree.is_leaf[node]:
+        return None
+    return (int(tree.feature[node]), float(tree.threshold[node]),
+            _nested(tree, int(tree.children_left[node])),
+            _nested(tree, int(tree.children_right[node])))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_j48_choice_grows_j48s_splits(seed):
+    """``split="j48"`` takes Weka J48's split choice (gain ratio among the features of at
+    least average penalised gain, J48's minimum frames per side); the builder's vectorised
+    version grows the same tree as the plain one above."""
+    rng = np.random.default_rng(seed)
+    k, n = 4, 300 + 100 * seed
+    y = rng.integers(0, k, n)
+    x = rng.normal(size=(n, 6)) + np.outer(y, [0.0, 0.4, 1.0, 0.2, 0.0, 2.0])
+    x[:, 4] *= 10.0  # a wide feature: gain ratio, not gain, decides against it
+    x = x.astype(np.float32)
+    assert split_tolerance("all", "j48") == split_tolerance("body", "j48") == J48_CHOICE
+    assert split_tolerance("all") == 0.0
+    tree, _ = grow_tree(x, y, k, None, J48_CHOICE)
+    want = _j48_tree(x, y, k)
+    assert want is not None and _nested(tree) == want
+    plain, _ = grow_tree(x, y, k, None, 0.0)
+    assert _nested(plain) != want  # the choice differs from the plain best gain
+
+
 def test_own_group_folds_are_scikit_learns():
     from sklearn.model_selection import GroupKFold
 
@@ -104,3 +204,25 @@ def test_text_export_of_a_very_deep_tree_does_not_recurse():
     text = export_text(tree, ["f"], ["A", "B"])
     assert text.count("f <= 1") == len(internal)
     assert f"Number of Leaves  : \t{tree.n_leaves}" in text
+
+
+def test_train_split_j48_records_and_uses_the_choice(tmp_path):
+    from poseapp.cli import main
+    from poseapp.learning.arff import write_arff
+    from poseapp.learning.features import feature_names
+    from poseapp.learning.tree import PoseModel
+    from poseapp.sim.simulator import random_people, simulate_batch
+
+    batch = simulate_batch(random_people(2, seed=4), ALL_LABELS[:6], 2.0, wander=True, seed=4)
+    batch = batch.select(batch.tracked & np.array([v is not None for v in batch.labels]))
+    arff = tmp_path / "d.arff"
+    write_arff(arff, "poses", feature_names("all"), compute_features("all", batch),
+               batch.labels, sorted(ALL_LABELS))
+    for split in ("auto", "j48"):
+        assert main(["train", str(arff), "--features", "all", "--split", split,
+                     "-o", str(tmp_path / f"{split}.json")]) == 0
+    auto, j48 = (PoseModel.load(tmp_path / f"{s}.json") for s in ("auto", "j48"))
+    assert "split" not in auto.training_summary and j48.training_summary["split"] == "j48"
+    assert auto.describe() != j48.describe()
+    with pytest.raises(ValueError, match="unknown split choice"):
+        PoseModel(split="gini")

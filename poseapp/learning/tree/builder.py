@@ -12,7 +12,7 @@ import numpy as np
 
 from poseapp.learning.modelfile import TreeArrays
 
-__all__ = ["MIN_SAMPLES_LEAF", "SPLIT_GAIN_TOLERANCE", "MARGIN_QUANTILE", "grow_tree", "presort",
+__all__ = ["J48_CHOICE", "MIN_SAMPLES_LEAF", "SPLIT_CHOICES", "SPLIT_GAIN_TOLERANCE", "MARGIN_QUANTILE", "grow_tree", "presort",
            "split_tolerance", "subset_order"]
 
 #: C4.5's ``-M 2``: at least two frames on each side of a split.
@@ -29,10 +29,30 @@ _MIN_BLOCK = 16
 _SLACK = 1e-7
 
 
-def split_tolerance(feature_set: str) -> float:
-    """The gain tolerance for a feature set: the margin choice is made for ``body``; the
-    thesis's raw sets keep C4.5's plain best gain (their confidences and quaternion parts
-    would win on margin by encoding occlusion, not pose)."""
+#: The ``tolerance`` that asks :func:`grow_tree` for J48's split choice (C4.5 release 8 as
+#: Weka's ``C45Split`` / ``C45ModelSelection``) instead of ours.
+J48_CHOICE = -1.0
+#: How a tree chooses its splits: "auto" (ours, by feature set) or "j48" (Weka J48's).
+SPLIT_CHOICES = ("auto", "j48")
+
+
+def split_tolerance(feature_set: str, split: str = "auto") -> float:
+    """The split choice for a feature set. ``auto``: our margin rule for ``body``, the plain
+    best information gain for the thesis's raw sets (their confidences and quaternion parts
+    would win on margin by encoding occlusion, not pose). ``j48``: Weka J48's choice
+    (:data:`J48_CHOICE`) for any set.
+
+    Measured (BENCHMARKS.md): on the 18-pose ARFF of bench/vs_weka.py J48's choice grows
+    `all` trees 10 points more accurate on other people than the plain gain (80.2 against
+    70.5 % unpruned; Weka's own unpruned J48 75.2 %); on the thesis's pilot protocol it
+    fails with a trainer who stays in one place as J48 did in the thesis (D2: 56.9 %, the
+    thesis 56.3 %), where the plain gain reaches 99.8 %. Neither is better everywhere, so
+    ``auto`` keeps the plain gain and ``j48`` is a choice.
+    """
+    if split not in SPLIT_CHOICES:
+        raise ValueError(f"unknown split choice {split!r}: choose one of {', '.join(SPLIT_CHOICES)}")
+    if split == "j48":
+        return J48_CHOICE
     return SPLIT_GAIN_TOLERANCE if feature_set == "body" else 0.0
 
 
@@ -57,7 +77,8 @@ def _index_type(n: int) -> type:
 
 def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = None,
               tolerance: float = SPLIT_GAIN_TOLERANCE,
-              order: np.ndarray | None = None) -> tuple[TreeArrays, np.ndarray]:
+              order: np.ndarray | None = None,
+              alpha: float = 0.0) -> tuple[TreeArrays, np.ndarray]:
     """Grow the full C4.5-like tree; returns it and each node's pruning risk.
 
     Split search is C4.5's: per feature, the threshold with the largest information gain
@@ -76,7 +97,21 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
     Missing values (NaN) go to the child with more frames, in training too, so that child's
     subtree learns to place such frames by the features they do have.
 
+    ``tolerance`` :data:`J48_CHOICE` (negative) takes Weka J48's choice instead, for the
+    thesis's raw feature sets: per feature the cut of largest gain among those leaving at
+    least min(25, max(2, 10 % of the known frames / classes)) frames on each side, and
+    between values more than 1e-5 apart; that gain less log2(cuts tried) / frames; among the
+    features whose gain is positive and at least the average, the largest gain ratio.
+    (Not J48's: missing values still go to the larger child, and the threshold stays the
+    midpoint, where J48 moves it down to a training value.)
+
     ``order`` is :func:`presort` of ``x`` when the caller has it already.
+
+    ``alpha``: the cost-complexity pruning the tree is for. A node whose risk is at most
+    ``alpha`` is cut back to a leaf by that pruning whatever grows below it (its subtree
+    costs at least two leaves, 2 alpha, against its own risk + alpha), so it is not split:
+    ``compact(tree, pruned_nodes(tree, risk, alpha))`` is the same tree as with ``alpha=0``,
+    grown for a fraction of the time when the pruning is strong. 0 grows the full tree.
 
     Node indices are in creation order (children after their parent). The risk of a node
     is its entropy times its share of the frames (sklearn's cost-complexity measure).
@@ -126,21 +161,35 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
     root_rows = np.arange(n_all, dtype=index_type)
     root_order = presort(x) if order is None else order.astype(index_type, copy=False)
     root_sorted = np.take_along_axis(xt, root_order, axis=1)
-    stack = [(new_node(root_rows), root_rows, root_order, root_sorted)]
+    stack = [(new_node(root_rows), root_rows, root_order, root_sorted, np.arange(d))]
     while stack:
-        node, rows, order, sorted_x = stack.pop()
+        node, rows, order, sorted_x, active = stack.pop()
         n = len(rows)
         if entropy[node] <= 1e-12 or n < 2 * MIN_SAMPLES_LEAF:
             continue
+        if alpha > 0 and entropy[node] * float(n) / float(n_all) <= alpha:  # = risk[node]
+            continue
+        # A feature with one known value here (NaN sorts last) cannot split this node or
+        # any below it: it is dropped from the sorted orders the children inherit.
+        last = sorted_x[:, -1]
+        if np.isnan(last).any():
+            known = n - np.isnan(sorted_x).sum(axis=1)
+            last = sorted_x[np.arange(len(active)), np.maximum(known - 1, 0)]
+        varies = sorted_x[:, 0] != last  # False also where the first value is NaN
+        if not varies.all():
+            if not varies.any():
+                continue
+            order, sorted_x, active = order[varies], sorted_x[varies], active[varies]
         present = np.flatnonzero(values[node])
         labels = y_small
         if len(np.unique(group[present])) > 1:
             labels, present = y_group, np.unique(group[present])
-        split = _best_split(xt, rows, order, sorted_x, labels, present, k, clog, step,
-                            tolerance)
+        split = _best_split(xt, rows, order, sorted_x, active, labels, present, k, clog, step,
+                            tolerance, c45=tolerance < 0, n_classes=k)
         if split is None:
             continue
         j, thr, left_larger = split
+        j = int(active[j])
         column = xt[j, rows]
         go_left = (column <= thr) | (np.isnan(column) & left_larger)
         feature[node], threshold[node], nan_left[node] = j, thr, left_larger
@@ -150,9 +199,9 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
         is_left[rows_left] = False
         children = []
         for side, side_rows in ((mask, rows_left), (~mask, rows_right)):
-            shape = (d, len(side_rows))
+            shape = (len(active), len(side_rows))
             children.append((new_node(side_rows), side_rows, order[side].reshape(shape),
-                             sorted_x[side].reshape(shape)))
+                             sorted_x[side].reshape(shape), active))
         del order, sorted_x, mask
         left_of[node], right_of[node] = children[0][0], children[1][0]
         stack += children[::-1]
@@ -163,12 +212,16 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
 
 
 def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: np.ndarray,
-                labels: np.ndarray, present: np.ndarray, k: int, clog: np.ndarray,
-                step: np.ndarray, tolerance: float) -> tuple[int, float, bool] | None:
+                active: np.ndarray, labels: np.ndarray, present: np.ndarray, k: int, clog: np.ndarray,
+                step: np.ndarray, tolerance: float, c45: bool = False,
+                n_classes: int = 0) -> tuple[int, float, bool] | None:
     """(feature, threshold, NaN goes left) of a node's chosen split, None if none helps.
 
-    ``order[j]`` holds the node's rows sorted by feature j and ``sorted_x[j]`` their values;
-    ``labels`` (small ints) are indexed by row.
+    ``c45``: J48's choice instead of ours (:func:`_c45_choice`).
+
+    ``order[j]`` holds the node's rows sorted by feature ``active[j]`` and ``sorted_x[j]``
+    their values; the returned feature is j (a row of ``order``); ``labels`` (small ints) are
+    indexed by row.
     """
     d, n = order.shape
     fast = np.full(d, -np.inf)  # best fast gain per feature
@@ -177,6 +230,12 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
     block = int(np.clip(_BLOCK_CELLS // max(n, 1), _MIN_BLOCK, d))
     node_counts = np.bincount(labels[rows], minlength=k)
     n_left = np.arange(1, n)
+    # in class order (classes ascending, stable): each frame's class and rank within it
+    class_of = np.repeat(np.arange(k), node_counts)
+    rank = np.arange(n) - np.repeat(np.cumsum(node_counts) - node_counts, node_counts)
+    moved = step[rank] - step[np.maximum(node_counts[class_of] - rank - 1, 0)]
+    c45_gain = np.full(d, -np.inf)  # with c45: J48's penalised gain and best cut per feature
+    c45_cut = np.zeros(d, dtype=np.intp)
     for start in range(0, d, block):
         stop = min(start + block, d)
         o = order[start:stop]
@@ -195,15 +254,15 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
             total[jj] -= np.bincount(ys[jj, m[jj]:], minlength=k)
         # Moving frame i (class c, rank r among the earlier frames of c) from right to left
         # changes sum_c clog(left_c) + sum_c clog(right_c) by step[r] - step[total_c - r - 1];
-        # the ranks come from one stable (radix) sort of the classes of each column.
+        # the ranks come from one stable (radix) sort of the classes of each column. In that
+        # class order the steps are the same for every feature without missing values
+        # (``moved``, once per node); a feature with some has its own known totals.
         by_class = np.argsort(ys, axis=1, kind="stable")
-        flat = counts.ravel()
-        rank = np.arange(n)[None, :] - np.repeat((np.cumsum(counts, axis=1) - counts).ravel(),
-                                                  flat).reshape(b, n)
-        after = np.repeat(total.ravel(), flat).reshape(b, n) - rank - 1
-        moved = step[rank] - step[np.maximum(after, 0)]
         delta = np.empty((b, n))
-        np.put_along_axis(delta, by_class, moved, axis=1)
+        np.put_along_axis(delta, by_class, np.broadcast_to(moved, (b, n)), axis=1)
+        for jj in partial:
+            after = total[jj][class_of] - rank - 1
+            delta[jj, by_class[jj]] = step[rank] - step[np.maximum(after, 0)]
         # n * gain = clog(m) - clog(n_left) - clog(n_right) + the running sum of the steps
         score = np.cumsum(delta[:, :-1], axis=1)
         if len(partial):
@@ -211,6 +270,9 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
             score -= clog[np.maximum(m[:, None] - n_left[None, :], 0)]
         else:
             score += (clog[n] - clog[n_left] - clog[n - n_left])[None, :]
+        if c45:
+            c45_gain[start:stop], c45_cut[start:stop] = _c45_gains(score, vs, m, n, n_classes)
+            continue
         # equal neighbours cannot be cut apart (NaN neighbours are past m - 2, cut below)
         np.copyto(score, -np.inf, where=vs[:, 1:] <= vs[:, :-1])
         score[:, : MIN_SAMPLES_LEAF - 1] = -np.inf
@@ -222,6 +284,8 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
         col, pos = np.nonzero(score >= floor[:, None])
         bounds = np.searchsorted(col, np.arange(b + 1))
         near += [pos[bounds[jj]:bounds[jj + 1]] for jj in range(b)]
+    if c45:
+        return _c45_choice(c45_gain, c45_cut, sorted_x, known, n)
     if not np.isfinite(fast).any() or fast.max() <= 1e-9 - _SLACK:
         return None
     top = fast.max()
@@ -243,12 +307,72 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
         return None
     best_j, best_margin = -1, -np.inf
     for j in np.flatnonzero(exact >= (1.0 - tolerance) * g - 1e-12):
-        margin = _margin(sorted_x[j, : known[j]], int(cut[j]) + 1, xt[j, rows], labels[rows])
+        margin = _margin(sorted_x[j, : known[j]], int(cut[j]) + 1, xt[active[j], rows],
+                         labels[rows])
         if margin > best_margin:
             best_j, best_margin = int(j), margin
     vs, i, m = sorted_x[best_j], int(cut[best_j]), int(known[best_j])
     thr = 0.5 * (float(vs[i]) + float(vs[i + 1]))
     if thr >= vs[i + 1]:  # float rounding between neighbours
+        thr = float(vs[i])
+    return best_j, thr, bool(i + 1 >= m - i - 1)
+
+
+#: J48's largest minimum of frames on each side of a numeric split, and its tolerances.
+C45_MAX_MIN_SPLIT = 25
+_C45_EQUAL = 1e-5  # values closer than this are not cut apart
+_C45_AVERAGE_SLACK = 1e-3  # "infoGain >= averageInfoGain - 1e-3"
+_C45_SMALL = 1e-6  # Weka's Utils.gr / Utils.eq
+
+
+def _c45_gains(score: np.ndarray, vs: np.ndarray, m: np.ndarray, n: int,
+               n_classes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per feature of a block, J48's information gain (penalised by log2 of the number of
+    cut points tried, over the node's frames) and its cut; -inf where no cut is allowed.
+    ``score`` (b, n - 1) is the unpenalised gain times n at each cut (modified here)."""
+    # J48 cuts only between values more than 1e-5 apart, with at least 10 % of an even share
+    # per class on each side (between 2 and 25 frames)
+    np.copyto(score, -np.inf, where=np.subtract(vs[:, 1:], vs[:, :-1]) <= np.float32(_C45_EQUAL))
+    min_split = 0.1 * m / n_classes
+    min_split = np.where(min_split <= MIN_SAMPLES_LEAF, MIN_SAMPLES_LEAF,
+                         np.minimum(min_split, C45_MAX_MIN_SPLIT))
+    side = np.ceil(min_split - _C45_SMALL).astype(np.intp)
+    lo, hi = side - 1, m - side  # allowed cut positions i (i + 1 frames on the left): lo..hi-1
+    cut = np.arange(score.shape[1])
+    np.copyto(score, -np.inf, where=(cut[None, :] < lo[:, None]) | (cut[None, :] >= hi[:, None]))
+    tried = np.isfinite(score).sum(axis=1)
+    cuts = np.argmax(score, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gains = score[np.arange(len(m)), cuts] / n - np.log2(np.maximum(tried, 1)) / n
+    gains[(tried == 0) | (m < 2 * min_split)] = -np.inf
+    return gains, cuts
+
+
+def _c45_choice(gain: np.ndarray, cut: np.ndarray, sorted_x: np.ndarray, known: np.ndarray,
+                n: int) -> tuple[int, float, bool] | None:
+    """J48's choice between features (Weka's ``C45ModelSelection``): among the features with
+    a positive gain at least the average gain, the largest gain ratio (gain over the entropy
+    of the split's left / right / missing shares)."""
+    valid = np.flatnonzero(gain > 0)
+    if len(valid) == 0:
+        return None
+    average = gain[valid].mean()
+    best_j, best_ratio = -1, 0.0
+    for j in valid.tolist():
+        if gain[j] < average - _C45_AVERAGE_SLACK:
+            continue
+        n_left = int(cut[j]) + 1
+        shares = np.array([n_left, int(known[j]) - n_left, n - int(known[j])], dtype=np.float64)
+        shares = shares[shares > 0] / n
+        split_info = float(-(shares * np.log2(shares)).sum())
+        ratio = gain[j] / split_info if split_info > _C45_SMALL else 0.0
+        if ratio - best_ratio > _C45_SMALL:
+            best_j, best_ratio = j, ratio
+    if best_j < 0:
+        return None
+    vs, i, m = sorted_x[best_j], int(cut[best_j]), int(known[best_j])
+    thr = 0.5 * (float(vs[i]) + float(vs[i + 1]))
+    if thr >= vs[i + 1]:
         thr = float(vs[i])
     return best_j, thr, bool(i + 1 >= m - i - 1)
 

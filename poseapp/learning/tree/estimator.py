@@ -66,14 +66,17 @@ class PoseModel:
     fit run in the background, e.g. ``PoseModel(cross_validate=False).fit(batch)`` then
     ``threading.Thread(target=lambda: PoseModel().fit(batch)).start()``. Pass the
     session's own FrameBatch (the trainer's frames and labels): no need to re-read and
-    re-fuse the session folder.
+    re-fuse the session folder. ``split="j48"`` chooses the splits as Weka's J48 does (gain
+    ratio) instead of ours (``poseapp.learning.tree.builder.split_tolerance``).
     """
 
     def __init__(self, feature_set: str = "body", language: str = "es",
                  ccp_alpha: float | None = None, cv_folds: int = 3, random_state: int = 0,
-                 cross_validate: bool = True):
+                 cross_validate: bool = True, split: str = "auto"):
         if feature_set != "auto":
             check_feature_set(feature_set)
+        split_tolerance("body", split)  # refuses an unknown choice now, not at fit time
+        self.split = split
         self.feature_set = feature_set
         self.language = language
         self.ccp_alpha = ccp_alpha
@@ -110,7 +113,8 @@ class PoseModel:
         yield self
         final = PoseModel(feature_set=fit.requested, language=self.language,
                           ccp_alpha=self.ccp_alpha, cv_folds=self.cv_folds,
-                          random_state=self.random_state, cross_validate=True)
+                          random_state=self.random_state, cross_validate=True,
+                          split=self.split)
         final._validated(fit)["skipped_frames"] = dict(skipped)
         yield final
 
@@ -168,7 +172,7 @@ class PoseModel:
         # sorted once for the fold trees and the final tree
         orders = {name: presort(x) for name, x in matrices.items()}
         return _Fit(self.feature_set, matrices, classes, y_idx, same_pose_groups(classes),
-                    folds, strategy, orders)
+                    folds, strategy, orders, self.split)
 
     def _quick(self, fit: _Fit) -> dict[str, Any]:
         """The one tree: no folds, pruned at ``ccp_alpha`` or not at all."""
@@ -181,7 +185,7 @@ class PoseModel:
         rng = np.random.default_rng(self.random_state)
         candidates = {
             name: choose_alpha(x, fit.y_idx, len(fit.classes), fit.folds, rng, fit.group,
-                               split_tolerance(name), self.ccp_alpha, self.cv_folds,
+                               split_tolerance(name, fit.split), self.ccp_alpha, self.cv_folds,
                                order=fit.orders[name])
             for name, x in fit.matrices.items()}
         return self._conclude(fit, _preferred(candidates), candidates)
@@ -191,7 +195,7 @@ class PoseModel:
         classes, y_idx, strategy = fit.classes, fit.y_idx, fit.strategy
         chosen = dict(candidates[best])
         x = fit.matrices[best]
-        full, risk = fit.full_tree(best)
+        full, risk = fit.full_tree(best, chosen["alpha"])
         self.feature_set = best
         self.classes_ = classes.astype(object)
         self.tree_ = compact(full, pruned_nodes(full, risk, chosen["alpha"]))
@@ -233,6 +237,7 @@ class PoseModel:
             "frames": int(len(y_idx)),
             "frames_per_label": counts,
             "feature_set": best,
+            **({} if fit.split == "auto" else {"split": fit.split}),
             "feature_set_cv_accuracy": {n: (None if c["cv"] is None else c["cv"]["accuracy"])
                                         for n, c in candidates.items()},
             "ccp_alpha": chosen["alpha"],
@@ -391,15 +396,20 @@ class _Fit:
     folds: np.ndarray
     strategy: str
     orders: dict[str, np.ndarray]
-    grown: dict[str, tuple[TreeArrays, np.ndarray]] = field(default_factory=dict)
+    split: str = "auto"
+    grown: dict[str, tuple[TreeArrays, np.ndarray, float]] = field(default_factory=dict)
 
-    def full_tree(self, name: str) -> tuple[TreeArrays, np.ndarray]:
-        """The unpruned tree of feature set ``name`` and its nodes' risks (grown once)."""
-        if name not in self.grown:
-            self.grown[name] = grow_tree(self.matrices[name], self.y_idx, len(self.classes),
-                                         self.group, split_tolerance(name),
-                                         order=self.orders[name])
-        return self.grown[name]
+    def full_tree(self, name: str, alpha: float = 0.0) -> tuple[TreeArrays, np.ndarray]:
+        """The tree of feature set ``name`` to prune at ``alpha`` or more, and its nodes'
+        risks: grown once, not split below nodes that pruning at ``alpha`` cuts anyway
+        (``grow_tree(alpha=...)``: the same pruned trees, much less growing when the
+        pruning is strong); grown again only for a smaller alpha."""
+        if name not in self.grown or alpha < self.grown[name][2]:
+            tree, risk = grow_tree(self.matrices[name], self.y_idx, len(self.classes),
+                                   self.group, split_tolerance(name, self.split),
+                                   order=self.orders[name], alpha=alpha)
+            self.grown[name] = (tree, risk, alpha)
+        return self.grown[name][:2]
 
 
 def _preferred(candidates: dict[str, Any]) -> str:
