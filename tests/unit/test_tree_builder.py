@@ -226,3 +226,19 @@ def test_train_split_j48_records_and_uses_the_choice(tmp_path):
     assert auto.describe() != j48.describe()
     with pytest.raises(ValueError, match="unknown split choice"):
         PoseModel(split="gini")
+
+
+@pytest.mark.parametrize("split", ["auto", "j48"])
+def test_both_training_steps_share_one_tree_and_equal_a_plain_fit(split):
+    """``fit_stages`` grows the tree once for the quick tree and prunes it again after the
+    cross-validation; ``fit`` grows only what its pruning keeps: the same trees either way."""
+    from poseapp.learning.tree import PoseModel
+    from poseapp.sim.simulator import random_people, simulate_batch
+
+    batch = simulate_batch(random_people(3, seed=8), ALL_LABELS[:6], 2.0, wander=True, seed=8)
+    quick, staged = PoseModel(split=split).fit_stages(batch)
+    plain = PoseModel(split=split).fit(batch)
+    assert quick.tree_.n_nodes > staged.tree_.n_nodes > 3  # the pruning did something
+    _same_tree(staged.tree_, plain.tree_)
+    assert staged.training_summary["ccp_alpha"] == plain.training_summary["ccp_alpha"] > 0
+    _same_tree(quick.tree_, PoseModel(split=split, cross_validate=False).fit(batch).tree_)
