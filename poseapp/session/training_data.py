@@ -49,7 +49,7 @@ class TrainingData:
 
 
 def load_training_data(paths: list[str]) -> TrainingData:
-    """Frame files (.jsonl[.gz]), ARFF/CSV datasets and session folders -> labelled data.
+    """Frame files (.jsonl[.gz], .parquet, .npz), ARFF/CSV datasets and session folders -> labelled data.
 
     Session folders (frames.jsonl + events.jsonl, also of a killed session): the logged
     commands are fused with the frames by the trainer's rules (``session.store.load_session``).
@@ -96,9 +96,19 @@ def load_training_data(paths: list[str]) -> TrainingData:
                 first = ", ".join(f"line {n}: {why}" for n, why in skipped[:3])
                 notes.append(f"{path}: skipped {len(skipped)} bad lines ({first})")
             batches.append(batch)
+        elif path.suffix.lower() in (".parquet", ".npz"):
+            from poseapp.formats.columnar import open_archive
+            from poseapp.formats.jsonl import FrameFileError
+
+            try:
+                batches.append(open_archive(path).read_all())
+            except FrameFileError as exc:
+                raise InputError(str(exc)) from None
+            except OSError as exc:
+                raise InputError(f"{path}: cannot read it ({exc.strerror or exc})") from None
         else:
-            raise InputError(f"{path}: unknown kind of file (expected .jsonl, .jsonl.gz, .arff, "
-                           ".csv or a session folder)")
+            raise InputError(f"{path}: unknown kind of file (expected .jsonl, .jsonl.gz, "
+                           ".parquet, .npz, .arff, .csv or a session folder)")
     data = TrainingData(notes=notes)
     if tables:
         sets = {t[0] for t in tables}
