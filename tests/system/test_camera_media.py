@@ -273,8 +273,12 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
     batch = simulate_batch([Person(1.72, seed=1)], labels, seconds_per_pose=4, seed=1)
     model = PoseModel(feature_set="body", ccp_alpha=0.0).fit(batch)
     # 30 pictures/s for 2 s: long enough for the tracker to announce (0.4 s dwell).
-    source = camera.CameraSource(str(VIDEO), pace=30.0).start()
+    source = camera.CameraSource(str(VIDEO), pace=30.0)
     driver = recognize_driver(model, source, manual_clock=True)
+    # One clock for the pictures' stamps and the session (as poseapp.clock gives a real
+    # session): the test's manual clock, so the machine's load cannot age the frames.
+    source.clock = driver.clock
+    source.start()
     app = recognize_app(driver)
     try:
         async with app.run_test(size=(120, 40)) as pilot:
@@ -294,7 +298,10 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
             # unlike any taught pose) "none of the taught poses"; never seated
             label = panels[0].label
             assert label == "UNKNOWN" or label.startswith("STAND_")
-            if label == "UNKNOWN":
-                assert "none of the taught poses" in panels[0].describe().plain
+            shown = panels[0].describe().plain
+            if panels[0].lost:  # only after a picture where MediaPipe found nobody
+                assert source.stats.missed > 0 and "tracking lost" in shown
+            elif label == "UNKNOWN":
+                assert "none of the taught poses" in shown
     finally:
         source.close()
