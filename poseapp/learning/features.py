@@ -104,6 +104,7 @@ the trainer's personal details), so they are left out.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 
 import numpy as np
 
@@ -227,10 +228,15 @@ def check_feature_set(name: str) -> str:
     return name
 
 
-def compute_features(name: str, batch: FrameBatch) -> np.ndarray:
-    """Feature matrix ``(n, d)`` float32 of a batch, columns as :func:`feature_names`."""
+def compute_features(name: str, batch: FrameBatch,
+                     columns: Collection[int] | None = None) -> np.ndarray:
+    """Feature matrix ``(n, d)`` float32 of a batch, columns as :func:`feature_names`.
+
+    ``columns``: the indices of the columns the caller reads (a tree's split features):
+    for ``body`` only those are computed, the others are NaN; a computed column is the
+    same, bit for bit, as in the whole matrix."""
     check_feature_set(name)
-    return _compute(name, batch.pos, batch.orient, batch.conf)
+    return _compute(name, batch.pos, batch.orient, batch.conf, columns)
 
 
 def compute_frame_features(name: str, frame: Frame) -> np.ndarray:
@@ -242,7 +248,8 @@ def compute_frame_features(name: str, frame: Frame) -> np.ndarray:
     return _compute(name, frame.pos[None], orient[None], frame.conf[None])[0]
 
 
-def _compute(name: str, pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
+def _compute(name: str, pos: np.ndarray, orient: np.ndarray, conf: np.ndarray,
+             columns: Collection[int] | None = None) -> np.ndarray:
     if name == "all":
         n = pos.shape[0]
         out = np.empty((n, N_JOINTS, 8), dtype=np.float32)
@@ -256,30 +263,33 @@ def _compute(name: str, pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -
         out[:, :, 0:4] = orient
         out[:, :, 4] = conf
         return out.reshape(n, N_JOINTS * 5)
-    return _body(pos, orient, conf)
+    return _body(pos, orient, conf, columns)
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
-
-
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", a, b)
-
-
-_UP = np.array([0.0, 1.0, 0.0])
 _TIE = 1e-3  # hand heights (in body sizes) closer than this are a tie
-_CHUNK = 1024  # frames per block: keeps the temporaries in cache (2-3x faster than one block)
+#: Frames per block of the batch code: its temporaries are 1-D arrays of this length (one
+#: coordinate of one vector each), small enough to stay in cache.
+_CHUNK = 4096
+_N_BODY = len(_NAMES["body"])
+_COL = {name: i for i, name in enumerate(_NAMES["body"])}
+_LIMB_COL0 = len(_SCALARS)  # limb l's direction along axis a is column _LIMB_COL0 + 3 l + a
+_ALL_BODY = frozenset(range(_N_BODY))
 
 
-def _body(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
+def _body(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray,
+          columns: Collection[int] | None = None) -> np.ndarray:
+    want = _ALL_BODY if columns is None else frozenset(int(c) for c in columns)
+    if not want <= _ALL_BODY:
+        raise ValueError(f"body feature columns are 0..{_N_BODY - 1}, not {sorted(want)}")
     n = pos.shape[0]
-    if n <= _CHUNK:
-        return _body_block(pos, orient, conf)
-    out = np.empty((n, len(_NAMES["body"])), dtype=np.float32)
+    out = (np.empty((n, _N_BODY), dtype=np.float32) if want == _ALL_BODY
+           else np.full((n, _N_BODY), np.nan, dtype=np.float32))
+    pos = np.asarray(pos, dtype=np.float64)
+    orient = np.asarray(orient, dtype=np.float64)
+    conf = np.asarray(conf, dtype=np.float64)
     for i in range(0, n, _CHUNK):
-        out[i : i + _CHUNK] = _body_block(pos[i : i + _CHUNK], orient[i : i + _CHUNK],
-                                          conf[i : i + _CHUNK])
+        block = slice(i, i + _CHUNK)
+        _body_block(pos[block], orient[block], conf[block], want, out[block])
     return out
 
 
@@ -295,26 +305,30 @@ _BONES = tuple((_J[a], _J[b]) for a, b in (
 _BONE_RANGE = (0.15, 1.6)
 
 
-def _lost_joints(pos: np.ndarray, conf: np.ndarray) -> np.ndarray:
-    """(n, 15) mask of joints to treat as missing. Tracking lost (torso confidence 0): all.
-    Otherwise a joint of confidence 0 is kept when it hangs plausibly off a kept parent:
-    NITE and the Kinect SDK go on inferring joints they cannot see (CAD-60's couch
-    recordings have both knees at confidence 0, with horizontal thighs, in 908 of 1681
-    frames), and dropping them left a tree to learn sitting from the teacher's arms."""
-    unsure = conf <= 0.0
-    lost = np.zeros_like(unsure)
-    lost[:] = unsure[:, TORSO : TORSO + 1]
-    if not (unsure & ~lost).any():
+def _lost_joints(p: np.ndarray, conf: np.ndarray) -> np.ndarray:
+    """(15, n) mask of joints to treat as missing, from positions ``p`` (15, 3, n) and
+    confidences (n, 15). Tracking lost (torso confidence 0): all. Otherwise a joint of
+    confidence 0 is kept when it hangs plausibly off a kept parent: NITE and the Kinect SDK
+    go on inferring joints they cannot see (CAD-60's couch recordings have both knees at
+    confidence 0, with horizontal thighs, in 908 of 1681 frames), and dropping them left a
+    tree to learn sitting from the teacher's arms."""
+    unsure = np.ascontiguousarray(conf.T) <= 0.0
+    lost = np.empty_like(unsure)
+    lost[:] = unsure[TORSO]
+    check = (unsure & ~lost).any(axis=1)  # joints unsure in a tracked frame of the block
+    if not check.any():
         return lost
     with np.errstate(invalid="ignore"):
-        spine = pos[:, _NECK] - 0.5 * (pos[:, _LHIP] + pos[:, _RHIP])
-        scale = np.sqrt(_dot(spine, spine))
+        spine = p[_NECK] - 0.5 * (p[_LHIP] + p[_RHIP])
+        scale = np.sqrt(spine[0] * spine[0] + spine[1] * spine[1] + spine[2] * spine[2])
         scale = np.where((scale > 0.2) & (scale < 1.0), scale, np.nan)
-        for joint, parent in _BONES:
-            bone = pos[:, joint] - pos[:, parent]
-            length = np.sqrt(_dot(bone, bone)) / scale
+        for joint, parent in _BONES:  # (a parent comes before its joints)
+            if not check[joint]:
+                continue
+            bone = p[joint] - p[parent]
+            length = np.sqrt(bone[0] * bone[0] + bone[1] * bone[1] + bone[2] * bone[2]) / scale
             plausible = (length >= _BONE_RANGE[0]) & (length <= _BONE_RANGE[1])
-            lost[:, joint] |= unsure[:, joint] & (lost[:, parent] | ~plausible)
+            lost[joint] |= unsure[joint] & (lost[parent] | ~plausible)
     return lost
 
 
@@ -342,91 +356,138 @@ def _head_turn_1(yaw: float) -> float:
     return math.sin(min(max(yaw * _HEAD_GAIN, -0.5 * math.pi), 0.5 * math.pi))
 
 
-def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray) -> np.ndarray:
-    n = pos.shape[0]
-    d = len(_NAMES["body"])
-    out = np.empty((n, d), dtype=np.float32)
+def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, want: frozenset[int],
+                out: np.ndarray) -> None:
+    """The ``body`` columns ``want`` of a block of frames, written into ``out`` (n, d).
+
+    Vectors are (3, n) arrays (one row per coordinate, contiguous), and each column is
+    computed only if wanted. ``up`` is the camera's y, so a dot product with it is a y
+    coordinate and the body frame is right = (rx, 0, rz), forward = right x up = (-rz, 0,
+    rx): the products with the constant zeros and ones are left out. They only changed the
+    sign of a zero result, and the ``+ 0.0`` after a former dot product gives its zeros the
+    sign the dot product gave them (+0; atan2 of -0 and +0 differ by 360 degrees)."""
+    def wanted(*names: str) -> bool:
+        return any(_COL[name] in want for name in names)
+
+    def put(name: str, value: np.ndarray) -> None:
+        if _COL[name] in want:
+            out[:, _COL[name]] = value
+
+    limb_cols = [[_LIMB_COL0 + 3 * k + a for a in range(3)] for k in range(len(LIMBS))]
+    limbs_wanted = [any(c in want for c in cols) for cols in limb_cols]
+    raised_arm = wanted("raised_arm_yaw_rel_torso", "raised_arm_elevation", "raised_arm_reach")
+    limbs_needed = list(limbs_wanted)
+    if raised_arm:
+        limbs_needed[_RAISED_ARM] = True
+    thighs = wanted("thigh_horizontal", "thighs_forward")
+    if thighs:
+        for k in _THIGHS:
+            limbs_needed[k] = True
+    swap_needed = raised_arm or any(limbs_needed[k] for k, (_, s, _) in enumerate(LIMBS)
+                                    if s.startswith("raised_"))
+    scale_needed = swap_needed or wanted("raised_hand_height_rel_shoulder", "raised_arm_reach")
+    # right and forward: for the yaws, the pitch and the limbs' right/forward components
+    frame_needed = (wanted("torso_yaw", "torso_pitch", "raised_arm_yaw_rel_torso")
+                    or any(c in want for cols in limb_cols for c in (cols[0], cols[2])))
+
     with np.errstate(invalid="ignore", divide="ignore"):
-        lost = _lost_joints(pos, conf)
-        p = np.where(lost[:, :, None], np.nan, pos)
-        torso = p[:, TORSO]
-        hip_mid = 0.5 * (p[:, _LHIP] + p[:, _RHIP])
-        # Gravity: the camera's y (a level sensor, or frames levelled by
-        # poseapp.learning.placement); the body's own up (body_up) cannot tell a tilted
-        # sensor from a person reclined on a couch (measured on CAD-60).
-        up = np.broadcast_to(_UP, p[:, TORSO].shape)
+        p = np.array(pos.transpose(1, 2, 0), order="C")  # (joint, xyz, frame): a copy
+        lost = _lost_joints(p, conf)
+        if lost.any():
+            np.copyto(p, np.nan, where=lost[:, None, :])
+        lsh, rsh, lhp, rhp = p[_LSH], p[_RSH], p[_LHIP], p[_RHIP]
+        hp = rhp - lhp
+        if frame_needed:
+            lateral = (rsh - lsh) + hp
+            lx, lz = lateral[0], lateral[2]
+            norm = np.sqrt(lx * lx + lz * lz)
+            rx, rz = lx / norm, lz / norm  # right = (rx, 0, rz), forward = (-rz, 0, rx)
+        if scale_needed or wanted("torso_pitch"):
+            spine = p[_NECK] - 0.5 * (lhp + rhp)
+            sx, sy, sz = spine
+        if scale_needed:
+            scale = np.sqrt(sx * sx + sy * sy + sz * sz)
+        if wanted("shoulder_twist"):
+            sh = rsh - lsh
+            put("shoulder_twist", np.degrees(np.arctan2(
+                hp[2] * sh[0] - hp[0] * sh[2] + 0.0,
+                hp[0] * sh[0] + hp[1] * sh[1] + hp[2] * sh[2] + 0.0)))
+        if scale_needed:
+            hand_l = (p[_LHAND, 1] - lsh[1] + 0.0) / scale
+            hand_r = (p[_RHAND, 1] - rsh[1] + 0.0) / scale
+            put("raised_hand_height_rel_shoulder", np.fmax(hand_l, hand_r))
+        if swap_needed:
+            # (a tie within _TIE keeps the right arm as the raised one, so that rounding in
+            # the estimated up axis never swaps the roles of two hands held at the same height)
+            left_raised = (hand_l > hand_r + _TIE) | (np.isnan(hand_r) & ~np.isnan(hand_l))
+            if left_raised.any():
+                raised = np.where(left_raised, p[_LEFT_ARM], p[_RIGHT_ARM])
+                p[_RIGHT_ARM] = raised  # the raised arm's slots (the lower arm is unused)
 
-        # Body frame: right (shoulders + hips, orthogonal to up), up, forward = right x up.
-        lateral = (p[:, _RSH] - p[:, _LSH]) + (p[:, _RHIP] - p[:, _LHIP])
-        right = _unit(lateral - _dot(lateral, up)[:, None] * up)
-        fwd = np.cross(right, up)
-        frame = np.stack((right, up, fwd), axis=1)  # (n, 3 axes, 3)
-        spine = p[:, _NECK] - hip_mid
-        scale = np.sqrt(_dot(spine, spine))
+        units: dict[int, np.ndarray] = {}
+        lengths: dict[int, np.ndarray] = {}
+        for k, (a, b) in enumerate(_LIMB_PAIRS):
+            if not limbs_needed[k]:
+                continue
+            d = p[b] - p[a]
+            length = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            u = d / length
+            units[k], lengths[k] = u, length
+            cols = limb_cols[k]
+            if cols[0] in want:
+                out[:, cols[0]] = u[0] * rx + u[2] * rz + 0.0
+            if cols[1] in want:
+                out[:, cols[1]] = u[1] + 0.0
+            if cols[2] in want:
+                out[:, cols[2]] = u[2] * rx - u[0] * rz + 0.0
 
-        # Shoulders against hips (the chest following the head or a pointing arm).
-        sh = p[:, _RSH] - p[:, _LSH]
-        hp = p[:, _RHIP] - p[:, _LHIP]
-        twist = np.degrees(np.arctan2(_dot(np.cross(hp, sh), up), _dot(hp, sh)))
-        # Arms by role: the raised arm (higher hand along up) and the lower arm.
-        hand_l = _dot(p[:, _LHAND] - p[:, _LSH], up) / scale
-        hand_r = _dot(p[:, _RHAND] - p[:, _RSH], up) / scale
-        # (a tie within _TIE keeps the right arm as the raised one, so that rounding in
-        # the estimated up axis never swaps the roles of two hands held at the same height)
-        left_raised = (hand_l > hand_r + _TIE) | (np.isnan(hand_r) & ~np.isnan(hand_l))
-        swap = left_raised[:, None, None]
-        pv = p.copy()
-        pv[:, _LEFT_ARM] = np.where(swap, p[:, _RIGHT_ARM], p[:, _LEFT_ARM])
-        pv[:, _RIGHT_ARM] = np.where(swap, p[:, _LEFT_ARM], p[:, _RIGHT_ARM])
-        p = pv
-
-        limb = _unit(p[:, _LIMB_END] - p[:, _LIMB_START])
-        limb_b = np.einsum("nlj,naj->nla", limb, frame)  # (n, limbs, right/up/forward)
-
-        # Torso yaw against the line of sight: where the sensor is, seen from the body.
-        to_sensor = -torso
-        s_r, s_f = _dot(to_sensor, right), _dot(to_sensor, fwd)
-        torso_yaw = np.degrees(np.arctan2(s_r, s_f))
-
-        # Head yaw relative to the torso from the orientations: the rotation taking the
-        # torso's orientation to the head's, its angle about the body's up axis. Relative,
-        # so it is the same in any convention that differs by a world rotation (Kinect SDK
-        # axes, a 180-degree facing yaw); mirrored conventions are fixed on input
-        # (poseapp.conventions). Sign-free: q and -q give the same value.
-        # (an unsure joint's position may be inferred; its orientation is not used)
-        unsure = conf[:, [TORSO, _HEAD]] <= 0.0
-        q = np.where(unsure[:, :, None], np.nan, orient[:, [TORSO, _HEAD]])
-        rel = _quat_mul_conj(q[:, 1], q[:, 0])
-        sign = np.where(rel[:, 3] < 0, -1.0, 1.0)
-        # (a turn to the person's left is a negative rotation about up: R_y(-yaw))
-        head_rel = _head_turn(-2.0 * np.arctan2(sign * _dot(rel[:, :3], up), np.abs(rel[:, 3])))
-
-        pitch = np.degrees(np.arctan2(_dot(spine, fwd), _dot(spine, up)))
-        raised_hand = np.fmax(hand_l, hand_r)
-        arm_r, arm_u, arm_f = limb_b[:, _RAISED_ARM].T
-        arm_yaw = np.degrees(np.arctan2(-arm_r, arm_f))
-        arm_elevation = np.degrees(np.arcsin(np.clip(arm_u, -1.0, 1.0)))
-        reach_vec = p[:, _RHAND] - p[:, _RSH]  # the raised arm's slots
-        arm_reach = np.sqrt(_dot(reach_vec, reach_vec)) / scale
-        # The more horizontal thigh: 0 hanging straight down, 1 horizontal (either leg can
-        # be the one a sensor loses when seated; one horizontal thigh is sitting).
-        thigh_h = np.fmax(*np.sqrt(np.clip(1.0 - limb_b[:, _THIGHS, 1] ** 2, 0.0, 1.0)).T)
-        # Knees ahead of the hips: each seen thigh's component along the hips' forward (the
-        # thighs hang from the pelvis, so a chest turned on a chair does not change it).
-        hips_r = _unit(hp - _dot(hp, up)[:, None] * up)
-        hips_f = np.cross(hips_r, up)
-        thighs_f = np.maximum(_dot(limb[:, _THIGHS], hips_f[:, None, :]), 0.0)  # NaN stays
-        seen = np.isfinite(thighs_f)
-        thighs_fwd = np.where(seen, thighs_f, 0.0).sum(axis=1) / seen.sum(axis=1)
-
-        col = 0
-        for v in (torso_yaw, twist, head_rel, pitch, raised_hand, arm_yaw, arm_elevation, arm_reach,
-                  thigh_h, thighs_fwd):
-            out[:, col] = v
-            col += 1
-        k = len(LIMBS)
-        out[:, col : col + 3 * k] = limb_b.reshape(n, 3 * k)
-    return out
+        if wanted("torso_yaw"):  # against the line of sight: the sensor seen from the body
+            tx, tz = p[TORSO, 0], p[TORSO, 2]
+            put("torso_yaw", np.degrees(np.arctan2(-(tx * rx + tz * rz + 0.0),
+                                                   tx * rz - tz * rx + 0.0)))
+        if wanted("head_turn"):
+            # Head yaw relative to the torso from the orientations: the rotation taking the
+            # torso's orientation to the head's, its angle about the body's up axis.
+            # Relative, so the same in any convention that differs by a world rotation;
+            # sign-free: q and -q give the same value. (An unsure joint's position may be
+            # inferred; its orientation is not used.)
+            unsure = (conf[:, TORSO] <= 0.0) | (conf[:, _HEAD] <= 0.0)
+            qa, qb = orient[:, _HEAD].T, orient[:, TORSO].T
+            ax, ay, az, aw = qa
+            bx, by, bz, bw = -qb[0], -qb[1], -qb[2], qb[3]
+            rel_y = aw * by - ax * bz + ay * bw + az * bx
+            rel_w = aw * bw - ax * bx - ay * by - az * bz
+            sign = np.where(rel_w < 0, -1.0, 1.0)
+            # (a turn to the person's left is a negative rotation about up: R_y(-yaw))
+            head = _head_turn(-2.0 * np.arctan2(sign * (rel_y + 0.0), np.abs(rel_w)))
+            if unsure.any():
+                head[unsure] = np.nan
+            put("head_turn", head)
+        if wanted("torso_pitch"):
+            put("torso_pitch", np.degrees(np.arctan2(sz * rx - sx * rz + 0.0, sy + 0.0)))
+        if raised_arm:
+            u = units[_RAISED_ARM]
+            if wanted("raised_arm_yaw_rel_torso"):
+                put("raised_arm_yaw_rel_torso", np.degrees(np.arctan2(
+                    -(u[0] * rx + u[2] * rz + 0.0), u[2] * rx - u[0] * rz + 0.0)))
+            put("raised_arm_elevation", np.degrees(np.arcsin(np.clip(u[1] + 0.0, -1.0, 1.0))))
+            put("raised_arm_reach", lengths[_RAISED_ARM] / scale)
+        if wanted("thigh_horizontal"):
+            # The more horizontal thigh: 0 hanging straight down, 1 horizontal (either leg
+            # can be the one a sensor loses when seated; one horizontal thigh is sitting).
+            left, right = (np.sqrt(np.clip(1.0 - units[k][1] ** 2, 0.0, 1.0)) for k in _THIGHS)
+            put("thigh_horizontal", np.fmax(left, right))
+        if wanted("thighs_forward"):
+            # Knees ahead of the hips: each seen thigh's component along the hips' forward
+            # (the thighs hang from the pelvis, so a chest turned on a chair does not
+            # change it).
+            hnorm = np.sqrt(hp[0] * hp[0] + hp[2] * hp[2])
+            hx, hz = hp[0] / hnorm, hp[2] / hnorm  # the hips' right; forward (-hz, 0, hx)
+            ahead = [np.maximum(units[k][2] * hx - units[k][0] * hz + 0.0, 0.0)
+                     for k in _THIGHS]
+            seen = [np.isfinite(v) for v in ahead]
+            total = np.where(seen[0], ahead[0], 0.0) + np.where(seen[1], ahead[1], 0.0)
+            put("thighs_forward", total / (seen[0].astype(np.int64) + seen[1]))
 
 
 _NAN = float("nan")

@@ -273,9 +273,27 @@ class PoseModel:
     def features(self, batch: FrameBatch) -> np.ndarray:
         return compute_features(self.feature_set, batch)
 
+    def used_columns(self, novelty: bool = False) -> list[int] | None:
+        """Feature columns prediction reads: the tree's split features, and with
+        ``novelty`` the novelty model's (None: every column, as for a class-spread novelty
+        model, which compares them all)."""
+        tree = self._check_fitted()
+        used = set(tree.feature[~tree.is_leaf].tolist())
+        if novelty and self.novelty_ is not None:
+            index = getattr(self.novelty_, "index", None)
+            if index is None:
+                return None
+            used |= set(np.asarray(index).tolist())
+        return sorted(used)
+
+    def _used_features(self, batch: FrameBatch, novelty: bool = False) -> np.ndarray:
+        """The feature matrix with only the columns prediction reads computed (the others
+        NaN; each computed one the same as in ``features``): the batch path's main cost."""
+        return compute_features(self.feature_set, batch, self.used_columns(novelty))
+
     def predict_proba(self, batch: FrameBatch) -> np.ndarray:
         """Class probabilities ``(n, k)``, columns in the order of ``classes_``."""
-        return self._check_fitted().predict_proba(self.features(batch))
+        return self._check_fitted().predict_proba(self._used_features(batch))
 
     def predict_proba_features(self, x: np.ndarray) -> np.ndarray:
         return self._check_fitted().predict_proba(np.asarray(x, dtype=np.float32))
@@ -309,7 +327,7 @@ class PoseModel:
 
     def predict_proba_live(self, batch: FrameBatch) -> np.ndarray:
         """``predict_proba`` with the rows of untaught frames all zero (recognition)."""
-        x = self.features(batch)
+        x = self._used_features(batch, novelty=True)
         proba = self.predict_proba_features(x)
         if self.novelty_ is not None:
             proba[self.novelty_.untaught(x, np.argmax(proba, axis=1))] = 0.0

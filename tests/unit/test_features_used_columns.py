@@ -1,0 +1,142 @@
+"""The batch path computes only the feature columns a model reads; they must be the columns of
+the whole matrix bit for bit, and the predictions the same as from the whole matrix."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from builders import synthetic_batch
+from conftest import CAD60_DIR, DATA, require
+
+import poseapp.learning.features as features
+from poseapp.events import ALL_LABELS
+from poseapp.formats.cad60 import read_cad60
+from poseapp.formats.utkinect import read_utkinect
+from poseapp.learning.features import compute_features, compute_frame_features, feature_names
+from poseapp.skeleton import FrameBatch
+
+BODY = feature_names("body")
+STAND = ("0512172825", "0512171649", "0512175502")
+SIT = ("0512174513", "0512174643", "0512170134")
+
+
+def _cad60() -> FrameBatch:
+    require(CAD60_DIR.is_dir(), f"CAD-60 excerpts not present at {CAD60_DIR}")
+    return FrameBatch.concat([read_cad60(CAD60_DIR / f"{r}.txt",
+                                         label="STAND" if r in STAND else "SIT")
+                              for r in STAND + SIT])
+
+
+def _utkinect() -> FrameBatch:
+    root = DATA / "utkinect"
+    require(root.is_dir(), f"UTKinect excerpts not present at {root}")
+    return FrameBatch.concat([read_utkinect(p) for p in sorted(root.glob("*.txt"))])
+
+
+def _unsure() -> FrameBatch:
+    """Simulated people with unsure joints (confidence 0), some at the sensor's origin."""
+    batch = synthetic_batch(ALL_LABELS, 20)
+    rng = np.random.default_rng(7)
+    conf, pos = batch.conf.copy(), batch.pos.copy()
+    unsure = rng.random(conf.shape) < 0.1
+    conf[unsure] = 0.0
+    pos[unsure & (rng.random(conf.shape) < 0.3)] = 0.0
+    return FrameBatch(t=batch.t, user=batch.user, pos=pos, orient=batch.orient, conf=conf)
+
+
+@pytest.fixture(scope="module", params=["cad60", "utkinect", "unsure"])
+def batch(request) -> FrameBatch:
+    return {"cad60": _cad60, "utkinect": _utkinect, "unsure": _unsure}[request.param]()
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal values, NaN where NaN, and the same sign of every zero."""
+    return (np.array_equal(a, b, equal_nan=True)
+            and np.array_equal(np.signbit(a), np.signbit(b)))
+
+
+GROUPS = [
+    [i] for i in range(len(BODY))
+] + [
+    [BODY.index(n) for n in ("torso_yaw", "head_turn", "raised_arm_yaw_rel_torso",
+                             "raised_arm_elevation")],
+    [i for i, n in enumerate(BODY) if "thigh" in n],
+    [i for i, n in enumerate(BODY) if n.startswith("raised_")],
+    [],
+]
+
+
+@pytest.mark.parametrize("columns", GROUPS, ids=lambda c: ",".join(map(str, c)) or "none")
+def test_a_column_computed_alone_is_the_whole_matrix_column(batch, columns):
+    whole = compute_features("body", batch)
+    part = compute_features("body", batch, columns)
+    assert part.shape == whole.shape and part.dtype == np.float32
+    assert _same_bits(part[:, columns], whole[:, columns])
+    assert np.isnan(np.delete(part, columns, axis=1)).all()
+
+
+def test_the_whole_matrix_does_not_depend_on_the_block_size(monkeypatch):
+    batch = FrameBatch.concat([_unsure(), _cad60()])
+    whole = compute_features("body", batch)
+    monkeypatch.setattr(features, "_CHUNK", 37)
+    assert _same_bits(compute_features("body", batch), whole)
+    assert _same_bits(compute_features("body", batch, [0, 5, 9])[:, [0, 5, 9]],
+                      whole[:, [0, 5, 9]])
+
+
+def test_columns_out_of_range_are_refused():
+    with pytest.raises(ValueError, match="body feature columns"):
+        compute_features("body", _unsure(), [len(BODY)])
+
+
+@pytest.fixture(scope="module")
+def cad60_model():
+    """A real model (tree + pose-parts novelty) taught sitting and standing on real CAD-60."""
+    from poseapp.learning.tree import PoseModel
+
+    return PoseModel().fit(_cad60())
+
+
+def _full_path(model, batch: FrameBatch, live: bool) -> np.ndarray:
+    """Predictions from the whole feature matrix (what the used-columns path replaces)."""
+    x = compute_features(model.feature_set, batch)
+    proba = model.tree_.predict_proba(x)
+    if live and model.novelty_ is not None:
+        proba[model.novelty_.untaught(x, np.argmax(proba, axis=1))] = 0.0
+    return proba
+
+
+@pytest.mark.parametrize("live", [False, True])
+@pytest.mark.parametrize("which", ["cad60", "simulated"])
+def test_used_columns_give_the_predictions_of_the_whole_matrix(which, live, cad60_model,
+                                                                pose_model):
+    """On real CAD-60 and UTKinect frames (and simulated people): the model's batch
+    prediction, which computes only the tree's (and the novelty model's) columns, equals
+    the prediction from the whole matrix exactly, untaught rejection on and off."""
+    model = cad60_model if which == "cad60" else pose_model
+    used = model.used_columns(novelty=live)
+    assert used is not None and 0 < len(used) < len(BODY)
+    batch = FrameBatch.concat([_cad60(), _utkinect(), _unsure()])
+    batch = batch.select(batch.tracked)
+    got = model.predict_proba_live(batch) if live else model.predict_proba(batch)
+    want = _full_path(model, batch, live)
+    np.testing.assert_array_equal(got, want)
+    assert len(np.unique(np.argmax(want, axis=1))) > 1  # the data exercises the tree
+    if live:
+        rejected = ~want.any(axis=1)
+        assert rejected.any() and not rejected.all()  # and the novelty model
+
+
+def test_the_frame_path_decides_as_the_batch_on_real_frames(cad60_model):
+    """Per frame (features in plain Python, the tree walked node by node) the real CAD-60
+    frames get the batch path's answers."""
+    batch = _cad60()
+    batch = batch.select(batch.tracked)
+    want = cad60_model.predict_proba_live(batch)
+    got = np.array([cad60_model.predict_proba_frame(batch.frame(i), reject_untaught=True)
+                    for i in range(len(batch))])
+    np.testing.assert_array_equal(got, want)
+    x = compute_features("body", batch)
+    frame_x = np.array([compute_frame_features("body", batch.frame(i))
+                        for i in range(len(batch))])
+    np.testing.assert_allclose(frame_x, x, rtol=1e-5, atol=1e-4)
