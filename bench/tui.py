@@ -252,7 +252,10 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
             "timer_longest_gap_ms_stop_to_tree": probe_gap}
     if child == "child":
         after_rate, after_gap = rate(probes, tree, done)
+        whole_rate, whole_gap = rate(probes, stop, done)
         rows.update({"stop_to_cross_validated_s": done - stop,
+                     "timer_ticks_per_s_stop_to_validated": whole_rate,
+                     "timer_longest_gap_ms_stop_to_validated": whole_gap,
                      "timer_ticks_per_s_tree_to_validated": after_rate,
                      "timer_longest_gap_ms_tree_to_validated": after_gap,
                      "  (it starts this many ms after the tree)": gap_start(probes, tree, done),
@@ -288,6 +291,10 @@ async def main() -> None:
     parser.add_argument("--speed", type=float, default=40.0,
                         help="replay speed of the training session")
     parser.add_argument("--idle-seconds", type=float, default=10.0)
+    parser.add_argument("--kinds", default="before,thread,child",
+                        help="which trainings of --only training to run (comma separated)")
+    parser.add_argument("--repeats", type=int, default=1,
+                        help="runs of each training kind (the machine is shared: say how many)")
     args = parser.parse_args()
 
     from poseapp.speech.grammar import Grammar
@@ -314,10 +321,12 @@ async def main() -> None:
                                 "and tree in the session thread",
                       "thread": "this round's steps in the session thread (headless-like)",
                       "child": "now: a child process, the tree first"}
-            for kind, title in titles.items():
-                print(f"-- {title}")
-                show(await refreshes_while_training(Path(tmp) / kind, grammar, frames, said,
-                                                    kind, args.speed))
+            kinds = [k for k in args.kinds.split(",") if k in titles]
+            for kind in kinds:
+                for i in range(args.repeats):
+                    print(f"-- {titles[kind]}" + (f" (run {i + 1})" if args.repeats > 1 else ""))
+                    show(await refreshes_while_training(Path(tmp) / f"{kind}{i}", grammar,
+                                                        frames, said, kind, args.speed))
         if args.only in ("all", "idle"):
             print(f"\nteach screen CPU over {args.idle_seconds:g} s (whole process, every "
                   f"thread); load average {os.getloadavg()[0]:.1f}")

@@ -128,6 +128,29 @@ def test_result_screen(model, snap_compare, size, tab):
     assert snap_compare(app, terminal_size=size, run_before=run_before)
 
 
+@pytest.mark.parametrize("tab", ["overview", "tree"])
+@pytest.mark.parametrize("size", SIZES)
+def test_result_screen_while_pruning(model, snap_compare, size, tab):
+    """Just after "para": the first tree is saved and being pruned and cross-validated; the
+    screen shows what is known and no tree yet."""
+    from poseapp.tui.app import PoseApp
+    from poseapp.tui.screens import ResultScreen
+
+    quick = dict(model.training_summary, cross_validation=None,
+                 tree={"nodes": 41, "leaves": 21, "depth": 9})
+    record = {**result_record(model), "training": quick, "pending": True}
+    app = PoseApp(lambda app: ResultScreen(record))
+    app.title = "poseapp teach"
+
+    async def run_before(pilot) -> None:
+        from textual.widgets import TabbedContent
+
+        app.screen.query_one(TabbedContent).active = f"tab-{tab}"
+        await pilot.pause(0.2)
+
+    assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
 @pytest.mark.parametrize("size", SIZES)
 def test_recognize_screen(model, snap_compare, size):
     from poseapp.tui.app import recognize_app, recognize_driver

@@ -4,12 +4,18 @@ the very tree `poseapp train SESSION_DIR` gives; a killed training child loses n
 
 from __future__ import annotations
 
-import io
 import os
 import signal
+import threading
 
-from rich.console import Console
-from tuikit import grammar_fixture, simulator, type_phrase, wait_for  # noqa: F401 (fixtures)
+from tuikit import (  # noqa: F401 (fixtures)
+    grammar_fixture,
+    open_view,
+    shown,
+    simulator,
+    type_phrase,
+    wait_for,
+)
 
 from poseapp import records
 from poseapp.cli import main
@@ -19,13 +25,9 @@ from poseapp.session import store
 SIZE = (120, 40)
 
 
-def text_of(renderable) -> str:
-    console = Console(width=200, file=io.StringIO(), record=True)
-    console.print(renderable)
-    return console.export_text()
-
-
-async def teach_two_poses(pilot, driver) -> None:
+async def teach_two_poses(pilot, driver, wait: bool = True) -> None:
+    """Two poses and "para"; ``wait``: until the session thread has done everything (else
+    the clock moves on and the screen's own timer feeds the session, as in a live run)."""
     await pilot.pause()
     await pilot.press("j")  # the simulated body turns to its left
     driver.advance(1.5)
@@ -37,7 +39,10 @@ async def teach_two_poses(pilot, driver) -> None:
     await type_phrase(pilot, "girado a la derecha")
     driver.advance(6.0)
     await type_phrase(pilot, "para")
-    driver.advance(1.5)
+    if wait:
+        driver.advance(1.5)
+    else:
+        driver.clock.advance(1.5)
 
 
 async def test_the_tree_then_its_cross_validation_reach_the_results_screen(tmp_path, grammar):
@@ -53,8 +58,8 @@ async def test_the_tree_then_its_cross_validation_reach_the_results_screen(tmp_p
         screen = app.screen
         await wait_for(pilot, lambda: "cross-validated accuracy" in
                        str(screen.query_one("#summary").render()))
-        tree = str(screen.query_one("#tree").render())
-        confusion = text_of(screen.query_one("#confusion").content)
+        tree = await open_view(pilot, screen, "tree", "#tree")
+        confusion = await open_view(pilot, screen, "confusion", "#confusion")
     assert screen.record["training"]["cross_validation"] is not None  # TrainingValidated
     log = store.read_events(out / store.EVENTS)
     kinds = [type(r).__name__ for r in log.records]
@@ -64,7 +69,55 @@ async def test_the_tree_then_its_cross_validation_reach_the_results_screen(tmp_p
     assert app.teach_result.model_path == out / store.MODEL
     saved = PoseModel.load(out / store.MODEL)
     assert saved.training_summary["cross_validation"] is not None
-    assert saved.describe() in tree
+    assert " ".join(saved.describe().split()) in " ".join(tree.split())
+    assert main(["train", str(out), "-o", str(tmp_path / "m.json")]) == 0
+    assert PoseModel.load(tmp_path / "m.json").describe() == saved.describe()
+
+
+async def test_the_first_tree_is_not_shown_until_it_is_pruned_and_cross_validated(
+        tmp_path, grammar):
+    """What a user sees between "para" and the cross-validated model: the overview says what
+    is known (the frames, the first tree's size) and that it is being pruned; the tree view
+    shows no tree until the pruned one arrives, marked cross-validated, and that tree is the
+    one `poseapp train SESSION_DIR` gives. (The cross-validation is held back here until the
+    first screen is checked: no timing involved.)"""
+    from poseapp.session.training import fit_here
+    from poseapp.tui.app import teach_app, teach_driver
+    from poseapp.tui.screens import ResultScreen
+
+    release = threading.Event()
+
+    def held(*args):
+        stages = fit_here(*args)
+        yield next(stages)  # the first tree
+        assert release.wait(timeout=60)  # a hang guard only
+        yield from stages
+
+    out = tmp_path / "session"
+    driver = teach_driver(out, grammar, simulator(), manual_clock=True)
+    driver.session._fit = held
+    app = teach_app(driver)
+    async with app.run_test(size=SIZE) as pilot:
+        await teach_two_poses(pilot, driver, wait=False)  # (advance would wait for the end)
+        await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen)
+                       and app.screen.is_mounted)
+        screen = app.screen
+        await pilot.pause()
+        summary = str(screen.query_one("#summary").render())
+        overview_tree = str(screen.query_one("#overview-tree").render())
+        first_tree = await open_view(pilot, screen, "tree", "#tree")
+        release.set()
+        await wait_for(pilot, lambda: "cross-validated accuracy" in
+                       str(screen.query_one("#summary").render()))
+        await pilot.pause()
+        final_tree = shown(screen.query_one("#tree"), width=200)
+    assert "first tree" in summary and "pruning and cross-validating" in summary
+    assert "pruning the first tree" in overview_tree and "decision tree" not in overview_tree
+    assert "pruning the first tree" in first_tree and "decision tree" not in first_tree
+    saved = PoseModel.load(out / store.MODEL)
+    assert saved.training_summary["cross_validation"] is not None
+    assert "cross-validated" in final_tree.splitlines()[0]
+    assert " ".join(saved.describe().split()) in " ".join(final_tree.split())
     assert main(["train", str(out), "-o", str(tmp_path / "m.json")]) == 0
     assert PoseModel.load(tmp_path / "m.json").describe() == saved.describe()
 

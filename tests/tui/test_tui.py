@@ -15,6 +15,7 @@ from tuikit import (  # noqa: F401 (fixtures)
     grammar_fixture,
     log_text,
     model_fixture,
+    open_view,
     simulator,
     type_phrase,
     wait_for,
@@ -66,7 +67,9 @@ async def test_teach_typed_phrases_train_a_model_and_show_the_tree(tmp_path, gra
         await type_phrase(pilot, "para")
         driver.advance(1.5)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
-        tree = str(app.screen.query_one("#tree").render())
+        # the tree view shows the pruned, cross-validated tree (it says so)
+        await wait_for(pilot, lambda: app.screen.training.get("cross_validation") is not None)
+        tree = await open_view(pilot, app.screen, "tree", "#tree")
         summary = str(app.screen.query_one("#summary").render())
 
     assert (out / "model.json").exists()
@@ -267,10 +270,11 @@ async def test_demo_runs_teach_tree_recognize_and_scores(tmp_path):
         teach.advance(20.0)
         await pilot.press("u", "x", "enter")  # the teacher is scripted: no undo, no box
         teach.advance(30.0)
-        # (the results screen first, then its parts: wait until the tree is mounted)
+        # (the results screen first, then its parts: wait until the tree is cross-validated)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen)
-                       and bool(app.screen.query("#tree")))
-        assert "decision tree" in str(app.screen.query_one("#tree").render())
+                       and app.screen.is_mounted
+                       and app.screen.training.get("cross_validation") is not None)
+        assert "decision tree" in await open_view(pilot, app.screen, "tree", "#tree")
         await pilot.press("enter")
         await wait_for(pilot, lambda: isinstance(app.screen, RecognizeScreen))
         recognize = app.drivers[1]

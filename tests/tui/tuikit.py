@@ -92,3 +92,18 @@ def shown(static, width: int = 120) -> str:
     console = Console(width=width, file=io.StringIO(), record=True, color_system=None)
     console.print(static.content)
     return console.export_text()
+
+
+async def open_view(pilot, screen, tab: str, selector: str) -> str:
+    """Show one view of the results screen (``tab``: tree | confusion | features) with the
+    arrow keys, as a person would, and return what ``selector`` there shows."""
+    from textual.widgets import TabbedContent
+
+    tabs = screen.query_one(TabbedContent)
+    for _ in range(len(screen.TABS)):
+        if tabs.active == f"tab-{tab}":
+            break
+        await pilot.press("right")
+    await pilot.pause()
+    assert tabs.active == f"tab-{tab}"
+    return shown(screen.query_one(selector), width=200)
