@@ -323,7 +323,11 @@ def _roc_area(score: np.ndarray, positive: np.ndarray) -> float | None:
     n_neg = len(positive) - n_pos
     if n_pos == 0 or n_neg == 0:
         return None
-    from scipy.stats import rankdata
-
-    ranks = rankdata(score)  # average ranks: ties count half
-    return float((ranks[positive].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+    # average ranks (ties count half) from the distinct scores, as scipy.stats.rankdata
+    # gives them: importing scipy.stats cost 0.5-1 s of CPU in every evaluate process
+    _, where = np.unique(np.asarray(score), return_inverse=True)
+    where = where.ravel()
+    positive = np.asarray(positive, dtype=bool)
+    pos = np.bincount(where[positive], minlength=where.max() + 1)
+    neg = np.bincount(where[~positive], minlength=where.max() + 1)
+    return _roc_area_counts(pos, neg)
