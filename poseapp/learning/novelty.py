@@ -407,6 +407,9 @@ def _angle_many(v: np.ndarray, refs: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- class spread
+_SCORE_ROWS = 8192  # rows scored at once by ClassSpreadModel.score
+
+
 @dataclass
 class ClassSpreadModel:
     """Per-class robust centre (median) and spread (IQR / 1.349, at least a tenth of the
@@ -428,7 +431,8 @@ class ClassSpreadModel:
         x = np.asarray(x, dtype=np.float64)
         d = x.shape[1]
         with _quiet_nan_statistics():
-            overall = np.nan_to_num(np.nanstd(x, axis=0), nan=1.0)
+            spread = np.nanstd if np.isnan(x).any() else np.std  # the same numbers, no copy
+            overall = np.nan_to_num(spread(x, axis=0), nan=1.0)
         floor = np.maximum(0.1 * overall, 1e-6)
         center = np.zeros((k, d))
         scale = np.tile(floor, (k, 1))
@@ -437,7 +441,10 @@ class ClassSpreadModel:
             if len(rows) == 0:
                 continue
             with _quiet_nan_statistics():
-                q1, med, q3 = np.nanpercentile(rows, [25, 50, 75], axis=0)
+                # the same numbers; nanpercentile goes column by column in Python (0.4 s on
+                # 100k frames x 120 features), percentile at once when nothing is missing
+                quantiles = np.nanpercentile if np.isnan(rows).any() else np.percentile
+                q1, med, q3 = quantiles(rows, [25, 50, 75], axis=0)
             center[c] = np.nan_to_num(med)
             scale[c] = np.maximum(np.nan_to_num((q3 - q1) / 1.349), floor)
         model = cls(center, scale, 1.0)
@@ -449,10 +456,16 @@ class ClassSpreadModel:
 
     def score(self, x: np.ndarray, predicted: np.ndarray) -> np.ndarray:
         """Largest distance (in class spreads) of each row from its predicted class."""
-        x = np.asarray(x, dtype=np.float64)
-        z = np.abs(x - self.center[predicted]) / self.scale[predicted]
-        z = np.where(np.isnan(z), 0.0, z)
-        return z.max(axis=1) if z.shape[1] else np.zeros(len(x))
+        x = np.asarray(x)
+        if not x.shape[1]:
+            return np.zeros(len(x))
+        out = np.empty(len(x))
+        for start in range(0, len(x), _SCORE_ROWS):  # in blocks: the temporaries stay cached
+            part = slice(start, start + _SCORE_ROWS)
+            z = np.abs(x[part].astype(np.float64) - self.center[predicted[part]])
+            z /= self.scale[predicted[part]]
+            out[part] = np.where(np.isnan(z), 0.0, z).max(axis=1)
+        return out
 
     def untaught(self, x: np.ndarray, predicted: np.ndarray) -> np.ndarray:
         return self.score(x, predicted) > self.threshold

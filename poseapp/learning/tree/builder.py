@@ -58,8 +58,37 @@ def split_tolerance(feature_set: str, split: str = "auto") -> float:
 
 def presort(x: np.ndarray) -> np.ndarray:
     """Each feature's stable sort order (d, n), NaN last: give it to :func:`grow_tree` (or
-    :func:`subset_order` of it for a subset of the rows) to sort once for several trees."""
-    return np.argsort(np.asarray(x).T, axis=1, kind="stable").astype(_index_type(len(x)))
+    :func:`subset_order` of it for a subset of the rows) to sort once for several trees.
+
+    Each column is sorted by numpy's default (unstable, vectorised) argsort, 2-3x faster than
+    its stable one, and only the runs of equal values (NaN included) are then put back in
+    row order: exactly ``np.argsort(x.T, axis=1, kind="stable")``. A column with many ties
+    (or constant) takes the stable sort directly."""
+    xt = np.ascontiguousarray(np.asarray(x).T)
+    d, n = xt.shape
+    out = np.empty((d, n), dtype=_index_type(n))
+    for j in range(d):
+        column = xt[j]
+        o = np.argsort(column)
+        v = column[o]
+        same = v[1:] == v[:-1]
+        if n and np.isnan(v[-1]):  # NaN sorts last; the NaNs are one run of ties
+            nan = np.isnan(v)
+            same |= nan[1:] & nan[:-1]
+        ties = int(np.count_nonzero(same))
+        if ties > n // 16:
+            out[j] = np.argsort(column, kind="stable")
+            continue
+        if ties:
+            start = np.flatnonzero(same)
+            in_run = np.zeros(n, dtype=bool)
+            in_run[start] = True
+            in_run[start + 1] = True
+            pos = np.flatnonzero(in_run)
+            run = np.cumsum(np.concatenate(([True], ~same[pos[1:] - 1])))
+            o[pos] = o[pos][np.lexsort((o[pos], run))]
+        out[j] = o
+    return out
 
 
 def subset_order(order: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -160,8 +189,18 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
 
     root_rows = np.arange(n_all, dtype=index_type)
     root_order = presort(x) if order is None else order.astype(index_type, copy=False)
-    root_sorted = np.take_along_axis(xt, root_order, axis=1)
-    stack = [(new_node(root_rows), root_rows, root_order, root_sorted, np.arange(d))]
+    # features with one known value cannot split anything: left out before gathering
+    root_active = np.arange(d)
+    if n_all:
+        known = n_all - np.isnan(xt).sum(axis=1)
+        first = xt[root_active, root_order[:, 0]]
+        last = xt[root_active, root_order[root_active, np.maximum(known - 1, 0)]]
+        varies = first != last  # False also where the first value is NaN
+        if not varies.all():
+            root_active = root_active[varies]
+            root_order = root_order[varies]
+    root_sorted = np.take_along_axis(xt[root_active], root_order, axis=1)
+    stack = [(new_node(root_rows), root_rows, root_order, root_sorted, root_active)]
     while stack:
         node, rows, order, sorted_x, active = stack.pop()
         n = len(rows)
@@ -195,14 +234,17 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
         feature[node], threshold[node], nan_left[node] = j, thr, left_larger
         rows_left, rows_right = rows[go_left], rows[~go_left]
         is_left[rows_left] = True
-        mask = is_left[order]
+        mask = is_left[order].ravel()
         is_left[rows_left] = False
         children = []
+        # np.compress on the flat arrays: 2.4x faster than boolean indexing in 2-D
+        flat_order, flat_sorted = order.ravel(), sorted_x.ravel()
         for side, side_rows in ((mask, rows_left), (~mask, rows_right)):
             shape = (len(active), len(side_rows))
-            children.append((new_node(side_rows), side_rows, order[side].reshape(shape),
-                             sorted_x[side].reshape(shape), active))
-        del order, sorted_x, mask
+            children.append((new_node(side_rows), side_rows,
+                             np.compress(side, flat_order).reshape(shape),
+                             np.compress(side, flat_sorted).reshape(shape), active))
+        del order, sorted_x, mask, flat_order, flat_sorted
         left_of[node], right_of[node] = children[0][0], children[1][0]
         stack += children[::-1]
     tree = TreeArrays(np.array(left_of), np.array(right_of), np.array(feature),
@@ -241,7 +283,7 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
         o = order[start:stop]
         b = stop - start
         vs = sorted_x[start:stop]  # (b, n) sorted values
-        ys = labels[o]  # (b, n) class of each sorted frame
+        ys = np.take(labels, o)  # (b, n) class of each sorted frame
         m = np.full(b, n, dtype=np.intp)  # known values per feature (NaN sorted last)
         for jj in np.flatnonzero(np.isnan(vs[:, -1])):
             m[jj] = n - int(np.isnan(vs[jj]).sum())
@@ -299,16 +341,17 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
     redo = ambiguous | (np.array([len(p) > 1 for p in near]) & (fast > boundary))
     if ambiguous.any() or top <= 1e-9 + 3 * _SLACK:
         redo |= fast >= top - 3 * _SLACK
-    for j in np.flatnonzero(redo):
-        exact[j], cut[j] = _exact_gain(labels[order[j]], near[j], int(known[j]), n, present,
-                                       k, clog)
+    redo_at = np.flatnonzero(redo)
+    for j, (gain, at) in zip(redo_at, _exact_gains(labels, order, redo_at, near, known, n,
+                                                   present, k, clog), strict=True):
+        exact[j], cut[j] = gain, at
     g = exact.max()
     if not np.isfinite(g) or g <= 1e-9:
         return None
     best_j, best_margin = -1, -np.inf
-    for j in np.flatnonzero(exact >= (1.0 - tolerance) * g - 1e-12):
-        margin = _margin(sorted_x[j, : known[j]], int(cut[j]) + 1, xt[active[j], rows],
-                         labels[rows])
+    candidates = np.flatnonzero(exact >= (1.0 - tolerance) * g - 1e-12)
+    for j, margin in zip(candidates, _margins(sorted_x, cut, known, xt, active, rows, labels,
+                                              candidates), strict=True):
         if margin > best_margin:
             best_j, best_margin = int(j), margin
     vs, i, m = sorted_x[best_j], int(cut[best_j]), int(known[best_j])
@@ -401,6 +444,76 @@ def _exact_gain(ys: np.ndarray, positions: np.ndarray, m: int, n: int, present: 
     gain = ((clog[m] - s_known) - children) / n
     i = int(np.argmax(gain))
     return float(gain[i]), int(positions[i])
+
+
+#: Frames x features x classes up to which the exact gains of several features at a node
+#: are computed at once (small nodes: there, many features tie and the loop's calls dominate).
+_EXACT_CELLS = 1 << 21
+
+
+def _exact_gains(labels: np.ndarray, order: np.ndarray, which: np.ndarray,
+                 near: list[np.ndarray], known: np.ndarray, n: int, present: np.ndarray, k: int,
+                 clog: np.ndarray) -> list[tuple[float, int]]:
+    """:func:`_exact_gain` of the features ``which`` (rows of ``order``), bit for bit: the
+    features without missing values at once when small enough (the same operations in the
+    same order on every element, at every cut, then read at the near-best ones)."""
+    out: list[tuple[float, int] | None] = [None] * len(which)
+    full = [i for i, j in enumerate(which.tolist()) if known[j] == n]
+    if len(full) > 1 and len(full) * n * len(present) <= _EXACT_CELLS:
+        ys = np.take(labels, order[which[full]])  # (r, n)
+        total = np.bincount(ys[0], minlength=k)  # every frame known: the node's counts
+        s_left = np.zeros((len(full), n - 1))
+        s_right = np.zeros((len(full), n - 1))
+        s_known = 0.0
+        for c in present:
+            cum = np.cumsum(ys[:, :-1] == c, axis=1)
+            s_left += clog[cum]
+            s_right += clog[np.maximum(total[c] - cum, 0)]
+            s_known += clog[total[c]]
+        n_left = np.arange(1, n)
+        children = (clog[n_left] - s_left) + (clog[np.maximum(n - n_left, 0)] - s_right)
+        gain = ((clog[n] - s_known) - children) / n
+        for row, i in enumerate(full):
+            positions = near[which[i]]
+            at = gain[row, positions]
+            best = int(np.argmax(at))
+            out[i] = (float(at[best]), int(positions[best]))
+    for i, j in enumerate(which.tolist()):
+        if out[i] is None:
+            out[i] = _exact_gain(np.take(labels, order[j]), near[j], int(known[j]), n, present,
+                                 k, clog)
+    return out  # type: ignore[return-value]
+
+
+def _margins(sorted_x: np.ndarray, cut: np.ndarray, known: np.ndarray, xt: np.ndarray,
+             active: np.ndarray, rows: np.ndarray, labels: np.ndarray,
+             which: np.ndarray) -> list[float]:
+    """:func:`_margin` of the candidate features ``which``, bit for bit: their per-class sums
+    from one ``np.bincount`` (the same additions in the same order as one call per
+    feature) when no value is missing at this node."""
+    node_labels = labels[rows]
+    if len(which) < 2 or any(known[j] != len(rows) for j in which.tolist()):
+        return [_margin(sorted_x[j, : known[j]], int(cut[j]) + 1, xt[active[j], rows],
+                        node_labels) for j in which.tolist()]
+    n = len(rows)
+    c = node_labels.astype(np.intp)
+    kk = int(c.max()) + 1
+    counts = np.bincount(c)
+    v = xt[active[which][:, None], rows[None, :]].astype(np.float64)  # (r, n)
+    index = (np.arange(len(which))[:, None] * kk + c[None, :]).ravel()
+    size = len(which) * kk
+    sums = np.bincount(index, v.ravel(), minlength=size).reshape(len(which), kk)
+    squares = np.bincount(index, (v * v).ravel(), minlength=size).reshape(len(which), kk)
+    dof = max(n - int((counts > 0).sum()), 1)
+    spread = squares - sums * sums / np.maximum(counts, 1)
+    out = []
+    for row, j in enumerate(which.tolist()):
+        values, n_left = sorted_x[j], int(cut[j]) + 1
+        below = values[int(np.floor((n_left - 1) * (1.0 - MARGIN_QUANTILE)))]
+        above = values[n_left + int(np.ceil((n - n_left - 1) * MARGIN_QUANTILE))]
+        within = spread[row].sum()
+        out.append(float(above - below) / (np.sqrt(max(within / dof, 0.0)) + 1e-9))
+    return out
 
 
 def _margin(values: np.ndarray, n_left: int, column: np.ndarray, labels: np.ndarray) -> float:
