@@ -5,36 +5,23 @@ MediaPipe's legacy ``solutions.pose`` (mediapipe 0.10.21; on numpy 2 its repack
 ``Pose(model_complexity=1)`` runs offline; complexities 0 and 2 would download a model and
 are never used. It tracks **one person** per image: the most prominent one.
 
-Conversion of its 33 landmarks into poseapp's 15 joints (see ``JOINT_RECIPE``):
-head = middle of the ears, neck = middle of the shoulders, torso = mean of shoulders and
-hips, hand = mean of wrist, index and pinky, foot = ankle; a joint's confidence is the
-lowest visibility of the landmarks it uses.
-
-Axes: the body is MediaPipe's ``pose_world_landmarks`` (metres, origin between the hips,
-x to the image's right, y down, z away from the camera), brought into poseapp's frame
-(x to the sensor's right as it looks out, y up, z away) by flipping y. The whole body is
-then placed where the person stands: the hip centre's distance is estimated from the
-person's apparent size in the image (weak perspective with an assumed horizontal field
-of view, ``fov`` degrees), and its sideways and vertical offsets from where the hips are in
-the image. So z is the estimated distance from the camera (about right for a webcam of
-that field of view; scale it if yours differs), while distances *within* the body are
-MediaPipe's metric estimates and do not depend on the field of view.
-
-A mirrored ("selfie") picture shows a mirror-image person whose left is the real right:
-``mirror=True`` negates x and exchanges the left and right landmarks before conversion.
+Its 33 landmarks become poseapp's 15 joints in ``poseapp.sources.landmarks`` (which joint is
+which landmarks, the axes, the distance from the apparent size, ``mirror``), and every joint
+gets an orientation in NITE's convention in ``poseapp.sources.headpose``: the head's yaw
+relative to the torso is **estimated from the face landmarks** (the ears), the torso's from
+the shoulders and hips, the limbs' from their bones. The frame header says so
+(``sensor.orientations``).
 
 Live cameras: a reader thread grabs every picture and hands one over only when pose
 estimation is free; when estimation is slower than the camera, the others are dropped
 undecoded (never queued) and counted in ``stats.dropped``. Each frame is stamped with the
 session clock at the picture's arrival. A video file keeps its own time: frame number / the
-file's frame rate. Frames carry positions only (``orient=None``): MediaPipe gives no joint
-orientations.
+file's frame rate.
 """
 
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import threading
 from collections.abc import Iterator
@@ -46,8 +33,18 @@ import numpy as np
 
 from poseapp.clock import SessionClock
 from poseapp.errors import DeviceUnavailable, InputError
-from poseapp.skeleton import JOINTS, N_JOINTS, Frame
+from poseapp.skeleton import N_JOINTS, Frame
 from poseapp.sources.base import POLL_SECONDS, FrameSource, LiveSource, SourceStats
+from poseapp.sources.headpose import CameraPose, to_skeleton
+from poseapp.sources.landmarks import (
+    DEFAULT_FOV_DEGREES,
+    JOINT_RECIPE,
+    MIRROR,
+    Landmarks,
+    hip_position,
+    mirrored,
+    to_joints,
+)
 
 # FFmpeg inside OpenCV logs to file descriptor 2 ("moov atom not found", decoding hiccups);
 # quiet unless the user asked for its log. Read when OpenCV first opens a file or camera.
@@ -56,126 +53,8 @@ os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 INSTALL_HINT = "camera and video input need the camera extra: pip install 'poseapp[camera]'"
 ONE_PERSON_NOTICE = "MediaPipe pose tracks one person: the most prominent one in view"
 
-#: Assumed horizontal field of view of the camera, degrees (a typical webcam).
-DEFAULT_FOV_DEGREES = 60.0
 #: MediaPipe's pose model: 1 is the one whose weights ship inside the wheel.
 MODEL_COMPLEXITY = 1
-
-# MediaPipe pose landmark indices.
-_NOSE, _L_EAR, _R_EAR = 0, 7, 8
-_L_SHOULDER, _R_SHOULDER, _L_ELBOW, _R_ELBOW = 11, 12, 13, 14
-_L_WRIST, _R_WRIST, _L_PINKY, _R_PINKY, _L_INDEX, _R_INDEX = 15, 16, 17, 18, 19, 20
-_L_HIP, _R_HIP, _L_KNEE, _R_KNEE, _L_ANKLE, _R_ANKLE = 23, 24, 25, 26, 27, 28
-N_LANDMARKS = 33
-
-#: Each poseapp joint: the MediaPipe landmarks whose mean it is.
-JOINT_RECIPE: dict[str, tuple[int, ...]] = {
-    "head": (_L_EAR, _R_EAR),
-    "neck": (_L_SHOULDER, _R_SHOULDER),
-    "torso": (_L_SHOULDER, _R_SHOULDER, _L_HIP, _R_HIP),
-    "left_shoulder": (_L_SHOULDER,),
-    "left_elbow": (_L_ELBOW,),
-    "left_hand": (_L_WRIST, _L_INDEX, _L_PINKY),
-    "right_shoulder": (_R_SHOULDER,),
-    "right_elbow": (_R_ELBOW,),
-    "right_hand": (_R_WRIST, _R_INDEX, _R_PINKY),
-    "left_hip": (_L_HIP,),
-    "left_knee": (_L_KNEE,),
-    "left_foot": (_L_ANKLE,),
-    "right_hip": (_R_HIP,),
-    "right_knee": (_R_KNEE,),
-    "right_foot": (_R_ANKLE,),
-}
-
-
-def _recipe_matrix() -> tuple[np.ndarray, np.ndarray]:
-    """(15, 33) averaging weights and (15, 33) bool mask of the landmarks each joint uses."""
-    weights = np.zeros((N_JOINTS, N_LANDMARKS))
-    for j, name in enumerate(JOINTS):
-        used = JOINT_RECIPE[name]
-        weights[j, list(used)] = 1.0 / len(used)
-    return weights, weights > 0
-
-
-_WEIGHTS, _USED = _recipe_matrix()
-
-
-def _mirror_permutation() -> np.ndarray:
-    """Index permutation of the 33 landmarks that exchanges each left one with its right one.
-
-    Eyes: 1-3 (left inner, left, left outer) <-> 4-6; from the ears (7, 8) to the foot
-    tips (31, 32) every odd index is a left landmark and the next one its right twin.
-    """
-    perm = np.arange(N_LANDMARKS)
-    perm[1:7] = [4, 5, 6, 1, 2, 3]
-    perm[7::2], perm[8::2] = np.arange(8, N_LANDMARKS, 2), np.arange(7, N_LANDMARKS, 2)
-    return perm
-
-
-MIRROR = _mirror_permutation()
-
-
-@dataclass(slots=True)
-class Landmarks:
-    """One person's landmarks from one picture: plain arrays in MediaPipe's conventions."""
-
-    world: np.ndarray  # (33, 3) metres, origin between the hips, x right, y down, z away
-    visibility: np.ndarray  # (33,) in [0, 1]
-    image: np.ndarray  # (33, 2) pixels, x right, y down
-    width: int
-    height: int
-
-
-def mirrored(marks: Landmarks) -> Landmarks:
-    """The landmarks of the same person seen un-mirrored (undoes a selfie view)."""
-    world = marks.world[MIRROR].copy()
-    world[:, 0] *= -1.0
-    image = marks.image[MIRROR].copy()
-    image[:, 0] = marks.width - image[:, 0]
-    return Landmarks(world, marks.visibility[MIRROR].copy(), image, marks.width, marks.height)
-
-
-def hip_position(marks: Landmarks, fov_degrees: float = DEFAULT_FOV_DEGREES) -> np.ndarray:
-    """Estimated (x, y, z) of the hip centre in poseapp's camera frame, metres.
-
-    Weak perspective: the image coordinates of the torso and leg landmarks are fitted as
-    ``centre + s * world_xy`` (s in pixels per metre, least squares), and the distance is
-    ``focal / s`` with ``focal = (width / 2) / tan(fov / 2)``.
-    """
-    focal = (marks.width / 2.0) / math.tan(math.radians(fov_degrees) / 2.0)
-    idx = np.array([_L_SHOULDER, _R_SHOULDER, _L_HIP, _R_HIP, _L_KNEE, _R_KNEE, _L_ANKLE,
-                    _R_ANKLE, _L_EAR, _R_EAR])
-    keep = idx[marks.visibility[idx] >= 0.5]
-    if len(keep) < 3:
-        keep = idx
-    w = marks.world[keep, :2]
-    p = marks.image[keep]
-    wc = w - w.mean(axis=0)
-    pc = p - p.mean(axis=0)
-    denom = float((wc * wc).sum())
-    scale = float((wc * pc).sum()) / denom if denom > 1e-9 else 0.0
-    if not scale > 1e-6:
-        scale = focal / 2.5  # degenerate fit: assume 2.5 m away
-    centre = p.mean(axis=0) - scale * w.mean(axis=0)  # pixel where the world origin projects
-    z = focal / scale
-    x = (centre[0] - marks.width / 2.0) / scale
-    y = -(centre[1] - marks.height / 2.0) / scale
-    return np.array([x, y, z])
-
-
-def to_joints(
-    marks: Landmarks, mirror: bool = False, fov_degrees: float = DEFAULT_FOV_DEGREES
-) -> tuple[np.ndarray, np.ndarray]:
-    """MediaPipe landmarks -> ((15, 3) positions in poseapp's frame, (15,) confidences)."""
-    if mirror:
-        marks = mirrored(marks)
-    body = _WEIGHTS @ marks.world
-    body[:, 1] *= -1.0  # y down -> y up; x and z already point to the sensor's right and away
-    pos = body + hip_position(marks, fov_degrees)
-    vis = np.clip(marks.visibility, 0.0, 1.0)
-    conf = np.where(_USED, vis[None, :], np.inf).min(axis=1)
-    return pos, conf
-
 
 def require_mediapipe() -> Any:
     """The ``mediapipe.python.solutions.pose`` module, or a one-line install hint."""
@@ -261,32 +140,44 @@ def read_image(path: str | Path) -> np.ndarray:
     return image
 
 
+def estimate_pose(
+    picture: str | Path | np.ndarray, mirror: bool = False,
+    fov_degrees: float = DEFAULT_FOV_DEGREES,
+) -> CameraPose | None:
+    """The skeleton (positions, orientations, confidences, head yaw) of the most prominent
+    person in a photo, or None. ``picture``: a file, or a BGR array as OpenCV reads one."""
+    image = picture if isinstance(picture, np.ndarray) else read_image(picture)
+    with PoseEstimator(still=True) as estimator:
+        marks = estimator.estimate(image)
+    return None if marks is None else to_skeleton(marks, mirror, fov_degrees)
+
+
 def estimate_image(
     picture: str | Path | np.ndarray, mirror: bool = False,
     fov_degrees: float = DEFAULT_FOV_DEGREES,
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """The skeleton (positions, confidences) of the most prominent person in a photo, or None.
-
-    ``picture``: a file, or a BGR array as OpenCV reads one.
-    """
-    image = picture if isinstance(picture, np.ndarray) else read_image(picture)
-    with PoseEstimator(still=True) as estimator:
-        marks = estimator.estimate(image)
-    return None if marks is None else to_joints(marks, mirror, fov_degrees)
+    """The (positions, confidences) of :func:`estimate_pose`, or None."""
+    pose = estimate_pose(picture, mirror, fov_degrees)
+    return None if pose is None else (pose.pos, pose.conf)
 
 
 _LOST_POS = np.zeros((N_JOINTS, 3))
 _LOST_CONF = np.zeros(N_JOINTS)
 
-#: The header's sensor description of frames from this module (positions only, one person).
-SENSOR = {"kind": "mediapipe-pose", "gives_orientations": False, "people": 1}
+#: The header's sensor description of frames from this module (one person; orientations
+#: estimated, see ``poseapp.sources.headpose``).
+SENSOR = {
+    "kind": "mediapipe-pose", "gives_orientations": True, "people": 1,
+    "orientations": "estimated: the head's yaw from the face landmarks (ears), the torso's "
+                    "from the shoulders and hips, the limbs' from their bones (no twist)",
+}
 
 
-def make_frame(t: float, pos: np.ndarray | None, conf: np.ndarray | None, user: int = 1) -> Frame:
-    """A position-only camera frame; ``pos=None``: nobody found (tracking lost, conf 0)."""
-    if pos is None or conf is None:
+def make_frame(t: float, pose: CameraPose | None, user: int = 1) -> Frame:
+    """A camera frame; ``pose=None``: nobody found (tracking lost, conf 0, no orientations)."""
+    if pose is None:
         return Frame(t=t, user=user, pos=_LOST_POS.copy(), orient=None, conf=_LOST_CONF.copy())
-    return Frame(t=t, user=user, pos=pos, orient=None, conf=conf)
+    return Frame(t=t, user=user, pos=pose.pos, orient=pose.orient, conf=pose.conf)
 
 
 @dataclass(slots=True)
@@ -341,10 +232,9 @@ def _frame_of(
 ) -> Frame:
     stats.processed += 1
     if marks is None:
-        return make_frame(t, None, None)
+        return make_frame(t, None)
     stats.found += 1
-    pos, conf = to_joints(marks, mirror, fov)
-    return make_frame(t, pos, conf)
+    return make_frame(t, to_skeleton(marks, mirror, fov))
 
 
 def _header(source: str, mirror: bool, fov: float, rate: float | None) -> dict[str, Any]:
@@ -556,16 +446,21 @@ __all__ = [
     "INSTALL_HINT",
     "JOINT_RECIPE",
     "ONE_PERSON_NOTICE",
+    "MIRROR",
+    "SENSOR",
+    "CameraPose",
     "CameraSource",
     "CameraStats",
     "Landmarks",
     "PoseEstimator",
     "VideoSource",
     "estimate_image",
+    "estimate_pose",
     "hip_position",
     "make_frame",
     "mirrored",
     "open_camera",
     "open_video",
     "to_joints",
+    "to_skeleton",
 ]

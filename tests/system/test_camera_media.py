@@ -3,7 +3,9 @@
 Standing people give a standing skeleton (head above hips above knees above feet, straight
 knees and hips, bone lengths of a person); sitting people give bent hips and knees; the
 video gives a skeleton on nearly every picture; a mirrored picture read with ``mirror=True``
-gives the same person as the original; a camera slower than its pictures drops, not queues.
+gives the same person as the original; a camera slower than its pictures drops, not queues;
+the head's yaw estimated from the face landmarks reads people looking to their right, their
+mirror images looking left, and people looking ahead as such.
 """
 
 from __future__ import annotations
@@ -156,8 +158,11 @@ def test_convert_video_writes_the_skeletons(camera, tmp_path, capsys):
     assert batch.tracked.sum() >= 0.95 * VIDEO_FRAMES
     assert set(batch.labels) == {"STAND"}
     header = FrameReader(out).header
-    assert header["sensor"] == {"kind": "mediapipe-pose", "gives_orientations": False, "people": 1}
-    assert not batch.has_orient.any()  # positions only: written without "orient"
+    sensor = header["sensor"]
+    assert sensor["kind"] == "mediapipe-pose" and sensor["people"] == 1
+    assert sensor["gives_orientations"] is True and "face landmarks" in sensor["orientations"]
+    assert batch.has_orient[batch.tracked].all()  # estimated orientations, written and read
+    assert not batch.has_orient[~batch.tracked].any()  # nobody found: no orientations
     assert main(["frames", "info", str(out)]) == 0
     assert f"frames:    {VIDEO_FRAMES}" in capsys.readouterr().out
 
@@ -305,3 +310,65 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
                 assert "none of the taught poses" in shown
     finally:
         source.close()
+
+
+# Head yaw from the face landmarks (poseapp.sources.headpose). By eye: in 328 the cadet on the
+# right turns his head to his right, resting it on his hand, chest to the camera; in 241 the
+# standing man (not the one on the sofa MediaPipe picks from the whole picture) looks to his
+# right; 459 (a man in a suit), the other two cadets of 328 and the woman in the armchair of
+# 536 look at the camera. Boxes: (left, top, right, bottom) pixels of the stored photo.
+LOOKING_RIGHT = {"cadet": ("COCO_val2014_000000000328.jpg", (400, 0, 640, 491)),
+                 "standing": ("COCO_val2014_000000000241.jpg", (110, 0, 350, 640))}
+LOOKING_AHEAD = {"suit": ("COCO_val2014_000000000459.jpg", None),
+                 "cadet-left": ("COCO_val2014_000000000328.jpg", (0, 40, 280, 491)),
+                 "cadet-middle": ("COCO_val2014_000000000328.jpg", (210, 60, 420, 491)),
+                 "armchair": ("COCO_val2014_000000000536.jpg", (280, 100, 448, 336))}
+
+
+def _picture(name: str, box: tuple[int, int, int, int] | None, flip: bool) -> np.ndarray:
+    import cv2
+
+    picture = cv2.imread(str(MEDIA / name))
+    if box is not None:
+        picture = picture[box[1]:box[3], box[0]:box[2]]
+    return cv2.flip(picture, 1) if flip else picture
+
+
+def _head_turn(camera, picture: np.ndarray) -> tuple[float, float]:
+    """(estimated head yaw in degrees, the ``head_turn`` feature of its frame)."""
+    from poseapp.learning.features import compute_frame_features, feature_names
+
+    pose = camera.estimate_pose(picture)
+    assert pose is not None, "nobody found"
+    frame = camera.make_frame(0.0, pose)
+    value = compute_frame_features("body", frame)[feature_names("body").index("head_turn")]
+    return pose.head_yaw, float(value)
+
+
+@pytest.mark.parametrize("who", sorted(LOOKING_RIGHT))
+def test_a_head_turned_right_reads_right_and_its_mirror_image_left(camera, who):
+    name, box = LOOKING_RIGHT[who]
+    yaw, turn = _head_turn(camera, _picture(name, box, flip=False))
+    mirrored_yaw, mirrored_turn = _head_turn(camera, _picture(name, box, flip=True))
+    # + = the person's left. MediaPipe reads these turns (some 30-45 degrees by eye) at
+    # 16-24 degrees; people looking ahead read within 11 (the next test).
+    assert -35.0 < yaw < -14.0 and 14.0 < mirrored_yaw < 35.0, (yaw, mirrored_yaw)
+    assert turn < -0.45 and mirrored_turn > 0.45, (turn, mirrored_turn)  # the feature agrees
+
+
+@pytest.mark.parametrize("who", sorted(LOOKING_AHEAD))
+def test_a_head_looking_ahead_reads_ahead_in_the_picture_and_its_mirror_image(camera, who):
+    name, box = LOOKING_AHEAD[who]
+    for flip in (False, True):
+        yaw, turn = _head_turn(camera, _picture(name, box, flip))
+        assert abs(yaw) < 12.5 and abs(turn) < 0.42, (flip, yaw, turn)
+
+
+def test_every_camera_frame_follows_nites_convention(camera):
+    from poseapp.learning.conventions import check_convention
+    from poseapp.skeleton import FrameBatch
+
+    batch = FrameBatch.from_frames(list(camera.open_video(VIDEO)))
+    verdict = check_convention(batch)
+    # the estimated orientations agree with the bones the positions show (1 = perfectly)
+    assert verdict.convention == "nite" and verdict.agreement["nite"] > 0.95, verdict
