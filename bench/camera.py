@@ -7,8 +7,11 @@ Pinned to one core (``sched_setaffinity`` before MediaPipe starts its threads, O
 thread). Measures, on the same decoded pictures:
 
 - decoding alone (OpenCV), estimation alone at the video's size and at half of it, the whole
-  ``VideoSource`` path (decode + estimate + 33->15 conversion), and the alternative
-  ``static_image_mode=True`` (the person detector on every picture instead of tracking);
+  ``VideoSource`` path (decode + estimate + 33->15 conversion with the estimated joint
+  orientations), and the alternative ``static_image_mode=True`` (the person detector on
+  every picture instead of tracking);
+- the conversion's own cost: positions only against positions plus orientations (the head's
+  yaw from the face landmarks, the bones' rotations), microseconds per frame;
 - a live camera stood in for by the video played at PACE pictures/s through ``CameraSource``
   (newest picture wins, the others dropped) against a first-in-first-out queue of the same
   pictures (each decoded as it arrives, all estimated in order): frames delivered per
@@ -62,7 +65,7 @@ def estimate_all(pictures: list, still: bool = False) -> tuple[list[float], list
 
     CPU time is the whole process's (MediaPipe's own threads included), all on one core.
     """
-    from poseapp.sources.camera import PoseEstimator, to_joints
+    from poseapp.sources.camera import PoseEstimator, to_skeleton
 
     times, cpu = [], []
     found = 0
@@ -71,11 +74,32 @@ def estimate_all(pictures: list, still: bool = False) -> tuple[list[float], list
             start, start_cpu = time.perf_counter(), time.process_time()
             marks = estimator.estimate(image)
             if marks is not None:
-                to_joints(marks)
+                to_skeleton(marks)
                 found += 1
             times.append(time.perf_counter() - start)
             cpu.append(time.process_time() - start_cpu)
     return times, cpu, found
+
+
+def conversion_cost(pictures: list, passes: int = 20) -> dict:
+    """CPU microseconds per frame of the 33 -> 15 conversion, positions only (``to_joints``,
+    the camera path before it estimated orientations) against positions, orientations and
+    the head's yaw (``to_skeleton``), on the landmarks of the same pictures, in one run."""
+    from poseapp.sources.camera import PoseEstimator, to_joints, to_skeleton
+
+    with PoseEstimator(still=False) as estimator:
+        marks = [m for m in map(estimator.estimate, pictures) if m is not None]
+    result = {"frames": len(marks)}
+    for name, convert in (("positions_only_us", to_joints),
+                          ("with_orientations_us", to_skeleton)):
+        start = time.process_time()
+        for _ in range(passes):
+            for m in marks:
+                convert(m)
+        result[name] = round(1e6 * (time.process_time() - start) / (passes * len(marks)), 1)
+    result["orientations_cost_us"] = round(result["with_orientations_us"]
+                                           - result["positions_only_us"], 1)
+    return result
 
 
 def summary(times: list[float], cpu: list[float], found: int, n: int) -> dict:
@@ -225,6 +249,7 @@ def main() -> int:
         "estimate_half_size": summary(*estimate_all(half), n),
         "estimate_static_mode (alternative)": summary(*estimate_all(pictures, still=True), n),
         "video_source_path": video_source(path),
+        "conversion_33_to_15_cpu": conversion_cost(pictures[:n // args.repeat]),
         f"live_newest_wins_at_{pace:g}_per_s": newest_wins(path, pace),
         f"live_fifo_queue_at_{pace:g}_per_s (alternative)": queued(path, pace),
         "webcam_30_per_s_to_pose_events": to_pose_events(path, 30.0),

@@ -90,8 +90,16 @@ class CameraPose:
     head_yaw: float
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for two 3-vectors (numpy's cross costs ten times more on one pair)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+
+
 def _unit(v: np.ndarray) -> np.ndarray | None:
-    n = float(np.linalg.norm(v))
+    x, y, z = v.tolist()
+    n = math.sqrt(x * x + y * y + z * z)
     return v / n if n > 1e-9 and math.isfinite(n) else None
 
 
@@ -107,7 +115,7 @@ def torso_rotation(pos: np.ndarray) -> np.ndarray:
     left = _unit(lateral - (lateral @ up) * up)
     if left is None:
         return np.eye(3)
-    return np.column_stack((left, up, np.cross(left, up)))
+    return np.column_stack((left, up, _cross(left, up)))
 
 
 def rot_y(angle: float) -> np.ndarray:
@@ -118,10 +126,10 @@ def rot_y(angle: float) -> np.ndarray:
 
 def align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The smallest rotation taking unit vector ``a`` to unit vector ``b``."""
-    v = np.cross(a, b)
+    v = _cross(a, b)
     c = float(a @ b)
     if c < -1.0 + 1e-9:  # opposite: half a turn about any axis square to a
-        u = _unit(np.cross(a, _EX if abs(a[0]) < 0.9 else _EY))
+        u = _unit(_cross(a, _EX if abs(a[0]) < 0.9 else _EY))
         return 2.0 * np.outer(u, u) - np.eye(3)
     k = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
     return np.eye(3) + k + (k @ k) / (1.0 + c)
