@@ -19,6 +19,25 @@ settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI") or os.environ.get("POSEAPP_REQUIRE_ALL") == "1":
     settings.load_profile("ci")
 
+
+_CACHE = pytest.StashKey[str]()
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """The suite's caches (the tuned Vosk model views) go to a folder of its own, never the
+    user's ~/.cache: tests make views of temporary models."""
+    import tempfile
+
+    config.stash[_CACHE] = os.environ["XDG_CACHE_HOME"] = tempfile.mkdtemp(
+        prefix="poseapp-test-cache-")
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    folder = config.stash.get(_CACHE, None)
+    if folder is not None:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 #: Trimmed excerpts of real data kept in the repository (sources: tests/data/README.md), so
 #: the suite passes from a fresh clone with nothing beside it.
 DATA = Path(__file__).resolve().parent / "data"

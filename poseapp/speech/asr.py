@@ -192,10 +192,30 @@ def tuned_model_dir(path: str | Path, delays: EndpointDelays) -> Path:
 
                 shutil.rmtree(staging, ignore_errors=True)
             if (target / "conf" / "model.conf").is_file():
+                remove_orphaned_views(base)
                 return target
         except OSError:
             continue
     raise AsrError(f"cannot prepare the speech model {root} with endpoint delays {delays}")
+
+
+def remove_orphaned_views(base: Path) -> list[Path]:
+    """Delete the tuned views in ``base`` whose model is gone (their links dangle).
+
+    Run when a new view is made, so views of moved, deleted or temporary models do not pile
+    up in the cache. A view being made by another process (``.tuning-*``) is left alone.
+    """
+    import shutil
+
+    removed = []
+    for view in base.iterdir() if base.is_dir() else ():
+        if view.name.startswith(".") or not view.is_dir() or view.is_symlink():
+            continue
+        links = [entry for entry in view.iterdir() if entry.is_symlink()]
+        if links and not any(entry.exists() for entry in links):
+            shutil.rmtree(view, ignore_errors=True)
+            removed.append(view)
+    return removed
 
 
 @dataclass

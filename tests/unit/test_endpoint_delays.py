@@ -5,7 +5,12 @@ from __future__ import annotations
 import pytest
 
 from poseapp import defaults
-from poseapp.speech.asr import EndpointDelays, model_conf_with, tuned_model_dir
+from poseapp.speech.asr import (
+    EndpointDelays,
+    model_conf_with,
+    remove_orphaned_views,
+    tuned_model_dir,
+)
 
 KO_CONF = """--min-active=200
 --beam=10.0
@@ -66,6 +71,21 @@ def test_tuned_view_links_everything_but_the_conf(tmp_path, monkeypatch):
     assert (model / "conf" / "model.conf").read_text() == KO_CONF  # the original untouched
     assert tuned_model_dir(model, EndpointDelays(0.2, 0.7, 1.2)) == view  # made once
     assert tuned_model_dir(model, EndpointDelays(0.1, 0.6, 1.1)) != view
+
+
+def test_views_of_a_model_that_is_gone_are_removed_when_a_view_is_made(tmp_path, monkeypatch):
+    import shutil
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    gone = tuned_model_dir(fake_model(tmp_path / "temporary"), EndpointDelays())
+    kept = tuned_model_dir(fake_model(tmp_path / "installed"), EndpointDelays())
+    shutil.rmtree(tmp_path / "temporary")
+    assert gone.is_dir()  # nothing is removed until a view is made
+    staging = gone.parent / ".tuning-inprogress"
+    staging.mkdir()
+    made = tuned_model_dir(tmp_path / "installed", EndpointDelays(0.1, 0.6, 1.1))
+    assert not gone.exists() and kept.is_dir() and made.is_dir() and staging.is_dir()
+    assert remove_orphaned_views(gone.parent) == []
 
 
 def test_unwritable_cache_falls_back_to_a_temporary_folder(tmp_path, monkeypatch):
