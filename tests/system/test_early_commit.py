@@ -108,7 +108,8 @@ def test_without_early_commit_nothing_is_given_out_early(korean_speech_model, se
 
 
 @pytest.mark.parametrize("gap", [0.3, 0.4])
-def test_more_words_right_after_a_command_correct_the_early_commit(korean_speech_model, gap):
+def test_more_words_right_after_a_command_correct_the_early_commit(korean_speech_model, gap,
+                                                                   tmp_path):
     """"앉아 가리켜 전방" then, after a short pause, "왼쪽": the partial holds the complete
     command long enough to be given out early, but the endpointer has not ended the utterance
     when "왼쪽" starts, so the final result is "앉아 가리켜 전방 왼쪽": two directions, a
@@ -131,8 +132,7 @@ def test_more_words_right_after_a_command_correct_the_early_commit(korean_speech
 
     out: list[dict] = []
     grammar = Grammar.load("ko")
-    session = TeachSession(Path(os.environ.get("TMPDIR", "/tmp")) / f"early-{os.getpid()}-{gap}",
-                           grammar, emit=out.append)
+    session = TeachSession(tmp_path / "session", grammar, emit=out.append)
     try:
         recognizer = VoskRecognizer(korean_speech_model, grammar, stable_partial=0.2)
         pcm = samples.tobytes()
@@ -152,9 +152,6 @@ def test_more_words_right_after_a_command_correct_the_early_commit(korean_speech
         assert all(c.kind != "LABEL" for c in session.timeline.commands)
     finally:
         session.abandon()
-        import shutil
-
-        shutil.rmtree(session.out_dir, ignore_errors=True)
 
 
 def test_teach_gives_the_same_dataset_with_and_without_early_commit(korean_model, tmp_path):

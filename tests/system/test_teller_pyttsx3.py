@@ -4,13 +4,11 @@ PulseAudio null sink and heard there."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import textwrap
 import time
 import wave
-from pathlib import Path
 
 from conftest import require
 
@@ -65,8 +63,15 @@ def test_each_sentence_is_a_complete_wav_and_nothing_reaches_stdout(tmp_path):
     assert all(1.0 < seconds < 5.0 for seconds in lengths), lengths
 
 
-def test_the_pyttsx3_voice_is_played_into_the_sink(audio_server, tmp_path):
+def test_the_pyttsx3_voice_is_played_into_the_sink(audio_server, tmp_path, monkeypatch):
     pyttsx3_works()
+    import tempfile
+
+    # The teller's temporary WAVs go to a folder of this test's own (not the shared /tmp,
+    # where other processes' files would be counted as ours).
+    spool = tmp_path / "spool"
+    spool.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(spool))
     require(bool(__import__("shutil").which("aplay")), "aplay is missing (alsa-utils)")
     from test_voice_device import bursts, stop, wait_recording
 
@@ -87,7 +92,7 @@ def test_the_pyttsx3_voice_is_played_into_the_sink(audio_server, tmp_path):
     heard = bursts(read_wav(recording))
     assert len(heard) == 3, heard
     assert all(end - start > 1.0 for start, end in heard), heard
-    assert not list(Path(os.environ.get("TMPDIR", "/tmp")).glob("poseapp-say-*.wav"))
+    assert not list(spool.glob("poseapp-say-*.wav"))  # each removed once played
 
 
 def test_pyttsx3_is_chosen_only_where_the_espeak_ng_program_is_absent(monkeypatch, tmp_path):
