@@ -165,6 +165,7 @@ async def test_continue_from_the_results_teaches_another_pose_and_retrains(tmp_p
         driver.advance(1.0)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
         first = app.screen
+        await wait_for(pilot, lambda: len(per_pose_accuracy(first.training)) == 2)
         assert "SIT_LOOKING_FORWARD" not in shown(first.query_one("#accuracy"))
 
         await pilot.press("c")  # continue teaching this session
@@ -189,6 +190,10 @@ async def test_continue_from_the_results_teaches_another_pose_and_retrains(tmp_p
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen)
                        and app.screen is not first)
         results = app.screen
+        # the tree comes first; its cross-validation follows (later on a loaded machine)
+        await wait_for(pilot, lambda: "SIT_LOOKING_FORWARD" in per_pose_accuracy(
+            results.training))
+        await pilot.pause()
         accuracy = shown(results.query_one("#accuracy"))
         summary = str(results.query_one("#summary").render())
         per_pose = dict(results.training["frames_per_label"])
