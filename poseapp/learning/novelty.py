@@ -48,7 +48,7 @@ import math
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -98,6 +98,10 @@ PART_FEATURES = ("torso_yaw", "head_turn", "raised_arm_yaw_rel_torso",
 _HEAD_DEG_PER_DEG = HEAD_TURN_FULL_DEG / 90.0
 #: The angle parts, in the order of the interval arrays.
 ANGLE_PARTS = ("torso_yaw", "head_yaw", "arm_yaw", "arm_elevation")
+#: ``untaught`` takes a frame scoring this much below the threshold against its predicted
+#: class alone as taught without scoring it against the others (scores from a matrix
+#: product of another shape may differ in the last bits: of an angle near 0, 1e-6 degrees).
+_SURE_MARGIN = 1e-4
 
 
 @contextmanager
@@ -284,7 +288,40 @@ class PosePartsModel:
         return np.maximum(s.min(axis=1), 0.0)
 
     def untaught(self, x: np.ndarray, predicted: np.ndarray | None = None) -> np.ndarray:
-        return self.score(x) > self.threshold
+        """``score(x) > threshold``. With ``predicted`` (the tree's classes) each frame is
+        first scored against its predicted class alone, like ``untaught_one``: a frame
+        clearly inside it is taught, and only the others are scored against every class
+        (the batch path's cost; the same answers, as the nearest class decides either way)."""
+        if predicted is None or len(self.lo) < 2:
+            return self.score(x) > self.threshold
+        x = np.asarray(x)
+        parts = x[:, self.index]  # the columns class_scores reads, gathered once
+        predicted = np.asarray(predicted)
+        order = np.argsort(predicted, kind="stable")
+        classes, starts = np.unique(predicted[order], return_index=True)
+        sure = np.zeros(len(x), dtype=bool)
+        for c, r0, r1 in zip(classes.tolist(), starts.tolist(), [*starts[1:].tolist(), len(x)],
+                             strict=True):
+            if not 0 <= c < len(self.lo):
+                continue
+            rows = order[r0:r1]
+            one = self._one_class(c).class_scores(parts[rows])[:, 0]
+            # (a margin for the last bits: a matrix product of another shape)
+            sure[rows] = np.maximum(one, 0.0) <= self.threshold - _SURE_MARGIN
+        out = np.zeros(len(x), dtype=bool)
+        rest = np.flatnonzero(~sure)
+        if len(rest):
+            out[rest] = self.score(x[rest]) > self.threshold
+        return out
+
+    def _one_class(self, c: int) -> PosePartsModel:
+        """The model of class ``c`` alone (every per-class array cut to row ``c``), reading
+        a table of just the part columns."""
+        k = len(self.lo)
+        cut = {f.name: getattr(self, f.name)[c : c + 1] for f in fields(self)
+               if f.init and f.name != "index" and isinstance(getattr(self, f.name), np.ndarray)
+               and getattr(self, f.name).shape[:1] == (k,)}
+        return replace(self, index=np.arange(len(self.index)), **cut)
 
     def untaught_one(self, x: Sequence[float], first: int = 0) -> bool:
         """``untaught`` of one feature row in plain Python (the live path: numpy's per-call

@@ -140,3 +140,23 @@ def test_the_frame_path_decides_as_the_batch_on_real_frames(cad60_model):
     frame_x = np.array([compute_frame_features("body", batch.frame(i))
                         for i in range(len(batch))])
     np.testing.assert_allclose(frame_x, x, rtol=1e-5, atol=1e-4)
+
+
+@pytest.mark.parametrize("which", ["cad60", "simulated"])
+def test_untaught_scored_against_the_predicted_class_first_is_unchanged(which, cad60_model,
+                                                                         pose_model):
+    """``untaught(x, predicted)`` scores a frame against its predicted class first and
+    against every class only when it is not clearly inside that one: the same answers as
+    scoring every frame against every class, whatever the predicted classes are."""
+    model = cad60_model if which == "cad60" else pose_model
+    novelty = model.novelty_
+    batch = FrameBatch.concat([_cad60(), _utkinect(), _unsure()])
+    x = compute_features("body", batch.select(batch.tracked))
+    want = novelty.score(x) > novelty.threshold
+    assert want.any() and not want.all()
+    k = len(model.classes_)
+    tree = np.argmax(model.tree_.predict_proba(x), axis=1)
+    shuffled = np.random.default_rng(3).integers(0, k, len(x))
+    for predicted in (tree, shuffled, np.zeros(len(x), dtype=int)):
+        np.testing.assert_array_equal(novelty.untaught(x, predicted), want)
+    np.testing.assert_array_equal(novelty.untaught(x), want)
