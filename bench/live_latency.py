@@ -2,13 +2,17 @@
 
 Per-frame latency of ``PoseTracker.update`` (features + tree + smoothing + events) on a
 simulated 30 frames/s stream with 1 and 6 users, as p50 / p99 / max; and the throughput of
-classifying a recorded file in one batch (``PoseModel.predict_proba`` on the frames read
-from a .jsonl.gz recording) and of ``PoseTracker.update_batch`` over it.
+classifying a recorded file in one batch: the whole ``PoseTracker.update_batch`` call
+(features + tree + untaught rejection + smoothing and events) over the frames read from a
+.jsonl.gz recording, and each step, side by side with the way it was computed before issue
+14's rewrite (bench/reference_features.py: the previous feature code; every frame scored
+against every class), with a check that both give the same values and events.
 
     python bench/live_latency.py [--model MODEL.json] [--seconds 60] [--frames 200000]
+                                 [--batch-only]
 
-Targets (DESIGN.md): p99 under 1 ms per frame; at least 200,000 frames/s in batch;
-update_batch's tracking (smoothing + events, given probabilities) >= 1,000,000 frames/s.
+Targets (DESIGN.md, issue 14): p99 under 1 ms per frame; the whole update_batch call
+>= 1,000,000 frames/s (CPU, one core).
 """
 
 from __future__ import annotations
@@ -26,7 +30,6 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 P99_TARGET_MS = 1.0
-BATCH_TARGET = 200_000
 TRACK_TARGET = 1_000_000  # update_batch from probabilities (issue 14)
 
 
@@ -124,12 +127,13 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=60.0, help="stream length per case")
     parser.add_argument("--frames", type=int, default=200_000, help="frames in the recording")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--batch-only", action="store_true",
+                        help="skip the per-frame latency part")
     args = parser.parse_args()
 
     pinned = pin_one_core()
     from poseapp.formats.jsonl import read_batch
     from poseapp.learning.tree import PoseModel
-    from poseapp.live.tracker import PoseTracker
 
     start = time.perf_counter()
     model = PoseModel.load(args.model) if args.model else train_model(args.seed)
@@ -140,6 +144,19 @@ def main() -> None:
           f"{tree.get('nodes', '?')} nodes, depth {tree.get('depth', '?')} ({model_note}); "
           f"{pinned}")
     print()
+    if not args.batch_only:
+        per_frame_section(model, args)
+
+    with tempfile.TemporaryDirectory(prefix="poseapp-bench-") as tmp:
+        path = recorded_file(args.frames, args.seed, Path(tmp))
+        size = path.stat().st_size
+        start = time.perf_counter()
+        batch, skipped = read_batch(path)
+        read_s = time.perf_counter() - start
+    batch_section(model, batch, size, read_s)
+
+
+def per_frame_section(model, args) -> None:
     print("per-frame live path: PoseTracker.update (features + tree + smoothing), 30 frames/s")
     print(f"{'users':>5} {'frames':>7} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
           f"{'cpu p50':>8} {'cpu p99':>8} {'events':>7}  target (p99)")
@@ -155,48 +172,88 @@ def main() -> None:
           "includes preemption by other processes)")
     print()
 
-    with tempfile.TemporaryDirectory(prefix="poseapp-bench-") as tmp:
-        path = recorded_file(args.frames, args.seed, Path(tmp))
-        size = path.stat().st_size
-        start = time.perf_counter()
-        batch, skipped = read_batch(path)
-        read_s = time.perf_counter() - start
-    n = len(batch)
-    from poseapp.learning.features import compute_features
 
+def previous_probs(model, batch) -> np.ndarray:
+    """The live probabilities the way update_batch got them before issue 14's rewrite: the
+    whole feature matrix by the previous code (bench/reference_features.py), the tree, and
+    every frame scored against every taught class for untaught rejection."""
+    from reference_features import body_features
+
+    x = body_features(batch)
+    proba = model.tree_.predict_proba(x)
+    if model.novelty_ is not None:
+        proba[model.novelty_.score(x) > model.novelty_.threshold] = 0.0
+    return proba
+
+
+def batch_section(model, batch, size: int, read_s: float) -> None:
+    """The whole update_batch call and its steps, now and the previous way, interleaved."""
+    from reference_features import body_features
+
+    from poseapp.learning.features import compute_features
+    from poseapp.live.tracker import PoseTracker, TrackerSettings
+
+    n = len(batch)
+    assert batch.tracked.all(), "the recording's frames are all tracked"
     x = compute_features(model.feature_set, batch)
-    probs = np.zeros((n, len(model.classes_)))
-    probs[batch.tracked] = model.predict_proba(batch.select(batch.tracked))
+    used = model.used_columns(novelty=True)
+    # the values and decisions are the same as the previous code's, bit for bit
+    same = np.array_equal(body_features(batch), x, equal_nan=True)
+    probs = model.predict_proba_live(batch)
+    same_probs = np.array_equal(previous_probs(model, batch), probs)
+    plain = TrackerSettings(reject_untaught=False)
+    novelty = model.novelty_
+    predicted = np.argmax(model.tree_.predict_proba(x), axis=1)
     # side by side, interleaved so that each sees the same load: (name, fn, repeats)
     cases = [
+        ("features_prev", lambda: body_features(batch), 3),
         ("features", lambda: compute_features(model.feature_set, batch), 3),
+        ("features_used", lambda: compute_features(model.feature_set, batch, used), 3),
         ("tree", lambda: model.tree_.predict_proba(x), 3),
-        ("predict", lambda: model.predict_proba(batch), 3),
-        ("update_batch", lambda: PoseTracker(model).update_batch(batch), 3),
+        ("novelty_prev", lambda: novelty.score(x) > novelty.threshold, 3),
+        ("novelty", lambda: novelty.untaught(x, predicted), 3),
+        ("whole_prev", lambda: PoseTracker(model).update_batch(batch,
+                                                               previous_probs(model, batch)), 3),
+        ("whole", lambda: PoseTracker(model).update_batch(batch), 5),
+        ("whole_plain", lambda: PoseTracker(model, plain).update_batch(batch), 5),
         ("tracking", lambda: PoseTracker(model).update_batch(batch, probs), 5),
         ("loop", lambda: PoseTracker(model)._update_loop(batch.t, batch.user, batch.tracked,
                                                          probs), 1),
     ]
     took = {name: best_of(fn, repeats) for name, fn, repeats in cases}
-    events = len(PoseTracker(model).update_batch(batch, probs))
+    events = PoseTracker(model).update_batch(batch)
+    same_events = events == PoseTracker(model).update_batch(batch, previous_probs(model, batch))
     print(f"batch classification of a recording: {n} frames, 6 users ({size / 1e6:.1f} MB "
-          f".jsonl.gz), {events} events")
-    print(f"{'step':<50} {'wall s':>7} {'cpu s':>7} {'frames/s cpu':>13}  target")
+          f".jsonl.gz), {len(events)} events; the tree reads {len(used)} of "
+          f"{x.shape[1]} features with the novelty model")
+    print(f"{'step':<58} {'wall s':>7} {'cpu s':>7} {'frames/s cpu':>13}  target")
 
     def line(label: str, name: str, target: int = 0, note: str = "") -> None:
         wall, cpu = took[name]
         verdict = f">= {target:,}: {'ok' if n / cpu >= target else 'MISSED'}" if target else ""
-        print(f"{label:<50} {wall:>7.3f} {cpu:>7.3f} {n / cpu:>13,.0f}  {verdict}{note}")
+        print(f"{label:<58} {wall:>7.3f} {cpu:>7.3f} {n / cpu:>13,.0f}  {verdict}{note}")
 
-    print(f"{'read_batch (jsonl.gz parse)':<50} {read_s:>7.3f} {'':>7} {'':>13}")
-    line("  features (compute_features)", "features")
+    def ratio(a: str, b: str) -> str:
+        return f"  (x{took[a][1] / took[b][1]:.1f} faster)"
+
+    print(f"{'read_batch (jsonl.gz parse)':<58} {read_s:>7.3f} {'':>7} {'':>13}")
+    line("PoseTracker.update_batch, whole call, previous approach", "whole_prev")
+    line("PoseTracker.update_batch, whole call, now", "whole", TRACK_TARGET,
+         ratio("whole_prev", "whole"))
+    line("  the same without untaught rejection", "whole_plain", TRACK_TARGET)
+    line("  features, previous code (whole matrix)", "features_prev")
+    line("  features, now, whole matrix", "features", note=ratio("features_prev", "features"))
+    line(f"  features, now, the {len(used)} columns read", "features_used",
+         note=ratio("features_prev", "features_used"))
     line("  tree (TreeArrays.predict_proba)", "tree")
-    line("PoseModel.predict_proba (features + tree)", "predict", BATCH_TARGET)
-    line("PoseTracker.update_batch (+ smoothing, events)", "update_batch")
-    line("  of which tracking (given probabilities)", "tracking", TRACK_TARGET)
-    ratio = took["loop"][1] / took["tracking"][1]
-    line("  the same, per-frame loop (the reference)", "loop",
-         note=f"(x{ratio:.1f} the vectorised CPU time)")
+    line("  untaught, previous (every frame against every class)", "novelty_prev")
+    line("  untaught, now (against the predicted class first)", "novelty",
+         note=ratio("novelty_prev", "novelty"))
+    line("  tracking (given probabilities)", "tracking", TRACK_TARGET)
+    line("  tracking, the per-frame loop (the reference)", "loop",
+         note=f"  (x{took['loop'][1] / took['tracking'][1]:.1f} the vectorised CPU time)")
+    print(f"same features as the previous code bit for bit: {same}; same probabilities: "
+          f"{same_probs}; same events: {same_events}")
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
 
 
