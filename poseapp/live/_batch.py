@@ -1,11 +1,12 @@
 """The vectorised ``PoseTracker.update_batch`` for frames in time order.
 
-Same events as the per-frame path (``update``): the exponential smoothing is a blocked
-scan in the log domain (frame by frame it is s_i = q_i s_{i-1} + (1 - q_i) p_i, q_i =
-exp(-dt_i / smoothing)), and the hysteresis runs once per *run* of frames with the same
+Same events as the per-frame path (``update``): the exponential smoothing is a closed-form
+scan (frame by frame it is s_i = q_i s_{i-1} + (1 - q_i) p_i, q_i = exp(-dt_i / smoothing);
+in pieces of a few thousand frames, a cumulative sum), and the hysteresis runs once per *run* of frames with the same
 verdict (not confident / confident without a lead / confident lead of class c) instead of
 once per frame. Expiry is found by binary search on the (sorted) frame times. The floats
-may differ from the per-frame path in the last bits (sums in another order).
+may differ from the per-frame path in the last bits (sums in another order; a life whose
+verdict is within 1e-9 of a threshold anywhere is recomputed frame by frame).
 """
 
 from __future__ import annotations
@@ -18,12 +19,34 @@ import numpy as np
 
 from poseapp.events import UNKNOWN, PoseEvent
 
-_BLOCK = 64  # frames per block of the smoothing scan
+
+class RowTable:
+    """An (n, k) matrix held as a small table of distinct rows and each frame's row index
+    (``table[index]``): the tree's node probabilities and the frames' nodes. Indexing it
+    by frames gives those frames' rows, as indexing the matrix would."""
+
+    def __init__(self, table: np.ndarray, index: np.ndarray) -> None:
+        self.table = np.asarray(table, dtype=np.float64)
+        self.index = np.asarray(index, dtype=np.intp)
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, rows: Any) -> np.ndarray:
+        return self.table[self.index[rows]]
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+        out = self.table[self.index]
+        return out if dtype is None else out.astype(dtype, copy=False)
+
+
 _MAX_STEP = 10.0  # -log q above which a frame starts a new scan (keeps exp() in range)
+_MAX_DECAY = 600.0  # -log of the smallest decay within one piece of the scan (exp(600) ~ 1e260)
+_CHUNK = 4096  # frames per piece of the scan and the ranking (their temporaries in cache)
 
 
 def track_batch(tracker: Any, t: np.ndarray, users: np.ndarray, tracked: np.ndarray,
-                probs: np.ndarray) -> list[PoseEvent]:
+                probs: np.ndarray | RowTable) -> list[PoseEvent]:
     """Events of frames with non-decreasing times ``t`` (at or after every user's last)."""
     from poseapp.live.tracker import _UserState
 
@@ -128,30 +151,26 @@ def _smooth(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float
 
 def _scan(state: np.ndarray, lq: np.ndarray, a: np.ndarray, p: np.ndarray,
           out: np.ndarray) -> np.ndarray:
-    """s_i = exp(lq_i) s_{i-1} + a_i p_i in blocks (within a block a closed form, the
-    blocks chained by their last values); writes ``out``, returns the last state."""
-    m, k = p.shape
-    nb = -(-m // _BLOCK)
-    lq_b = np.zeros(nb * _BLOCK)
-    lq_b[:m] = lq
-    cum = np.cumsum(lq_b.reshape(nb, _BLOCK), axis=1)  # in [-_BLOCK * _MAX_STEP, 0]
-    decay = np.exp(cum)
-    weight = np.zeros(nb * _BLOCK)
-    weight[:m] = a
-    weight = weight.reshape(nb, _BLOCK) / decay
-    z = np.zeros((nb * _BLOCK, k))
-    z[:m] = p
-    z = z.reshape(nb, _BLOCK, k)
-    z *= weight[:, :, None]
-    np.cumsum(z, axis=1, out=z)
-    z *= decay[:, :, None]
-    starts = np.empty((nb, k))
-    for b in range(nb):
-        starts[b] = state
-        state = decay[b, -1] * state + z[b, -1]
-    full = decay[:, :, None] * starts[:, None, :] + z
-    out[:] = full.reshape(nb * _BLOCK, k)[:m]
-    return out[-1].copy()
+    """s_i = exp(lq_i) s_{i-1} + a_i p_i for lq_i in [-_MAX_STEP, 0]; writes ``out``,
+    returns the last state. In pieces of at most _CHUNK frames (temporaries in cache) whose
+    decay stays within exp(-_MAX_DECAY) (no overflow): within a piece the closed form
+    s_i = D_i (s_0 + sum_{j <= i} a_j p_j / D_j), D_i = exp(lq_1 + ... + lq_i)."""
+    m = len(p)
+    fall = -np.cumsum(lq)  # non-decreasing: where each piece must end
+    c0 = 0
+    while c0 < m:
+        base = fall[c0 - 1] if c0 else 0.0
+        c1 = int(np.searchsorted(fall, base + _MAX_DECAY, side="right"))
+        c1 = max(c0 + 1, min(c1, c0 + _CHUNK, m))
+        decay = np.exp(np.cumsum(lq[c0:c1]))
+        z = p[c0:c1] * (a[c0:c1] / decay)[:, None]
+        np.cumsum(z, axis=0, out=z)
+        z += state
+        z *= decay[:, None]
+        out[c0:c1] = z
+        state = z[-1].copy()
+        c0 = c1
+    return state
 
 
 _NEAR = 1e-9  # verdicts this close to a threshold are recomputed with per-frame arithmetic
@@ -159,14 +178,20 @@ _NEAR = 1e-9  # verdicts this close to a threshold are recomputed with per-frame
 
 def _ranked(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per row: the best class, its value and the runner-up's value (ties: equal)."""
-    k = s.shape[1]
+    n, k = s.shape
     top = np.argmax(s, axis=1)
-    top_p = s[np.arange(len(s)), top]
+    top_p = s[np.arange(n), top]
     if k < 2:
-        return top, top_p, np.zeros(len(s))
-    rest = s.copy()
-    rest[np.arange(len(s)), top] = -np.inf
-    return top, top_p, rest.max(axis=1)
+        return top, top_p, np.zeros(n)
+    second = np.empty(n)
+    rest = np.empty((min(n, _CHUNK), k))  # _CHUNK rows at a time: in cache
+    for c0 in range(0, n, _CHUNK):
+        c1 = min(n, c0 + _CHUNK)
+        r = rest[: c1 - c0]
+        np.copyto(r, s[c0:c1])
+        r[np.arange(c1 - c0), top[c0:c1]] = -np.inf
+        np.max(r, axis=1, out=second[c0:c1])
+    return top, top_p, second
 
 
 def _smooth_exact(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float,
@@ -189,7 +214,7 @@ def _smooth_exact(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t:
 
 
 def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np.ndarray,
-              probs: np.ndarray, keyed: list, key: tuple[int, int]) -> None:
+              probs: np.ndarray | RowTable, keyed: list, key: tuple[int, int]) -> None:
     """Smoothing and hysteresis over one user's consecutive tracked frames (no expiry)."""
     from poseapp.live.tracker import _UserState
 
@@ -197,17 +222,18 @@ def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np
     t = t_all[rows]
     state = states.get(user)
     fresh = state is None
+    p = probs[rows]
     if state is None:
-        s = _smooth(None, t, probs[rows], 0.0, cfg.smoothing)
-        state = _UserState(smoothed=probs[rows[0]].copy(), last_t=float(t[0]))
+        s = _smooth(None, t, p, 0.0, cfg.smoothing)
+        state = _UserState(smoothed=p[0].copy(), last_t=float(t[0]))
         states[user] = state
     else:
-        s = _smooth(state.smoothed, t, probs[rows], state.last_t, cfg.smoothing)
+        s = _smooth(state.smoothed, t, p, state.last_t, cfg.smoothing)
     top, top_p, second = _ranked(s)
     near = ((np.abs(top_p - cfg.min_confidence) < _NEAR)
             | (np.abs(top_p - second - cfg.margin) < _NEAR) | (top_p - second < _NEAR))
     if near.any():  # a verdict could turn on the last bits: the per-frame arithmetic
-        s = _smooth_exact(state.smoothed if fresh is False else None, t, probs[rows],
+        s = _smooth_exact(state.smoothed if fresh is False else None, t, p,
                           state.last_t, cfg.smoothing)
         top, top_p, second = _ranked(s)
     confident = top_p >= cfg.min_confidence
@@ -223,7 +249,7 @@ def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np
         row = s[i]
         keyed.append((int(rows[i]), 1, key, PoseEvent(
             t=times[i], user=user, label=label, confidence=float(top_p[i]),
-            probabilities={c: float(v) for c, v in zip(classes, row.tolist(), strict=True)})))
+            probabilities=dict(zip(classes, row.tolist(), strict=True)))))
 
     def first(r0: int, r1: int, since: float, wait: float) -> int:
         """First frame of the run with ``t - since >= wait`` (times are sorted, so the test

@@ -239,28 +239,50 @@ class PoseTracker:
         blocked scan, the hysteresis per run of frames rather than per frame); frames out of
         time order take the per-frame loop.
         """
+        if len(batch) == 0:
+            return []
+        from poseapp.live._batch import track_batch
+
         tracked = np.asarray(batch.tracked, dtype=bool)
         if probs is None:
-            live = self.model.predict_proba_live if self._reject else self.model.predict_proba
-            if tracked.all():  # the usual case: no copy of the batch
-                probs = live(batch) if len(batch) else np.zeros((0, len(self.classes)))
-            else:
-                probs = np.zeros((len(batch), len(self.classes)))
-                if tracked.any():
-                    probs[tracked] = live(batch.select(tracked))
-        probs = np.asarray(probs, dtype=np.float64)
+            probs = self._probabilities(batch, tracked)
+        else:
+            probs = np.asarray(probs, dtype=np.float64)
         times = np.asarray(batch.t, dtype=np.float64)
         users = np.asarray(batch.user)
-        if len(times) == 0:
-            return []
         in_order = bool((np.diff(times) >= 0).all())
         if in_order and self._users:
             in_order = times[0] >= max(s.last_t for s in self._users.values())
         if not in_order:
             return self._update_loop(times, users, tracked, probs)
-        from poseapp.live._batch import track_batch
-
         return track_batch(self, times, users, tracked, probs)
+
+    def _probabilities(self, batch: FrameBatch, tracked: np.ndarray) -> Any:
+        """The model's probabilities of the tracked frames (untracked rows: zeros): an (n, k)
+        array, or a ``RowTable`` when the model gives a table of rows (``predict_rows``:
+        the tree's nodes) and each frame's row, which spares the (n, k) matrix."""
+        from poseapp.live._batch import RowTable
+
+        k = len(self.classes)
+        rows_of = getattr(self.model, "predict_rows", None)
+        if rows_of is not None:
+            if tracked.all():  # the usual case: no copy of the batch
+                return RowTable(*rows_of(batch, reject_untaught=self._reject))
+            table = np.zeros((1, k))
+            index = np.zeros(len(batch), dtype=np.intp)
+            if tracked.any():
+                table, rows = rows_of(batch.select(tracked), reject_untaught=self._reject)
+                table = np.vstack((table, np.zeros((1, k))))
+                index[:] = len(table) - 1
+                index[tracked] = rows
+            return RowTable(table, index)
+        live = self.model.predict_proba_live if self._reject else self.model.predict_proba
+        if tracked.all():
+            return np.asarray(live(batch), dtype=np.float64)
+        probs = np.zeros((len(batch), k))
+        if tracked.any():
+            probs[tracked] = live(batch.select(tracked))
+        return probs
 
     def _update_loop(self, times: np.ndarray, users: np.ndarray, tracked: np.ndarray,
                      probs: np.ndarray) -> list[PoseEvent]:

@@ -118,3 +118,24 @@ def test_a_real_model_gives_the_same_events_per_frame_and_in_batch(taught, rejec
     if reject:  # rejection changed something here, or the test proves nothing about it
         plain = PoseTracker(model, TrackerSettings(reject_untaught=False))
         assert _key(plain.update_batch(stream)) != _key(got)
+
+
+@pytest.mark.parametrize("rate", [30.0, 3.0, 0.5])
+def test_the_closed_form_scan_follows_the_frame_by_frame_smoothing(rate):
+    """The vectorised smoothing (pieces of a cumulative sum) against the per-frame
+    arithmetic, over more frames than one piece, with repeated times and long pauses, at
+    frame rates where a piece ends at its length or at its decay limit."""
+    from poseapp.live import _batch
+
+    rng = np.random.default_rng(int(rate * 10))
+    m, k = 3 * _batch._CHUNK + 17, 5
+    dt = rng.exponential(1.0 / rate, m)
+    dt[rng.random(m) < 0.05] = 0.0  # repeated times: no update
+    dt[rng.random(m) < 0.002] = 30.0  # long pauses: the state is forgotten
+    t = np.cumsum(dt)
+    p = rng.dirichlet(np.ones(k), m)
+    prev = rng.dirichlet(np.ones(k))
+    for start, last_t in ((None, 0.0), (prev, t[0] - 0.01)):
+        got = _batch._smooth(start, t, p, last_t, 0.25)
+        want = _batch._smooth_exact(start, t, p, last_t, 0.25)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

@@ -327,11 +327,24 @@ class PoseModel:
 
     def predict_proba_live(self, batch: FrameBatch) -> np.ndarray:
         """``predict_proba`` with the rows of untaught frames all zero (recognition)."""
-        x = self._used_features(batch, novelty=True)
-        proba = self.predict_proba_features(x)
-        if self.novelty_ is not None:
-            proba[self.novelty_.untaught(x, np.argmax(proba, axis=1))] = 0.0
-        return proba
+        table, rows = self.predict_rows(batch, reject_untaught=True)
+        return table[rows]
+
+    def predict_rows(self, batch: FrameBatch, reject_untaught: bool = False
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """``predict_proba`` (``predict_proba_live`` with ``reject_untaught``) as a small
+        table and each frame's row of it: ``table[rows]`` is the (n, k) matrix. The table
+        holds the tree's node probabilities and, last, a row of zeros (untaught frames);
+        the tracker smooths from it without the (n, k) matrix ever being made."""
+        tree = self._check_fitted()
+        novelty = self.novelty_ if reject_untaught else None
+        x = self._used_features(batch, novelty=novelty is not None)
+        nodes = tree.apply(x)
+        table = np.vstack((tree.proba, np.zeros((1, tree.proba.shape[1]))))
+        if novelty is not None and len(nodes):
+            predicted = np.argmax(tree.proba, axis=1)[nodes]  # = argmax of each frame's row
+            nodes[novelty.untaught(x, predicted)] = len(tree.proba)
+        return table, nodes
 
     # ---------------------------------------------------------------- files
     def to_payload(self) -> dict[str, Any]:
