@@ -282,14 +282,18 @@ def _body(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray,
     if not want <= _ALL_BODY:
         raise ValueError(f"body feature columns are 0..{_N_BODY - 1}, not {sorted(want)}")
     n = pos.shape[0]
-    out = (np.empty((n, _N_BODY), dtype=np.float32) if want == _ALL_BODY
-           else np.full((n, _N_BODY), np.nan, dtype=np.float32))
+    out = np.empty((n, _N_BODY), dtype=np.float32)
+    # each block's columns are written as rows of ``rows`` (contiguous), then copied into
+    # ``out`` at once; the columns not wanted stay NaN
+    rows = np.full((_N_BODY, min(n, _CHUNK)), np.nan, dtype=np.float32)
     pos = np.asarray(pos, dtype=np.float64)
     orient = np.asarray(orient, dtype=np.float64)
     conf = np.asarray(conf, dtype=np.float64)
     for i in range(0, n, _CHUNK):
         block = slice(i, i + _CHUNK)
-        _body_block(pos[block], orient[block], conf[block], want, out[block])
+        m = len(pos[block])
+        _body_block(pos[block], orient[block], conf[block], want, rows[:, :m])
+        out[block] = rows[:, :m].T
     return out
 
 
@@ -358,7 +362,7 @@ def _head_turn_1(yaw: float) -> float:
 
 def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, want: frozenset[int],
                 out: np.ndarray) -> None:
-    """The ``body`` columns ``want`` of a block of frames, written into ``out`` (n, d).
+    """The ``body`` columns ``want`` of a block of frames, written into ``out`` (d, n).
 
     Vectors are (3, n) arrays (one row per coordinate, contiguous), and each column is
     computed only if wanted. ``up`` is the camera's y, so a dot product with it is a y
@@ -371,7 +375,7 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, want: fro
 
     def put(name: str, value: np.ndarray) -> None:
         if _COL[name] in want:
-            out[:, _COL[name]] = value
+            out[_COL[name]] = value
 
     limb_cols = [[_LIMB_COL0 + 3 * k + a for a in range(3)] for k in range(len(LIMBS))]
     limbs_wanted = [any(c in want for c in cols) for cols in limb_cols]
@@ -435,11 +439,11 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, want: fro
             units[k], lengths[k] = u, length
             cols = limb_cols[k]
             if cols[0] in want:
-                out[:, cols[0]] = u[0] * rx + u[2] * rz + 0.0
+                out[cols[0]] = u[0] * rx + u[2] * rz + 0.0
             if cols[1] in want:
-                out[:, cols[1]] = u[1] + 0.0
+                out[cols[1]] = u[1] + 0.0
             if cols[2] in want:
-                out[:, cols[2]] = u[2] * rx - u[0] * rz + 0.0
+                out[cols[2]] = u[2] * rx - u[0] * rz + 0.0
 
         if wanted("torso_yaw"):  # against the line of sight: the sensor seen from the body
             tx, tz = p[TORSO, 0], p[TORSO, 2]

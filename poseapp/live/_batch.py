@@ -72,15 +72,12 @@ def track_batch(tracker: Any, t: np.ndarray, users: np.ndarray, tracked: np.ndar
             keyed.append((frame, phase, order.get(user, (frame, 0)),
                           PoseEvent(t=float(t[frame]), user=user, label=None, confidence=0.0)))
 
-    all_users = np.unique(users)
-    for user in set(states) - set(all_users.tolist()):  # not in this batch: may expire
+    all_users, user_rows = _rows_by_user(users)
+    for user in set(states) - set(all_users):  # not in this batch: may expire
         j = first_after(-1, states[user].last_t)
         if j < n:
             forget(user, j, 0)
-    sort = np.argsort(users, kind="stable")
-    bounds = np.searchsorted(users[sort], all_users, side="left").tolist() + [n]
-    for pos, user in enumerate(all_users.tolist()):
-        rows = sort[bounds[pos]:bounds[pos + 1]]  # this user's frames, in order
+    for user, rows in zip(all_users, user_rows, strict=True):  # rows: the frames, in order
         if user in states:
             j = first_after(-1, states[user].last_t)
             if j < rows[0]:
@@ -113,6 +110,24 @@ def track_batch(tracker: Any, t: np.ndarray, users: np.ndarray, tracked: np.ndar
     tracker._users = dict(sorted(states.items(), key=lambda item: order[item[0]]))
     tracker._expired_at = float("nan")
     return [item[3] for item in keyed]
+
+
+_FEW_USERS = 16  # up to this many users, each one's frames are found by a comparison
+
+
+def _rows_by_user(users: np.ndarray) -> tuple[list[int], list[np.ndarray]]:
+    """The users in increasing order and each one's frame indices in frame order. A few
+    users with small ids (the usual case): a count and one comparison per user, several
+    times faster than a stable sort of the whole batch."""
+    lo, hi = int(users.min()), int(users.max())
+    if hi - lo < 1 << 16:
+        present = (np.flatnonzero(np.bincount(users - lo)) + lo).tolist()
+        if len(present) <= _FEW_USERS:
+            return present, [np.flatnonzero(users == u) for u in present]
+    found = np.unique(users)
+    sort = np.argsort(users, kind="stable")
+    bounds = np.searchsorted(users[sort], found, side="left").tolist() + [len(users)]
+    return found.tolist(), [sort[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
 def _smooth(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float,

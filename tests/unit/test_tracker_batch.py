@@ -139,3 +139,16 @@ def test_the_closed_form_scan_follows_the_frame_by_frame_smoothing(rate):
         got = _batch._smooth(start, t, p, last_t, 0.25)
         want = _batch._smooth_exact(start, t, p, last_t, 0.25)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("ids", [[3, 0, 5], list(range(40)), [-7, 2**40, 12]])
+def test_frames_are_grouped_by_user_in_frame_order(ids):
+    """A few small ids take the comparison path, many users or wide ids the sort: the same
+    groups either way."""
+    from poseapp.live._batch import _rows_by_user
+
+    users = np.random.default_rng(len(ids)).choice(np.array(ids, dtype=np.int64), 5000)
+    found, rows = _rows_by_user(users)
+    assert found == sorted(set(users.tolist()))
+    for user, r in zip(found, rows, strict=True):
+        np.testing.assert_array_equal(r, np.flatnonzero(users == user))
