@@ -64,8 +64,13 @@ _QUANTILE = 99.5
 
 # --- PosePartsModel's tolerances (degrees). Chosen on simulated teachers and people
 # (bench/untaught.py, seeds apart from the ones reported); BENCHMARKS.md has the sweep.
-#: A raised arm: elevation of the whole arm (shoulder to hand) at least this.
-ARM_RAISED_DEG = -40.0
+#: A raised arm: elevation of the whole arm (shoulder to hand) at least this ...
+ARM_RAISED_DEG = -30.0
+#: ... a resting arm: below this; in between the arm's state is not compared (real people
+#: rest a hand on the knee or hold the arms a little out at -45 to -30 degrees; the
+#: simulator's resting arms stay below -40 and its pointing arms above -25). Model files
+#: made before the band hold one gate, -40, for both.
+ARM_RESTING_DEG = -40.0
 #: People take a turn, a look or a pointing direction to between 1/ratio and ratio times
 #: the teacher's amount.
 AMOUNT_RATIO = 2.0
@@ -83,8 +88,13 @@ THIGH_TOLERANCE_DEG = 25.0
 #: Frames scoring above this (a fraction of the widening) are untaught.
 PARTS_THRESHOLD = 0.25
 #: A class holds the arm raised (or resting) when at least this share of its frames do: a
-#: class may have both (CAD-60's "standing" recordings: on the phone, at a whiteboard, still).
+#: class may have both (CAD-60's "standing" recordings: on the phone, at a whiteboard, still),
+#: and then its arm is free: its direction and height are not compared either.
 ARM_MODE_SHARE = 0.1
+#: A yaw range the teacher took across neutral and more than this far to one side is not
+#: what the class is made of (a person standing turned either way, at a whiteboard): it is
+#: widened to the same amount on the other side, since people turn either way alike.
+MIRROR_BEYOND_DEG = 30.0
 #: The score of a raised arm against a class without one (and the other way round).
 FAR = 5.0
 _PERCENTILE = 5.0
@@ -143,17 +153,29 @@ def novelty_from_json(data: Any, k: int, names: Sequence[str]
 
 
 # --------------------------------------------------------------------------- pose parts
-def _parts(x: np.ndarray, index: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _arm_state(elevation: float, raised_deg: float, resting_deg: float) -> float:
+    """1.0 raised, 0.0 resting, NaN unknown (no arm, or between the two gates)."""
+    if elevation >= raised_deg:
+        return 1.0
+    if elevation < resting_deg:
+        return 0.0
+    return math.nan
+
+
+def _parts(x: np.ndarray, index: Sequence[int], raised_deg: float = ARM_RAISED_DEG,
+           resting_deg: float = ARM_RESTING_DEG
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(angles (n, 4) degrees, arm raised (n,) float: 1, 0 or NaN, thighs (n, 2, 3))."""
     x = np.asarray(x, dtype=np.float64)
     cols = x[:, list(index)]
     with np.errstate(invalid="ignore"):
         head = np.degrees(np.arcsin(np.clip(cols[:, 1], -1.0, 1.0))) * _HEAD_DEG_PER_DEG
         elevation = cols[:, 3]
-        raised = np.where(np.isnan(elevation), np.nan, (elevation >= ARM_RAISED_DEG) * 1.0)
+        raised = np.where(elevation >= raised_deg, 1.0,
+                          np.where(elevation < resting_deg, 0.0, np.nan))
         arm_yaw = np.where(raised == 1.0, cols[:, 2], np.nan)
         arm_el = np.where(raised == 1.0, elevation, np.nan)
-        head = np.where(raised == 1.0, np.nan, head)  # it follows a pointing arm
+        head = np.where(elevation >= resting_deg, np.nan, head)  # it follows a raised arm
     angles = np.stack((cols[:, 0], head, arm_yaw, arm_el), axis=1)
     thighs = cols[:, 4:10].reshape(-1, 2, 3)
     return angles, raised, thighs
@@ -209,6 +231,8 @@ class PosePartsModel:
     thigh: np.ndarray  # (k, 2, 3) unit direction of each thigh (NaN: unknown)
     thigh_allow: np.ndarray  # (k, 2) degrees: the teacher's largest deviation + tolerance
     threshold: float = PARTS_THRESHOLD
+    arm_raised_deg: float = ARM_RAISED_DEG
+    arm_resting_deg: float = ARM_RESTING_DEG
     _cache: list[tuple] | None = field(default=None, init=False, repr=False, compare=False)
 
     kind = "pose-parts"
@@ -234,12 +258,15 @@ class PosePartsModel:
                 up[c] = np.nanmean(raised[rows])
                 q = np.nanpercentile(angles[rows], [_PERCENTILE, 100 - _PERCENTILE], axis=0)
             main = _main_part(angles[rows], up[c])
+            arm_free = min(up[c], 1.0 - up[c]) >= ARM_MODE_SHARE
             for part in range(4):
                 a, b = q[0, part], q[1, part]
                 if np.isnan(a) or np.isnan(b):
                     continue
-                if part >= 2 and not up[c] >= ARM_MODE_SHARE:
-                    continue  # a few stray frames with the arm up do not make a pointing pose
+                if part >= 2 and (arm_free or not up[c] >= ARM_MODE_SHARE):
+                    continue  # a free arm; or a few stray frames up do not make a pointing pose
+                if part < 3 and a <= 0.0 <= b and max(-a, b) > MIRROR_BEYOND_DEG:
+                    a, b = -max(-a, b), max(-a, b)  # either side alike
                 if part == 1 and not 1.0 - up[c] >= ARM_MODE_SHARE:
                     continue  # (the head of frames with the arms down)
                 if part == 3:
@@ -263,7 +290,8 @@ class PosePartsModel:
 
     def class_scores(self, x: np.ndarray) -> np.ndarray:
         """(n, k): each frame's excess beyond each class's widened ranges (<= 0 inside)."""
-        angles, raised, thighs = _parts(x, self.index)
+        angles, raised, thighs = _parts(x, self.index, self.arm_raised_deg,
+                                        self.arm_resting_deg)
         with np.errstate(invalid="ignore"):
             below = (self.lo[None] - angles[:, None]) / self.tol_lo[None]
             above = (angles[:, None] - self.hi[None]) / self.tol_hi[None]
@@ -333,11 +361,11 @@ class PosePartsModel:
         yaw, head_sin, arm_yaw, elevation = values[:4]
         if head_sin == head_sin:
             head_sin = math.degrees(math.asin(min(1.0, max(-1.0, head_sin)))) * _HEAD_DEG_PER_DEG
-        raised = math.nan if elevation != elevation else float(elevation >= ARM_RAISED_DEG)
+        raised = _arm_state(elevation, self.arm_raised_deg, self.arm_resting_deg)
+        if elevation >= self.arm_resting_deg:
+            head_sin = math.nan  # the head follows a raised arm by a personal amount
         if raised != 1.0:
             arm_yaw = elevation = math.nan
-        else:
-            head_sin = math.nan  # the head follows a pointing arm by a personal amount
         angles = (yaw, head_sin, arm_yaw, elevation)
         thighs = (_unit3(values[4:7]), _unit3(values[7:10]))
         order = [first, *(c for c in range(len(rows)) if c != first)] \
@@ -377,7 +405,8 @@ class PosePartsModel:
             return np.where(np.isnan(a), None, a).tolist()
 
         return {"kind": self.kind, "version": 1, "features": list(PART_FEATURES),
-                "arm_raised_deg": ARM_RAISED_DEG, "thigh_tolerance_deg": THIGH_TOLERANCE_DEG,
+                "arm_raised_deg": self.arm_raised_deg, "arm_resting_deg": self.arm_resting_deg,
+                "thigh_tolerance_deg": THIGH_TOLERANCE_DEG,
                 "lo": clean(self.lo), "hi": clean(self.hi),
                 "tol_lo": self.tol_lo.tolist(), "tol_hi": self.tol_hi.tolist(),
                 "raised": clean(self.raised), "thigh": clean(self.thigh),
@@ -390,7 +419,12 @@ class PosePartsModel:
                              "supported (made by a newer poseapp?)")
         if data.get("features") != list(PART_FEATURES):
             raise ValueError("the novelty model reads other body features than this poseapp's")
-        if (data.get("arm_raised_deg") != ARM_RAISED_DEG
+        raised_deg = data.get("arm_raised_deg")
+        resting_deg = data.get("arm_resting_deg", raised_deg)  # one gate before the band
+        if (not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                    and math.isfinite(v) and -90.0 <= v <= 90.0
+                    for v in (raised_deg, resting_deg))
+                or resting_deg > raised_deg
                 or data.get("thigh_tolerance_deg") != THIGH_TOLERANCE_DEG):
             raise ValueError("the novelty model was made with other part settings: retrain")
 
@@ -421,7 +455,8 @@ class PosePartsModel:
             raise ValueError("the novelty model's numbers are out of range (tolerances must be "
                              "positive)")
         index = np.array([list(names).index(n) for n in PART_FEATURES])
-        return cls(index, lo, hi, tol_lo, tol_hi, raised, thigh, thigh_allow, threshold)
+        return cls(index, lo, hi, tol_lo, tol_hi, raised, thigh, thigh_allow, threshold,
+                   float(raised_deg), float(resting_deg))
 
 
 def _unit3(v: Sequence[float]) -> tuple[float, float, float] | None:
