@@ -18,15 +18,29 @@ Per taught class it keeps the teacher's own range of each part (5th to 95th perc
 and widens it by what separates people taking the same pose (measured on simulated
 people, BENCHMARKS.md): a turn, a look or a pointing direction is an *amount* that people
 take to between half and twice the teacher's (``AMOUNT_RATIO``; the pose's main movement,
-its largest yaw, up to three times: ``MAIN_OUTWARD_RATIO``; an end of the range within
-``MIN_TOLERANCE_DEG`` of neutral widens by that much); a pointing arm's elevation varies by
-``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``. Other features (the
-resting arm, the elbows, the lean, the shins) are personal and not compared. While the
-arm is raised the head is not compared either: people follow a pointing arm with their
-head by very different amounts (20-90 % of the way in the simulator). A class holds the
-arm raised, resting, or both (each in at least ``ARM_MODE_SHARE`` of its frames: a label
-taught in several recordings, as CAD-60's standing on the phone, at a whiteboard and
-still); a frame whose arm state the class never holds is far from it.
+its largest yaw when that is at least ``MOVEMENT_DEG``, up to three times:
+``MOVEMENT_OUTWARD_RATIO``). Away from neutral a range reaches that ratio times the
+teacher's amount or ``MIN_TOLERANCE_DEG`` from neutral, whichever is further (not the
+teacher's end plus a margin: a teacher whose forward leans 14 degrees aside does not make
+a 38-degree turn forward); towards neutral an end within ``MIN_TOLERANCE_DEG`` of it widens
+by that much. A pointing arm's
+elevation varies by ``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``. Other
+features (the resting arm, the elbows, the lean, the shins) are personal and not compared.
+While the arm is raised the head is not compared either: people follow a pointing arm with
+their head by very different amounts (20-90 % of the way in the simulator).
+
+The arm is raised at ``ARM_RAISED_DEG`` or above, resting below ``ARM_RESTING_DEG``, and in
+between its state is not compared (real people rest a hand on a knee or hold it a little
+out there). A class holds the arm raised, resting, or both (each in at least
+``ARM_MODE_SHARE`` of its frames: a label taught in several recordings, as CAD-60's standing
+on the phone, at a whiteboard and still); a frame whose arm state the class never holds is
+far from it, and a class that holds both does not judge the arm at all (its direction and
+height are free there). Likewise a yaw range the teacher took from one side across neutral
+and more than ``MIRROR_BEYOND_DEG`` to the other is not what the class is made of: it is
+mirrored (people turn either way alike). These two rules are what a teacher's own frames
+cannot tell for other people (one teacher, one sensor): without them a model taught on
+CAD-60 subject 1 rejected 9-11 % of other people's plain sitting and standing seen by
+another sensor (UTKinect); with them 0 % (BENCHMARKS.md).
 
 A frame's score against a class is its largest excess beyond that widened range, as a
 fraction of the widening (0 inside it; a raised arm where the class has none, or the other
@@ -76,11 +90,16 @@ ARM_RESTING_DEG = -40.0
 AMOUNT_RATIO = 2.0
 #: The movement that makes a pose (the class's largest yaw: a turn, a look, a pointing arm)
 #: may go this many times the teacher's amount further: a teacher who turns 20 degrees and a
-#: person who turns 57 take the same pose (the demo's teacher); no untaught simulator pose
-#: lies there (bench/untaught.py gives the same figures with 2).
-MAIN_OUTWARD_RATIO = 3.0
-#: ... and at least this much either side of the teacher's range.
-MIN_TOLERANCE_DEG = 20.0
+#: person who turns 57 take the same pose (the demo's teacher).
+MOVEMENT_OUTWARD_RATIO = 3.0
+#: Away from neutral a range reaches at least this far from neutral; towards neutral an end
+#: within this of neutral widens by this much.
+MIN_TOLERANCE_DEG = 22.0
+#: A class's median yaw beyond this from neutral is a movement (a turn, a look, pointing
+#: aside; the demo's weak teacher turns 16-23 degrees); within it the class is a forward
+#: pose, with nothing to widen by ``MOVEMENT_OUTWARD_RATIO``: people's forward wobbles within
+#: about 10 degrees.
+MOVEMENT_DEG = 15.0
 #: A pointing arm's elevation: this much either side of the teacher's range.
 ELEVATION_TOLERANCE_DEG = 40.0
 #: A thigh's direction: this many degrees beyond the teacher's own largest deviation.
@@ -188,7 +207,8 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def _main_part(angles: np.ndarray, raised_share: float) -> int:
     """The yaw part (0 torso, 1 head, 2 arm) a class moves most (the movement that makes the
-    pose: a turn, a look, a pointing arm), or -1 when it has none."""
+    pose: a turn, a look, a pointing arm), or -1 when it has none (every median within
+    MOVEMENT_DEG of neutral: a forward pose)."""
     with _quiet_nan_statistics():
         middle = np.abs(np.nanmedian(angles[:, :3], axis=0))
     if not raised_share >= ARM_MODE_SHARE:
@@ -197,20 +217,21 @@ def _main_part(angles: np.ndarray, raised_share: float) -> int:
         middle[1] = np.nan
     middle = np.nan_to_num(middle, nan=-1.0)
     best = int(np.argmax(middle))
-    return best if middle[best] >= 0.0 else -1
+    return best if middle[best] >= MOVEMENT_DEG else -1
 
 
 def _amount_interval(lo: float, hi: float, outward_ratio: float | None = None
                      ) -> tuple[float, float, float, float]:
-    """Widen the teacher's range [lo, hi] of a signed amount (degrees from neutral). An end
-    more than MIN_TOLERANCE_DEG from neutral is an amount people take to between 1/ratio and
-    ratio times the teacher's (``outward_ratio`` away from neutral, if given); an end nearer
-    neutral widens by MIN_TOLERANCE_DEG (and away from neutral by at least that)."""
+    """Widen the teacher's range [lo, hi] of a signed amount (degrees from neutral). Away
+    from neutral, an end goes to ``ratio`` times the teacher's amount (``outward_ratio``, if
+    given) or to MIN_TOLERANCE_DEG from neutral, whichever is further. Towards neutral, an end more
+    than MIN_TOLERANCE_DEG from it goes to 1/ratio of the amount; a nearer one widens by
+    MIN_TOLERANCE_DEG."""
     out = AMOUNT_RATIO if outward_ratio is None else outward_ratio
 
     def widen(b: float, outward: bool) -> float:
         if outward:
-            return max(MIN_TOLERANCE_DEG, (out - 1.0) * abs(b))
+            return max(MIN_TOLERANCE_DEG - abs(b), (out - 1.0) * abs(b))
         if abs(b) > MIN_TOLERANCE_DEG:
             return (1.0 - 1.0 / AMOUNT_RATIO) * abs(b)
         return MIN_TOLERANCE_DEG
@@ -274,7 +295,7 @@ class PosePartsModel:
                     tol_lo[c, part] = tol_hi[c, part] = ELEVATION_TOLERANCE_DEG
                 else:
                     lo[c, part], hi[c, part], tol_lo[c, part], tol_hi[c, part] = \
-                        _amount_interval(a, b, MAIN_OUTWARD_RATIO if part == main else None)
+                        _amount_interval(a, b, MOVEMENT_OUTWARD_RATIO if part == main else None)
             for side in range(2):
                 v = thighs[rows, side]
                 with _quiet_nan_statistics():

@@ -301,3 +301,86 @@ def test_more_of_a_pose_s_own_movement_is_still_that_pose(teacher):
     assert not novelty.untaught(probe).any()
     probe[:, yaw] = -100.0
     assert novelty.untaught(probe).all()
+
+
+# ---------------------------------------------------------------- what one teacher cannot tell
+def _two_classes(teacher, first, second):
+    labels = teacher.labels.astype(str)
+    sub = teacher.select(np.isin(labels, [first, second]))
+    y = (sub.labels.astype(str) == second).astype(int)
+    return PoseModel().features(sub), y
+
+
+def test_a_class_with_a_free_arm_does_not_judge_its_direction(teacher):
+    """Taught with the arm both raised and resting, a class does not care where the arm
+    points; a class that holds it raised only still does."""
+    x, y = _two_classes(teacher, "STAND_LOOKING_FORWARD", "STAND_POINTING_RIGHT")
+    mixed = PosePartsModel.fit(x, np.zeros_like(y), 1, NAMES)  # one class, both arm states
+    only_up = PosePartsModel.fit(x[y == 1], np.zeros(int(y.sum()), int), 1, NAMES)
+    probe = x[y == 1].copy()
+    probe[:, NAMES.index("raised_arm_yaw_rel_torso")] = 80.0  # pointing left instead
+    assert not mixed.untaught(probe).any()
+    assert only_up.untaught(probe).all()
+
+
+def test_a_yaw_range_across_neutral_and_far_to_one_side_is_mirrored(teacher):
+    """A class whose teacher faced forward and turned 100 degrees one way (standing at a
+    whiteboard) takes a turn the other way too; a turned class does not."""
+    x, y = _two_classes(teacher, "STAND_LOOKING_FORWARD", "STAND_TURNED_LEFT")
+    yaw = NAMES.index("torso_yaw")
+    rng = np.random.default_rng(5)
+    wide = x.copy()
+    wide[y == 0, yaw] = rng.uniform(-5.0, 100.0, int((y == 0).sum()))
+    wide[y == 1, yaw] = rng.uniform(40.0, 60.0, int(y.sum()))
+    novelty = PosePartsModel.fit(wide, y, 2, NAMES)
+    probe = wide.copy()
+    probe[:, yaw] = -80.0
+    assert not novelty.untaught(probe).any()
+    scores = novelty.class_scores(probe)
+    assert (scores[:, 0] <= 0).all() and (scores[:, 1] > 1).all()
+
+
+def test_a_forward_pose_reaches_a_set_distance_from_neutral_not_from_the_teacher(teacher):
+    """A teacher whose 'forward' leans 8-14 degrees to one side: away from neutral the class
+    reaches twice his amount (or 22 degrees), not his end plus a margin, so 38 degrees to
+    his side is a turn (it was accepted: 14 + 20 + a quarter of 20)."""
+    x, y = _two_classes(teacher, "STAND_LOOKING_FORWARD", "SIT_LOOKING_LEFT")
+    yaw = NAMES.index("torso_yaw")
+    x[y == 0, yaw] = np.random.default_rng(6).uniform(8.0, 14.0, int((y == 0).sum()))
+    novelty = PosePartsModel.fit(x, y, 2, NAMES)
+    probe = x[y == 0].copy()
+    assert 0 < y.sum() < len(y)
+    for value, far in ((-15.0, False), (25.0, False), (38.0, True), (-35.0, True)):
+        probe[:, yaw] = value
+        assert (novelty.untaught(probe) == far).all(), value
+
+
+def test_an_arm_between_resting_and_raised_is_not_compared(teacher):
+    """A hand on the knee (-30 to -40 degrees) is neither a pointing arm nor a hanging one."""
+    x, y = _two_classes(teacher, "STAND_LOOKING_FORWARD", "SIT_LOOKING_LEFT")
+    novelty = PosePartsModel.fit(x, y, 2, NAMES)
+    assert (novelty.raised == 0.0).all()
+    probe = x.copy()
+    col = NAMES.index("raised_arm_elevation")
+    probe[:, col] = -35.0
+    assert not novelty.untaught(probe).any()
+    probe[:, col] = -25.0
+    assert novelty.untaught(probe).all()
+    assert all(novelty.untaught_one(row, 0) for row in probe[:20].astype(float))
+
+
+def test_a_model_file_with_the_one_gate_of_before_keeps_it(model, tmp_path):
+    """Files made before the band hold ``arm_raised_deg`` -40 only: -35 is raised there."""
+    path = tmp_path / "m.json"
+    model.save(path)
+
+    def one_gate(payload):
+        payload["novelty"]["arm_raised_deg"] = -40.0
+        del payload["novelty"]["arm_resting_deg"]
+
+    _rewrite(path, one_gate)
+    loaded = PoseModel.load(path)
+    assert loaded.novelty_.arm_raised_deg == loaded.novelty_.arm_resting_deg == -40.0
+    _rewrite(path, lambda p: p["novelty"].__setitem__("arm_resting_deg", 10.0))
+    with pytest.raises(ModelFileError, match="other part settings"):
+        PoseModel.load(path)
