@@ -9,7 +9,12 @@ other eight actions (performed standing: STAND). The middle of sitDown / standUp
 down, getting up) is not scored. The dataset has no time stamps (frames were dropped), so
 "the first and last seconds" become fractions of the frames.
 
-Also reported: the thesis's feature sets, and the same teaching with the positions only.
+Also reported: the thesis's feature sets, and the same teaching with the positions only;
+and for each, the frames its novelty model calls "none of the taught poses" (rejected; on
+by default in ``poseapp recognize``): of all labelled frames, and of the plain sitting and
+standing frames (the ends of sitDown / standUp) apart, since the other actions (waving,
+clapping, carrying, picking up) are arguably poses the teacher never showed. The tree's
+accuracy does not count rejections.
 
 Run: python bench/cross_sensor.py [--cad60 DIR] [--utkinect DIR] [--ends 0.2]
 """
@@ -57,6 +62,23 @@ def utkinect_labels(name: str, n: int, ends: float) -> np.ndarray:
     return labels
 
 
+def read_utkinect(files: list[Path], work: Path, ends: float
+                  ) -> tuple[FrameBatch, np.ndarray, np.ndarray]:
+    """The labelled frames of UTKinect recordings (converted with the CLI into ``work``),
+    each frame's action and person (from the file name: ``<action>_sNN_eNN``)."""
+    parts, actions, persons = [], [], []
+    for path in files:
+        out = work / f"{path.stem}.jsonl"
+        poseapp("convert", "utkinect", str(path), "-o", str(out))
+        batch, _ = read_batch(out)
+        batch.labels = utkinect_labels(path.stem, len(batch), ends)
+        batch = batch.select(np.array([v is not None for v in batch.labels]))
+        parts.append(batch)
+        actions += [path.stem.split("_")[0]] * len(batch)
+        persons += [int(path.stem.split("_")[1][1:])] * len(batch)
+    return FrameBatch.concat(parts), np.array(actions), np.array(persons)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cad60", type=Path, default=SHARED / "cad60-subject1")
@@ -78,15 +100,9 @@ def main() -> None:
         print("  " + "\n  ".join(model.describe().splitlines()[3:-4]))
 
         files = sorted(args.utkinect.glob("*.txt"))
-        parts = []
-        for path in files:
-            out = work / f"{path.stem}.jsonl"
-            poseapp("convert", "utkinect", str(path), "-o", str(out))
-            batch, _ = read_batch(out)
-            batch.labels = utkinect_labels(path.stem, len(batch), args.ends)
-            parts.append(batch.select(np.array([v is not None for v in batch.labels])))
-        test = FrameBatch.concat(parts)
+        test, actions, _ = read_utkinect(files, work, args.ends)
         train, _ = read_batch(cad)
+    plain = np.isin(actions, ("sitDown", "standUp"))
 
     def report(name: str, m: PoseModel) -> None:
         pred = m.predict(test)
@@ -96,10 +112,21 @@ def main() -> None:
         print(f"{name:34} {100 * acc:6.1f} %   SIT {100 * per['SIT']:5.1f} % "
               f"({missed['SIT']} missed)   STAND {100 * per['STAND']:5.1f} % "
               f"({missed['STAND']} missed)")
+        rejected = m.untaught(m.features(test))
+        own = m.untaught(m.features(taught))
+        sit, stand = plain & (test.labels == "SIT"), plain & (test.labels == "STAND")
+        print(f"{'':34} rejected as untaught: {100 * rejected.mean():5.1f} % of all, plain "
+              f"sitting {100 * rejected[sit].mean():.1f} % / standing "
+              f"{100 * rejected[stand].mean():.1f} %; the teacher's own "
+              f"{100 * own.mean():.1f} %")
 
     n_sit, n_stand = int((test.labels == "SIT").sum()), int((test.labels == "STAND").sum())
+    taught = train.select(train.tracked & np.array([v is not None for v in train.labels]))
     print(f"\ntested on UTKinect: {len(files)} recordings of 10 people, {len(test)} labelled "
           f"frames ({n_sit} SIT, {n_stand} STAND)")
+    print(f"  of them plain sitting / standing (the ends of sitDown / standUp): "
+          f"{int((plain & (test.labels == 'SIT')).sum())} / "
+          f"{int((plain & (test.labels == 'STAND')).sum())}")
     report("body (default, the CLI's model)", model)
     bare = train.select(slice(None))
     bare.orient = np.full_like(bare.orient, np.nan)

@@ -48,6 +48,12 @@ def labelled(batch):
     return batch.select(batch.tracked & np.array([v is not None for v in batch.labels]))
 
 
+#: Not a 9/9 split and not pooled: a vocabulary with no direction in it, where the torso's
+#: facing is not judged (learning/novelty.py), so the untaught turns it lets through are shown.
+FORWARD_ONLY = ("forward poses only (6 taught, not pooled)",
+                [lab for lab in ALL_LABELS if lab.endswith("_FORWARD")])
+
+
 def splits(random_splits: int) -> list[tuple[str, list[str]]]:
     out = [("alternate", list(ALL_LABELS[::2])),
            ("STAND taught, SIT shown", [lab for lab in ALL_LABELS if lab.startswith("STAND")])]
@@ -88,7 +94,7 @@ def main() -> None:
     print("rejected at threshold " + " / ".join(f"{t:g}" for t in THRESHOLDS)
           + " (default first in brackets): untaught frames | taught frames of other people")
     pooled = np.zeros((len(THRESHOLDS), 4))
-    for name, taught in splits(args.random_splits):
+    for name, taught in [*splits(args.random_splits), FORWARD_ONLY]:
         is_taught = np.isin(truth, taught)
         same = np.array([same_as_taught(lab, taught) for lab in truth])
         untaught = ~is_taught & ~same
@@ -117,7 +123,8 @@ def main() -> None:
                 cell = per_pose.setdefault(label, [0, 0])
                 cell[0] += int(rejected[m].sum())
                 cell[1] += int(m.sum())
-        pooled += tally
+        if name != FORWARD_ONLY[0]:
+            pooled += tally
         cells = " / ".join(f"{100 * a / b:5.1f}" for a, b, _, _ in tally)
         cells_t = " / ".join(f"{100 * c / d:4.1f}" for _, _, c, d in tally)
         print(f"\n{name} (threshold {default:g}): untaught {cells} % | taught {cells_t} %")
@@ -143,13 +150,14 @@ def main() -> None:
 
 
 def real_data() -> None:
-    """Rejected frames of a CAD-60 subject 1 model: its own, and UTKinect's by action."""
+    """Rejected frames of real people's taught poses: a CAD-60 subject 1 model on its own
+    frames and UTKinect's (plain sitting / standing apart, then by action); and models
+    taught on one UTKinect person's plain sitting / standing, on the nine others."""
     import tempfile
 
-    from cross_sensor import SHARED, SIT, STAND, poseapp, utkinect_labels
+    from cross_sensor import SHARED, SIT, STAND, poseapp, read_utkinect
 
     from poseapp.formats.jsonl import read_batch
-    from poseapp.skeleton import FrameBatch
 
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -160,25 +168,33 @@ def real_data() -> None:
         poseapp("train", str(cad), "-o", str(work / "model.json"))
         model = PoseModel.load(work / "model.json")
         own = labelled(read_batch(cad)[0])
-        parts, actions = [], []
-        for path in sorted((SHARED / "utkinect").glob("*.txt")):
-            out = work / f"{path.stem}.jsonl"
-            poseapp("convert", "utkinect", str(path), "-o", str(out))
-            batch, _ = read_batch(out)
-            batch.labels = utkinect_labels(path.stem, len(batch), 0.2)
-            batch = batch.select(np.array([v is not None for v in batch.labels]))
-            parts.append(batch)
-            actions += [path.stem.split("_")[0]] * len(batch)
-    test, names = FrameBatch.concat(parts), np.array(actions)
+        files = sorted((SHARED / "utkinect").glob("*.txt"))
+        test, names, person = read_utkinect(files, work, 0.2)
+    plain = np.isin(names, ("sitDown", "standUp"))
     rejected = model.untaught(model.features(test))
     print(f"\nreal: taught on CAD-60 subject 1 (SIT / STAND): its own frames rejected "
           f"{100 * model.untaught(model.features(own)).mean():.1f} %; UTKinect "
           f"({len(test)} labelled frames of 10 people) {100 * rejected.mean():.1f} %, "
           f"tree accuracy {100 * (model.predict(test) == test.labels).mean():.1f} %")
+    for label in ("SIT", "STAND"):
+        m = plain & (test.labels == label)
+        print(f"  plain {label:5} (ends of sitDown / standUp) {int(m.sum()):5} frames  "
+              f"rejected {100 * rejected[m].mean():5.1f} %")
     for action in np.unique(names):
         m = names == action
         print(f"  {action:10} {int(m.sum()):5} frames  rejected "
               f"{100 * rejected[m].mean():5.1f} %")
+    print("taught on one UTKinect person's plain sitting / standing (about 50 frames), shown "
+          "the nine others' plain sitting / standing:")
+    shares = []
+    for p in np.unique(person):
+        one = PoseModel().fit(test.select(plain & (person == p)))
+        rest = test.select(plain & (person != p))
+        r = one.untaught(one.features(rest))
+        shares.append(100 * r.mean())
+        print(f"  person {p:2}: rejected {shares[-1]:5.1f} %, tree right "
+              f"{100 * (one.predict(rest) == rest.labels).mean():5.1f} %")
+    print(f"  mean {np.mean(shares):.1f} %, {np.min(shares):.1f}-{np.max(shares):.1f} %")
 
 
 if __name__ == "__main__":

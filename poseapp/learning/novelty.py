@@ -26,6 +26,10 @@ a 38-degree turn forward); towards neutral an end within ``MIN_TOLERANCE_DEG`` o
 by that much. A pointing arm's
 elevation varies by ``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``. Other
 features (the resting arm, the elbows, the lean, the shins) are personal and not compared.
+Where the torso faces is compared only when some taught pose is a direction (a class whose
+median turn, look or pointing yaw is ``MOVEMENT_DEG`` or more): it is measured against the
+sensor's line of sight, so for a vocabulary of sitting and standing it says where the robot
+stands, not what the pose is (people sit on chairs set at any angle to it).
 While the arm is raised the head is not compared either: people follow a pointing arm with
 their head by very different amounts (20-90 % of the way in the simulator).
 
@@ -271,6 +275,7 @@ class PosePartsModel:
         up = np.full(k, np.nan)
         thigh = np.full((k, 2, 3), np.nan)
         thigh_allow = np.full((k, 2), 180.0)
+        directional = False  # whether some taught pose is a direction (a turn, look, point)
         for c in range(k):
             rows = y == c
             if not rows.any():
@@ -279,6 +284,7 @@ class PosePartsModel:
                 up[c] = np.nanmean(raised[rows])
                 q = np.nanpercentile(angles[rows], [_PERCENTILE, 100 - _PERCENTILE], axis=0)
             main = _main_part(angles[rows], up[c])
+            directional |= main >= 0
             arm_free = min(up[c], 1.0 - up[c]) >= ARM_MODE_SHARE
             for part in range(4):
                 a, b = q[0, part], q[1, part]
@@ -307,6 +313,8 @@ class PosePartsModel:
                 thigh[c, side] = ref
                 thigh_allow[c, side] = float(np.percentile(dev, 100 - _PERCENTILE)) \
                     + THIGH_TOLERANCE_DEG
+        if not directional:
+            lo[:, 0] = hi[:, 0] = np.nan  # no taught pose is a direction: facing is placement
         return cls(index, lo, hi, tol_lo, tol_hi, up, thigh, thigh_allow)
 
     def class_scores(self, x: np.ndarray) -> np.ndarray:

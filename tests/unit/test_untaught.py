@@ -384,3 +384,22 @@ def test_a_model_file_with_the_one_gate_of_before_keeps_it(model, tmp_path):
     _rewrite(path, lambda p: p["novelty"].__setitem__("arm_resting_deg", 10.0))
     with pytest.raises(ModelFileError, match="other part settings"):
         PoseModel.load(path)
+
+
+def test_facing_is_judged_only_when_some_taught_pose_is_a_direction(teacher):
+    """Sitting / standing taught facing the sensor: a person sitting at 45 degrees to it is
+    sitting (the torso's yaw is against the line of sight: it says where the robot stands).
+    Once a taught pose is a turn, the same frame is far from the forward classes."""
+    labels = teacher.labels.astype(str)
+    yaw = NAMES.index("torso_yaw")
+    plain = teacher.select(np.isin(labels, ["STAND_LOOKING_FORWARD", "SIT_LOOKING_LEFT"]))
+    x = PoseModel().features(plain)
+    x[:, NAMES.index("head_turn")] = np.nan  # a position-only sensor: no look to see
+    y = (plain.labels.astype(str) == "SIT_LOOKING_LEFT").astype(int)
+    probe = x.copy()
+    probe[:, yaw] = 45.0
+    assert not PosePartsModel.fit(x, y, 2, NAMES).untaught(probe).any()
+    turned = x.copy()
+    turned[y == 1, yaw] = np.random.default_rng(7).uniform(-60.0, -40.0, int(y.sum()))
+    novelty = PosePartsModel.fit(turned, y, 2, NAMES)
+    assert novelty.untaught(probe[y == 0]).all()
