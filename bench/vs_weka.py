@@ -11,6 +11,9 @@
 3. Classification speed: batch frames/s (features + tree) and the per-frame path.
 
 Run: python bench/vs_weka.py [--sizes 10000 100000] [--max-scale 1000000]
+     python bench/vs_weka.py --sizes 100000 --seeds 300 301 302 303 304 --max-scale 0 --skip-speed
+(``--seeds``: the training people's seeds; the test people's are each + 100. The CPU ratios
+are taken within one seed's run: J48 and the poseapp processes one after the other.)
 """
 
 from __future__ import annotations
@@ -70,7 +73,7 @@ def run(cmd: list[str]) -> tuple[float, str, float]:
     return took, done.stdout, cpu
 
 
-def compare(sizes: list[int], workdir: Path) -> None:
+def compare(sizes: list[int], workdir: Path, seeds: list[int] | None = None) -> None:
     java = shutil.which("java")
     have_weka = java is not None and WEKA_JAR.exists()
     print("== Same ARFF (120 attributes, 18 poses), whole process: Weka J48 vs poseapp ==")
@@ -79,12 +82,16 @@ def compare(sizes: list[int], workdir: Path) -> None:
     print(f"{'train frames':>12} {'test':>6} {'tool':<28} {'wall s':>7} {'cpu s':>7} "
           f"{'accuracy':>9}")
     names = feature_names("all")
-    for n in sizes:
-        train = recording(n, people_seed=300, n_people=4)
-        test = recording(min(n, 20000), people_seed=400, n_people=6)
+    accuracy: dict[str, list[float]] = {}
+    for n, seed in [(n, seed) for n in sizes for seed in (seeds or [300])]:
+        if seeds and len(seeds) > 1:
+            print(f"-- training people seed {seed}, test people seed {seed + 100} "
+                  f"(load average {os.getloadavg()[0]:.1f})")
+        train = recording(n, people_seed=seed, n_people=4)
+        test = recording(min(n, 20000), people_seed=seed + 100, n_people=6)
         paths = {}
         for name, batch in (("train", train), ("test", test)):
-            path = workdir / f"{name}_{n}.arff"
+            path = workdir / f"{name}_{n}_{seed}.arff"
             write_arff(path, "poses", names, compute_features("all", batch), batch.labels,
                        sorted(ALL_LABELS))
             paths[name] = str(path)
@@ -95,12 +102,14 @@ def compare(sizes: list[int], workdir: Path) -> None:
             part = out[out.find("=== Error on test data ==="):]
             m = re.search(r"Correctly Classified Instances\s+\d+\s+([\d.]+)", part)
             acc = f"{float(m.group(1)):.1f} %" if m else "?"
+            if m:
+                accuracy.setdefault(f"{n} Weka J48", []).append(float(m.group(1)))
             print(f"{len(train):12d} {len(test):6d} {'Weka J48 (train+test)':<28} {took:7.1f} "
                   f"{weka_cpu:7.1f} {acc:>9}", flush=True)
         else:
             print(f"{len(train):12d} {len(test):6d} {'Weka J48':<28} {'(no java/weka)':>17}")
         for fs, split in (("all", "auto"), ("all", "j48"), ("body", "auto")):
-            model = workdir / f"m_{n}_{fs}_{split}.json"
+            model = workdir / f"m_{n}_{seed}_{fs}_{split}.json"
             t_train, _, c_train = run([sys.executable, "-m", "poseapp", "train",
                                        paths["train"], "--features", fs, "--split", split,
                                        "-o", str(model)])
@@ -108,14 +117,22 @@ def compare(sizes: list[int], workdir: Path) -> None:
                                        str(model), paths["test"]])
             m = re.search(r"Correctly Classified Instances\s+\d+\s+([\d.]+)", out)
             acc = f"{float(m.group(1)):.1f} %" if m else "?"
-            label = f"poseapp {fs}{' --split j48' if split == 'j48' else ''} (+ evaluate)"
+            tool = f"poseapp {fs}{' --split j48' if split == 'j48' else ''}"
+            if m:
+                accuracy.setdefault(f"{n} {tool}", []).append(float(m.group(1)))
             cpu = c_train + c_eval
-            ratio = f", {weka_cpu / cpu:.1f}x less CPU than J48" if have_weka else ""
-            print(f"{len(train):12d} {len(test):6d} {label:<28} {t_train + t_eval:7.1f} "
-                  f"{cpu:7.1f} {acc:>9}   (train {t_train:.1f} s wall, {c_train:.1f} s cpu"
-                  f"{ratio})", flush=True)
+            ratio = (f"; {weka_cpu / cpu:.1f}x less CPU than J48 (train alone "
+                     f"{weka_cpu / c_train:.1f}x)") if have_weka else ""
+            print(f"{len(train):12d} {len(test):6d} {tool + ' (+ evaluate)':<28} "
+                  f"{t_train + t_eval:7.1f} {cpu:7.1f} {acc:>9}   (train {t_train:.1f} s wall, "
+                  f"{c_train:.1f} s cpu{ratio})", flush=True)
     print("accuracy counts TURNED_FORWARD and LOOKING_FORWARD apart here (same body pose), so "
           "about 1/18 of the frames are a coin toss for every tool")
+    if seeds and len(seeds) > 1:
+        print("test accuracy over the seeds (mean, lowest, highest):")
+        for tool, values in accuracy.items():
+            print(f"  {tool:<34} {np.mean(values):5.1f} % {min(values):5.1f} % "
+                  f"{max(values):5.1f} %")
     print()
 
 
@@ -169,13 +186,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[10000, 100000])
     parser.add_argument("--max-scale", type=int, default=1000000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[300],
+                        help="training people's seeds (test people: each + 100)")
     parser.add_argument("--skip-compare", action="store_true")
     parser.add_argument("--skip-speed", action="store_true",
                         help="skip the classification speed part")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_compare:
-            compare(args.sizes, Path(tmp))
+            compare(args.sizes, Path(tmp), args.seeds)
     scaling(args.max_scale)
     if not args.skip_speed:
         classification_speed()

@@ -3,8 +3,8 @@
 As ``sklearn.model_selection`` stands apart from ``sklearn.tree``: folds hold out whole
 users, whole recording segments, or contiguous blocks of every segment (never shuffled
 frames, which would leak neighbouring, nearly identical frames), and ``ccp_alpha`` is picked
-from a fixed grid, taking the simplest tree whose accuracy is within one standard error of
-the best. The folds are our own (:func:`group_k_fold`, the same assignment as scikit-learn's
+from a fixed grid: the alpha of the best cross-validated accuracy (among equals, the largest:
+the simplest tree). The folds are our own (:func:`group_k_fold`, the same assignment as scikit-learn's
 ``GroupKFold``): importing scikit-learn for them cost 0.7-0.8 s in every training process.
 """
 
@@ -173,7 +173,14 @@ def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
                  rng: np.random.Generator, group: np.ndarray, tolerance: float,
                  ccp_alpha: float | None = None, cv_folds: int = 3,
                  order: np.ndarray | None = None) -> dict[str, Any]:
-    """Pruning strength by grouped CV over a fixed grid of alphas (1-SE rule).
+    """Pruning strength by grouped CV over a fixed grid of alphas: the best accuracy (ties:
+    the largest alpha, the simplest tree).
+
+    Not the one-standard-error rule (the simplest tree within one SE of the best): with three
+    folds its SE is 2-7 points, and on the 18-pose ARFF of bench/vs_weka.py (5 seeds of
+    training and test people) it pruned `all` trees to 16 leaves, 0-6 points (mean 3.3) below
+    the best-accuracy choice on other people, never above; `--split j48` the same (mean 1.6
+    below); `body` chose the same trees either way (BENCHMARKS.md).
 
     ``ccp_alpha`` fixes it (the CV then only estimates the accuracy). Returns ``{"alpha",
     "cv"}`` where ``cv`` is None when fewer than two groups exist. ``order`` is
@@ -214,9 +221,7 @@ def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
     scored = predictions[0] >= 0
     acc = np.array([(predictions[a, scored] == y[scored]).mean() for a in range(n_alpha)])
     best = int(np.argmax(acc))
-    se = fold_acc[:, best].std(ddof=1) / np.sqrt(len(fold_acc)) if len(fold_acc) > 1 else 0.0
-    ok = np.flatnonzero(acc >= acc[best] - se)
-    choice = int(ok.max())  # largest alpha = simplest tree within one SE
+    choice = int(np.flatnonzero(acc == acc[best]).max())  # among equals the simplest tree
     confusion = np.zeros((k, k), dtype=np.int64)
     np.add.at(confusion, (y[scored], predictions[choice, scored]), 1)
     return {"alpha": float(alphas[choice]), "cv": {
