@@ -309,31 +309,33 @@ _BONES = tuple((_J[a], _J[b]) for a, b in (
 _BONE_RANGE = (0.15, 1.6)
 
 
-def _lost_joints(p: np.ndarray, conf: np.ndarray) -> np.ndarray:
-    """(15, n) mask of joints to treat as missing, from positions ``p`` (15, 3, n) and
-    confidences (n, 15). Tracking lost (torso confidence 0): all. Otherwise a joint of
-    confidence 0 is kept when it hangs plausibly off a kept parent: NITE and the Kinect SDK
-    go on inferring joints they cannot see (CAD-60's couch recordings have both knees at
-    confidence 0, with horizontal thighs, in 908 of 1681 frames), and dropping them left a
-    tree to learn sitting from the teacher's arms."""
-    unsure = np.ascontiguousarray(conf.T) <= 0.0
-    lost = np.empty_like(unsure)
-    lost[:] = unsure[TORSO]
-    check = (unsure & ~lost).any(axis=1)  # joints unsure in a tracked frame of the block
-    if not check.any():
-        return lost
+def _lost_joints(p: np.ndarray, conf: np.ndarray) -> np.ndarray | None:
+    """(15, n) mask of joints to treat as missing (None: none), from positions ``p``
+    (15, 3, n) and confidences (n, 15). Tracking lost (torso confidence 0): all. Otherwise a
+    joint of confidence 0 is kept when it hangs plausibly off a kept parent: NITE and the
+    Kinect SDK go on inferring joints they cannot see (CAD-60's couch recordings have both
+    knees at confidence 0, with horizontal thighs, in 908 of 1681 frames), and dropping them
+    left a tree to learn sitting from the teacher's arms."""
+    at = np.flatnonzero(conf <= 0.0)  # (frame, joint) pairs, flat: few in most blocks
+    if not len(at):
+        return None
+    frames, joints = np.divmod(at, N_JOINTS)
+    n = len(conf)
+    lost = np.zeros((N_JOINTS, n), dtype=bool)
+    lost[:, frames[joints == TORSO]] = True
     with np.errstate(invalid="ignore"):
-        spine = p[_NECK] - 0.5 * (p[_LHIP] + p[_RHIP])
-        scale = np.sqrt(spine[0] * spine[0] + spine[1] * spine[1] + spine[2] * spine[2])
-        scale = np.where((scale > 0.2) & (scale < 1.0), scale, np.nan)
         for joint, parent in _BONES:  # (a parent comes before its joints)
-            if not check[joint]:
+            r = frames[joints == joint]  # only these frames can lose the joint
+            if not len(r):
                 continue
-            bone = p[joint] - p[parent]
+            spine = p[_NECK][:, r] - 0.5 * (p[_LHIP][:, r] + p[_RHIP][:, r])
+            scale = np.sqrt(spine[0] * spine[0] + spine[1] * spine[1] + spine[2] * spine[2])
+            scale = np.where((scale > 0.2) & (scale < 1.0), scale, np.nan)
+            bone = p[joint][:, r] - p[parent][:, r]
             length = np.sqrt(bone[0] * bone[0] + bone[1] * bone[1] + bone[2] * bone[2]) / scale
             plausible = (length >= _BONE_RANGE[0]) & (length <= _BONE_RANGE[1])
-            lost[joint] |= unsure[joint] & (lost[parent] | ~plausible)
-    return lost
+            lost[joint, r] |= lost[parent, r] | ~plausible
+    return lost if lost.any() else None
 
 
 def _quat_mul_conj(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -397,7 +399,7 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, want: fro
     with np.errstate(invalid="ignore", divide="ignore"):
         p = np.array(pos.transpose(1, 2, 0), order="C")  # (joint, xyz, frame): a copy
         lost = _lost_joints(p, conf)
-        if lost.any():
+        if lost is not None:
             np.copyto(p, np.nan, where=lost[:, None, :])
         lsh, rsh, lhp, rhp = p[_LSH], p[_RSH], p[_LHIP], p[_RHIP]
         hp = rhp - lhp
@@ -456,11 +458,11 @@ def _body_block(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray, want: fro
             # sign-free: q and -q give the same value. (An unsure joint's position may be
             # inferred; its orientation is not used.)
             unsure = (conf[:, TORSO] <= 0.0) | (conf[:, _HEAD] <= 0.0)
-            qa, qb = orient[:, _HEAD].T, orient[:, TORSO].T
-            ax, ay, az, aw = qa
-            bx, by, bz, bw = -qb[0], -qb[1], -qb[2], qb[3]
-            rel_y = aw * by - ax * bz + ay * bw + az * bx
-            rel_w = aw * bw - ax * bx - ay * by - az * bz
+            ax, ay, az, aw = orient[:, _HEAD].T
+            bx, by, bz, bw = orient[:, TORSO].T
+            # head * conj(torso): its y and w (conj negates x, y, z; a - (-b) is a + b)
+            rel_y = ax * bz - aw * by + ay * bw - az * bx
+            rel_w = aw * bw + ax * bx + ay * by + az * bz
             sign = np.where(rel_w < 0, -1.0, 1.0)
             # (a turn to the person's left is a negative rotation about up: R_y(-yaw))
             head = _head_turn(-2.0 * np.arctan2(sign * (rel_y + 0.0), np.abs(rel_w)))

@@ -30,7 +30,7 @@ from poseapp.text import label_problem, safe
 
 FORMAT = "poseapp-model"
 VERSION = 1
-_BLOCK = 65536
+_BLOCK = 8192  # rows walked together (their temporaries stay in cache)
 #: Largest model file, and largest decompressed content of a ``.gz`` one (a 20,000-deep
 #: tree is about 9 MB of JSON): a decompression bomb stops here, unread beyond it.
 MAX_MODEL_BYTES = 64 << 20
@@ -113,26 +113,48 @@ class TreeArrays:
         return int(self.is_leaf.sum())
 
     def apply(self, x: np.ndarray, prune: np.ndarray | None = None) -> np.ndarray:
-        """Node reached by each row of ``x`` (n, d); ``prune`` marks nodes treated as leaves."""
+        """Node reached by each row of ``x`` (n, d); ``prune`` marks nodes treated as leaves.
+
+        All rows walk down one level at a time (the tree's depth in numpy steps per block of
+        rows), each reading its value at its node by a flat index into ``x``; float32 rows
+        are compared with float32 thresholds (the same decisions, see ``_prepare``)."""
         left, right = self._left, self._right
         if prune is not None:
             nodes = np.arange(self.n_nodes)
             left, right = np.where(prune, nodes, left), np.where(prune, nodes, right)
-        n = len(x)
+        x = np.ascontiguousarray(x)
+        if x.ndim != 2:
+            raise ValueError(f"apply needs a (n, d) table, not shape {x.shape}")
+        n, d = x.shape
+        threshold = self._float32_thresholds() if x.dtype == np.float32 else self.threshold
+        feature, mgl = self._feature, self.missing_go_to_left
+        flat = x.reshape(-1)
         out = np.empty(n, dtype=np.intp)
         for start in range(0, n, _BLOCK):
-            block = x[start : start + _BLOCK]
-            rows = np.arange(len(block))
-            node = np.zeros(len(block), dtype=np.intp)
+            m = min(_BLOCK, n - start)
+            base = np.arange(start * d, (start + m) * d, d)  # each row's first value
+            node = np.zeros(m, dtype=np.intp)
             for _ in range(self.depth):
-                value = block[rows, self._feature[node]]
-                go_left = value <= self.threshold[node]
+                value = flat[base + feature[node]]
+                go_left = value <= threshold[node]
                 missing = np.isnan(value)
                 if missing.any():
-                    go_left |= missing & self.missing_go_to_left[node]
+                    go_left |= missing & mgl[node]
                 node = np.where(go_left, left[node], right[node])
-            out[start : start + len(block)] = node
+            out[start : start + m] = node
         return out
+
+    def _float32_thresholds(self) -> np.ndarray:
+        """For float32 rows: the largest float32 <= each threshold, so that x <= t32 exactly
+        when x <= threshold (the rows need no conversion to float64)."""
+        t32 = self.__dict__.get("_threshold32")
+        if t32 is None:
+            t32 = self.threshold.astype(np.float32)
+            with np.errstate(invalid="ignore", over="ignore"):
+                over = t32.astype(np.float64) > self.threshold
+            t32[over] = np.nextafter(t32[over], np.float32(-np.inf))
+            self._threshold32 = t32
+        return t32
 
     def predict_proba(self, x: np.ndarray) -> np.ndarray:
         return self.proba[self.apply(x)]

@@ -352,19 +352,25 @@ class PosePartsModel:
         if predicted is None or len(self.lo) < 2:
             return self.score(x) > self.threshold
         x = np.asarray(x)
-        parts = x[:, self.index]  # the columns class_scores reads, gathered once
-        predicted = np.asarray(predicted)
-        order = np.argsort(predicted, kind="stable")
-        classes, starts = np.unique(predicted[order], return_index=True)
-        sure = np.zeros(len(x), dtype=bool)
-        for c, r0, r1 in zip(classes.tolist(), starts.tolist(), [*starts[1:].tolist(), len(x)],
-                             strict=True):
-            if not 0 <= c < len(self.lo):
+        k = len(self.lo)
+        predicted = np.asarray(predicted, dtype=np.intp)
+        valid = (predicted >= 0) & (predicted < k)
+        predicted = np.where(valid, predicted, k)  # (not a class: scored against all)
+        # frames grouped by predicted class (a stable radix sort of small integers), and
+        # the columns class_scores reads gathered once in that order, as float64
+        order = np.argsort(predicted.astype(np.int16 if k < 2**15 else np.intp), kind="stable")
+        bounds = np.concatenate(([0], np.cumsum(np.bincount(predicted, minlength=k + 1))))
+        parts = x[order[:, None], self.index[None, :]].astype(np.float64)
+        sure_sorted = np.zeros(len(x), dtype=bool)
+        for c in range(k):
+            r0, r1 = int(bounds[c]), int(bounds[c + 1])
+            if r0 == r1:
                 continue
-            rows = order[r0:r1]
-            one = self._one_class(c).class_scores(parts[rows])[:, 0]
+            one = self._one_class(c).class_scores(parts[r0:r1])[:, 0]
             # (a margin for the last bits: a matrix product of another shape)
-            sure[rows] = np.maximum(one, 0.0) <= self.threshold - _SURE_MARGIN
+            sure_sorted[r0:r1] = np.maximum(one, 0.0) <= self.threshold - _SURE_MARGIN
+        sure = np.empty(len(x), dtype=bool)
+        sure[order] = sure_sorted
         out = np.zeros(len(x), dtype=bool)
         rest = np.flatnonzero(~sure)
         if len(rest):

@@ -178,11 +178,11 @@ def _scan(state: np.ndarray, lq: np.ndarray, a: np.ndarray, p: np.ndarray,
         c1 = int(np.searchsorted(fall, base + _MAX_DECAY, side="right"))
         c1 = max(c0 + 1, min(c1, c0 + _CHUNK, m))
         decay = np.exp(np.cumsum(lq[c0:c1]))
-        z = p[c0:c1] * (a[c0:c1] / decay)[:, None]
+        z = out[c0:c1]  # computed in place
+        np.multiply(p[c0:c1], (a[c0:c1] / decay)[:, None], out=z)
         np.cumsum(z, axis=0, out=z)
         z += state
         z *= decay[:, None]
-        out[c0:c1] = z
         state = z[-1].copy()
         c0 = c1
     return state

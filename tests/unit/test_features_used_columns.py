@@ -160,3 +160,26 @@ def test_untaught_scored_against_the_predicted_class_first_is_unchanged(which, c
     for predicted in (tree, shuffled, np.zeros(len(x), dtype=int)):
         np.testing.assert_array_equal(novelty.untaught(x, predicted), want)
     np.testing.assert_array_equal(novelty.untaught(x), want)
+
+
+def test_the_float32_tree_walk_decides_as_float64_at_every_threshold(cad60_model, pose_model):
+    """float32 rows are compared with the largest float32 at or below each threshold: at,
+    just above and just below every threshold (and missing), the nodes reached are those of
+    the same rows walked in float64."""
+    for model in (cad60_model, pose_model):
+        tree = model.tree_
+        x = compute_features("body", _cad60())[:40]
+        inner = np.flatnonzero(~tree.is_leaf)
+        rows = []
+        for node in inner.tolist():
+            t32 = np.float32(tree.threshold[node])
+            for v in (t32, np.nextafter(t32, np.float32(np.inf)),
+                      np.nextafter(t32, np.float32(-np.inf)), np.float32(np.nan)):
+                block = x.copy()
+                block[:, tree.feature[node]] = v
+                rows.append(block)
+        table = np.concatenate(rows)
+        assert table.dtype == np.float32
+        np.testing.assert_array_equal(tree.apply(table), tree.apply(table.astype(np.float64)))
+        np.testing.assert_array_equal(tree.predict_proba(table),
+                                      [tree.predict_proba_one(row) for row in table])
