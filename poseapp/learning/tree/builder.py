@@ -138,7 +138,9 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
 
     ``alpha``: the cost-complexity pruning the tree is for. A node whose risk is at most
     ``alpha`` is cut back to a leaf by that pruning whatever grows below it (its subtree
-    costs at least two leaves, 2 alpha, against its own risk + alpha), so it is not split:
+    costs at least two leaves, 2 alpha, against its own risk + alpha), so it is not split;
+    nor is a node whose best split's children cannot cost less than its own risk + alpha
+    (each costs at least min(its risk + alpha, 2 alpha): :func:`_pruned_anyway`):
     ``compact(tree, pruned_nodes(tree, risk, alpha))`` is the same tree as with ``alpha=0``,
     grown for a fraction of the time when the pruning is strong. 0 grows the full tree.
 
@@ -231,8 +233,12 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
         j = int(active[j])
         column = xt[j, rows]
         go_left = (column <= thr) | (np.isnan(column) & left_larger)
-        feature[node], threshold[node], nan_left[node] = j, thr, left_larger
         rows_left, rows_right = rows[go_left], rows[~go_left]
+        if alpha > 0 and _pruned_anyway(entropy[node] * float(n) / float(n_all),
+                                        [_risk(y, side, k, clog, n_all)
+                                         for side in (rows_left, rows_right)], alpha):
+            continue  # the pruning at alpha cuts this node back to a leaf anyway
+        feature[node], threshold[node], nan_left[node] = j, thr, left_larger
         is_left[rows_left] = True
         mask = is_left[order].ravel()
         is_left[rows_left] = False
@@ -251,6 +257,23 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
                       np.array(threshold), np.array(nan_left, dtype=bool), np.array(values))
     frames = tree.value.sum(axis=1)
     return tree, np.array(entropy) * frames / frames[0]
+
+
+def _risk(y: np.ndarray, rows: np.ndarray, k: int, clog: np.ndarray, n_all: int) -> float:
+    """A node's pruning risk, computed as :func:`grow_tree` computes it for its nodes."""
+    counts = np.bincount(y[rows], minlength=k)
+    n = len(rows)
+    entropy = max(float((clog[n] - clog[counts].sum()) / n), 0.0) if n else 0.0
+    return entropy * float(n) / float(n_all)
+
+
+def _pruned_anyway(risk: float, children: list[float], alpha: float) -> bool:
+    """Whether pruning at ``alpha`` cuts a node back to a leaf whatever grows below its
+    split into children of these risks: a child costs at least min(its risk + alpha,
+    2 alpha) (as a leaf, or as two leaves or more), so the node is cut when its own risk +
+    alpha is at most their sum (``pruning.pruned_nodes`` cuts at <=). True also for any
+    larger alpha (each child's bound grows at least as fast)."""
+    return risk + alpha <= sum(min(r + alpha, 2 * alpha) for r in children)
 
 
 def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: np.ndarray,
@@ -301,12 +324,13 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
         # (``moved``, once per node); a feature with some has its own known totals.
         by_class = np.argsort(ys, axis=1, kind="stable")
         delta = np.empty((b, n))
-        np.put_along_axis(delta, by_class, np.broadcast_to(moved, (b, n)), axis=1)
+        for jj in range(b):
+            delta[jj, by_class[jj]] = moved
         for jj in partial:
             after = total[jj][class_of] - rank - 1
             delta[jj, by_class[jj]] = step[rank] - step[np.maximum(after, 0)]
         # n * gain = clog(m) - clog(n_left) - clog(n_right) + the running sum of the steps
-        score = np.cumsum(delta[:, :-1], axis=1)
+        score = np.cumsum(delta, axis=1, out=delta)[:, :-1]  # in place: one pass less
         if len(partial):
             score += clog[m][:, None] - clog[n_left][None, :]
             score -= clog[np.maximum(m[:, None] - n_left[None, :], 0)]
