@@ -338,16 +338,6 @@ def _lost_joints(p: np.ndarray, conf: np.ndarray) -> np.ndarray | None:
     return lost if lost.any() else None
 
 
-def _quat_mul_conj(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a * conj(b) for quaternions (x, y, z, w) on the last axis."""
-    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bx, by, bz, bw = -b[..., 0], -b[..., 1], -b[..., 2], b[..., 3]
-    return np.stack((aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw,
-                     aw * bw - ax * bx - ay * by - az * bz), axis=-1)
-
-
 #: ``head_turn`` saturates at this head yaw (degrees): see the module docstring.
 HEAD_TURN_FULL_DEG = 45.0
 _HEAD_GAIN = 90.0 / HEAD_TURN_FULL_DEG

@@ -245,9 +245,15 @@ def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np
     else:
         s = _smooth(state.smoothed, t, p, state.last_t, cfg.smoothing)
     top, top_p, second = _ranked(s)
+    # A verdict that could turn on the last bits: confident or not; and, for a frame that
+    # may be confident, the lead and the best class (a frame clearly not confident is
+    # judged on its confidence alone: its ties, as at the zeros of untaught frames, do not
+    # matter).
+    maybe_confident = top_p > cfg.min_confidence - _NEAR
     near = ((np.abs(top_p - cfg.min_confidence) < _NEAR)
-            | (np.abs(top_p - second - cfg.margin) < _NEAR) | (top_p - second < _NEAR))
-    if near.any():  # a verdict could turn on the last bits: the per-frame arithmetic
+            | (maybe_confident & ((np.abs(top_p - second - cfg.margin) < _NEAR)
+                                  | (top_p - second < _NEAR))))
+    if near.any():  # then the per-frame arithmetic
         s = _smooth_exact(state.smoothed if fresh is False else None, t, p,
                           state.last_t, cfg.smoothing)
         top, top_p, second = _ranked(s)

@@ -152,3 +152,30 @@ def test_frames_are_grouped_by_user_in_frame_order(ids):
     assert found == sorted(set(users.tolist()))
     for user, r in zip(found, rows, strict=True):
         np.testing.assert_array_equal(r, np.flatnonzero(users == user))
+
+
+def test_ties_below_confidence_keep_the_vectorised_path(monkeypatch):
+    """Untaught frames (all-zero probabilities) and exact ties between unconfident classes:
+    the same events as frame by frame, and no life recomputed frame by frame for them (a
+    frame clearly not confident is judged on its confidence alone)."""
+    from poseapp.live import _batch as vectorised
+
+    rows = {"zero": [0.0, 0.0, 0.0], "tie": [0.5, 0.5, 0.0], "A": [0.9, 0.05, 0.05],
+            "B": [0.1, 0.8, 0.1]}
+    pattern = ["zero"] * 20 + ["tie"] * 15 + ["A"] * 40 + ["zero"] * 50 + ["B"] * 40 \
+        + ["tie"] * 30 + ["A"] * 5
+    n = len(pattern)
+    t = np.arange(n) / 30.0
+    batch = _batch(t, np.ones(n, dtype=np.int64), np.ones(n, dtype=bool))
+    probs = np.array([rows[name] for name in pattern])
+    one = PoseTracker(_Classes())
+    expected = one._update_loop(batch.t, batch.user, batch.tracked, probs)
+    calls = []
+    exact = vectorised._smooth_exact
+    monkeypatch.setattr(vectorised, "_smooth_exact", lambda *a: calls.append(1) or exact(*a))
+    got = PoseTracker(_Classes()).update_batch(batch, probs)
+    assert _key(got) == _key(expected)
+    assert [e.label for e in got] == ["UNKNOWN", "A", "UNKNOWN", "B"]
+    for a, b in zip(got, expected, strict=True):
+        assert a.confidence == pytest.approx(b.confidence, abs=1e-9)
+    assert calls == []
