@@ -38,7 +38,9 @@ a tree taught on camera frames learns its threshold from them.
 Confidence: the head's is the lowest visibility of the ears and the nose (the landmarks its
 position and orientation come from); under ``HEAD_MIN_VISIBILITY`` it is 0, so features do
 not read its yaw. MediaPipe reports its face landmarks visible even from behind (the
-street video's walker: 0.99): a back view's yaw is the model's guess.
+street video's walker: 0.99), where their yaw is a guess (that walker's median yaw read -15
+degrees, in the mirrored video +5, not -(-15)): so the head's confidence is also 0 when the
+torso is turned more than ``FACE_SEEN_MAX_DEGREES`` from facing the camera (its back to it).
 """
 
 from __future__ import annotations
@@ -62,6 +64,8 @@ from poseapp.sources.landmarks import (
 
 #: Under this visibility of the ears or the nose the head's yaw is not used (conf 0).
 HEAD_MIN_VISIBILITY = 0.5
+#: Beyond this torso yaw from facing the camera (degrees) the face is not seen: conf 0.
+FACE_SEEN_MAX_DEGREES = 110.0
 
 _J = JOINT_INDEX
 _EX, _EY = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
@@ -147,6 +151,15 @@ def head_yaw(left_ear: np.ndarray, right_ear: np.ndarray, pos: np.ndarray) -> fl
     return math.remainder(yaw, 2.0 * math.pi)
 
 
+def facing_away(pos: np.ndarray) -> bool:
+    """Whether the torso (its shoulder and hip lines seen from above) is turned more than
+    FACE_SEEN_MAX_DEGREES from facing the camera: the person shows the camera their back."""
+    lateral = ((pos[_J["left_shoulder"]] - pos[_J["right_shoulder"]])
+               + (pos[_J["left_hip"]] - pos[_J["right_hip"]]))
+    yaw = math.degrees(math.atan2(float(lateral[2]), float(lateral[0])))
+    return abs(yaw) > FACE_SEEN_MAX_DEGREES
+
+
 def joint_rotations(pos: np.ndarray, yaw: float) -> np.ndarray:
     """(15, 3, 3) NITE rotations from the joint positions and the head's relative yaw."""
     rot = np.tile(np.eye(3), (N_JOINTS, 1, 1))
@@ -173,16 +186,18 @@ def to_skeleton(
     orient = matrix_to_quat(joint_rotations(pos, yaw))
     head = _J["head"]
     conf[head] = min(conf[head], float(np.clip(marks.visibility[NOSE], 0.0, 1.0)))
-    if not conf[head] >= HEAD_MIN_VISIBILITY:
+    if not conf[head] >= HEAD_MIN_VISIBILITY or facing_away(pos):
         conf[head] = 0.0
     shown = math.degrees(yaw) if conf[head] > 0.0 else math.nan
     return CameraPose(pos, orient, conf, shown)
 
 
 __all__ = [
+    "FACE_SEEN_MAX_DEGREES",
     "HEAD_MIN_VISIBILITY",
     "CameraPose",
     "align",
+    "facing_away",
     "head_yaw",
     "joint_rotations",
     "to_skeleton",

@@ -145,6 +145,8 @@ def test_video_gives_skeletons_on_nearly_every_picture(camera):
     # The person stands with their back to the camera: their left on the camera's left.
     assert np.mean([f.pos[J["left_shoulder"], 0] < f.pos[J["right_shoulder"], 0]
                     for f in tracked]) > 0.9
+    # ... so their face is not seen: no head yaw is read (the head's confidence is 0).
+    assert np.mean([f.conf[J["head"]] == 0.0 for f in tracked]) > 0.9
 
 
 def test_convert_video_writes_the_skeletons(camera, tmp_path, capsys):

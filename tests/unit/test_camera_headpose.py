@@ -99,6 +99,13 @@ def test_an_unseen_face_gives_no_head_yaw():
     assert pose.conf[J["torso"]] == 1.0
 
 
+@pytest.mark.parametrize("body", [120.0, -150.0, 180.0])
+def test_a_person_with_their_back_to_the_camera_gives_no_head_yaw(body):
+    pose = to_skeleton(person(body, 20.0))
+    assert pose.conf[J["head"]] == 0.0 and math.isnan(pose.head_yaw)
+    assert to_skeleton(person(100.0, 20.0)).head_yaw == pytest.approx(20.0)  # still seen
+
+
 def test_align_takes_a_to_b_also_when_they_are_opposite():
     rng = np.random.default_rng(3)
     for _ in range(20):
