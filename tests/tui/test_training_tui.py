@@ -131,8 +131,13 @@ async def test_a_killed_training_child_keeps_the_session_and_says_so(tmp_path, g
     driver = teach_driver(out, grammar, simulator(), manual_clock=True)
     app = teach_app(driver)
 
-    def killed(*args):
-        stages = training.fit_in_child(*args)
+    def killed(batch, *rest):
+        # The child gets the session's frames 50 times over: it is still fitting when it is
+        # killed, however slowly this process gets to the kill (a small fit could already
+        # have sent its tree on a loaded machine).
+        from poseapp.skeleton import FrameBatch
+
+        stages = training.fit_in_child(FrameBatch.concat([batch] * 50), *rest)
         os.kill(stages.process.pid, signal.SIGKILL)  # e.g. the out-of-memory killer
         return stages
 

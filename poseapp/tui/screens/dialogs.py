@@ -10,9 +10,10 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
-from textual.widgets import Footer, Header, Input, Static
+from textual.widgets import Footer, Input, Static
 
 from poseapp.tui.screens.common import PoseScreen
+from poseapp.tui.widgets.header import ScreenHeader
 
 
 class PathPrompt(ModalScreen[str | None]):
@@ -60,7 +61,7 @@ class DemoEndScreen(PoseScreen):
             ("q, esc or ctrl+q", "leave")]
 
     def compose(self) -> ComposeResult:
-        yield Header()
+        yield ScreenHeader()
         with VerticalScroll(id="demo-end"):
             yield Static("\n".join(self.lines), id="demo-lines", markup=False)
         next_steps = Table(box=None, pad_edge=False, show_header=False, title="next",

@@ -11,7 +11,7 @@ from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
-from textual.widgets import Footer, Header, RichLog, Static
+from textual.widgets import Footer, RichLog, Static
 
 from poseapp import records
 from poseapp.tui.drivers import RecognizeDriver, SimulatorControl
@@ -19,6 +19,7 @@ from poseapp.tui.messages import RecognizeEnded, SessionRecord
 from poseapp.tui.phrases import label_phrase
 from poseapp.tui.screens.common import SIMULATOR_BINDINGS, LiveScreen, body_views
 from poseapp.tui.widgets import NoticeBar, PersonPanel, person_name, user_style
+from poseapp.tui.widgets.header import ScreenHeader
 
 
 def short_path(path: str, keep: int = 2) -> str:
@@ -54,7 +55,7 @@ class RecognizeScreen(LiveScreen):
         self._last_pose: dict[int, records.Pose] = {}  # for panels mounted after it
 
     def compose(self) -> ComposeResult:
-        yield Header()
+        yield ScreenHeader()
         yield NoticeBar(self.notices)
         yield Static(self._model_line(), id="model-line")
         with Horizontal(id="main"):

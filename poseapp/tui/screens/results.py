@@ -21,12 +21,13 @@ from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import VerticalScroll
-from textual.widgets import Footer, Header, Static, TabbedContent, TabPane
+from textual.widgets import Footer, Static, TabbedContent, TabPane
 
 from poseapp.tui.messages import ResultAction
 from poseapp.tui.screens import result_parts as parts
 from poseapp.tui.screens.common import PoseScreen
 from poseapp.tui.screens.result_parts import per_pose_accuracy, summary_text
+from poseapp.tui.widgets.header import ScreenHeader
 
 __all__ = ["ResultScreen", "per_pose_accuracy", "summary_text"]
 
@@ -74,7 +75,7 @@ class ResultScreen(PoseScreen):
                                    *parts.model_warnings(self.training)]))
 
     def compose(self) -> ComposeResult:
-        yield Header()
+        yield ScreenHeader()
         with TabbedContent(id="result-tabs"):
             with TabPane("overview", id="tab-overview"), VerticalScroll():
                 for part, text in self._overview().items():

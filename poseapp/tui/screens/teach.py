@@ -10,7 +10,7 @@ from textual import events, on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
-from textual.widgets import Footer, Header, RichLog, Static
+from textual.widgets import Footer, RichLog, Static
 
 from poseapp import records
 from poseapp.speech.reasons import reason_of
@@ -19,6 +19,7 @@ from poseapp.tui.messages import SessionRecord, TeachFinished, TrainingValidated
 from poseapp.tui.phrases import label_phrase
 from poseapp.tui.screens.common import SIMULATOR_BINDINGS, LiveScreen, body_views, update_static
 from poseapp.tui.widgets import CardInfo, NoticeBar, PoseCards
+from poseapp.tui.widgets.header import ScreenHeader
 from poseapp.tui.widgets.phrase_box import PhraseBox
 
 LOADING_SPEECH = "loading speech recognition…"
@@ -87,7 +88,7 @@ class TeachScreen(LiveScreen):
         self._early: tuple[str, str | None] | None = None  # shown early, final not in yet
 
     def compose(self) -> ComposeResult:
-        yield Header()
+        yield ScreenHeader()
         yield NoticeBar(self.notices)
         with Horizontal(id="main"):
             yield from body_views(self.control)
