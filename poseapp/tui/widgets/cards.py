@@ -26,16 +26,68 @@ class CardInfo:
     pending: int = 0  # received, not committed yet (the last seconds of its segment)
 
 
+#: Cells the frame counts and the accuracy of a card's second line may take ("1234 frames
+#: +123 pending", "1234 frames  cv 100%"): the enum name goes beside them only if it fits
+#: after them, so a card does not change its height while the counts grow.
+STATS_CELLS = 26
+
+
+def card_lines(info: CardInfo, phrase: str, width: int) -> list[Text]:
+    """A card's lines at ``width`` cells: the phrase (wrapped, never cut), the frames and
+    the accuracy, and the enum name beside them or, when they do not leave room for it, on
+    a line of its own."""
+    words = Text(phrase, "bold", end="")
+    parts = list(words.wrap(_console(), max(width - 2, 6), no_wrap=False)) if width > 0 \
+        else [words]
+    lines = []
+    for i, part in enumerate(parts):  # continued phrase lines start under the phrase
+        line = Text("● " if info.recording and not i else "  ", "bold red", no_wrap=True,
+                    end="")
+        part.rstrip()
+        line.append_text(part)
+        lines.append(line)
+    stats = Text("  ", no_wrap=True, end="")
+    stats.append(f"{info.frames} frames", "bold" if info.recording else "")
+    if info.pending:
+        stats.append(f" +{info.pending} pending", "italic yellow")
+    if info.accuracy is not None:
+        stats.append(f"  cv {info.accuracy:.0%}",
+                     "bold green" if info.accuracy >= 0.9 else "bold yellow")
+    enum = Text(info.label, "dim", no_wrap=True, overflow="ellipsis", end="")
+    if width <= 0 or 2 + STATS_CELLS + 2 + len(info.label) <= width:
+        stats.append("  ")
+        stats.append_text(enum)
+        return [*lines, stats]
+    enum.pad_left(2)
+    enum.truncate(max(width, 4), overflow="ellipsis")
+    return [*lines, stats, enum]
+
+
+def _console() -> Any:
+    from rich.console import Console
+
+    global _CONSOLE
+    if _CONSOLE is None:
+        _CONSOLE = Console(width=200, color_system=None, legacy_windows=False)
+    return _CONSOLE
+
+
+_CONSOLE: Any = None
+
+
 class PoseCard(Static):
     """A taught pose: its phrase in the session's language, its frames (committed, and
     apart the pending ones of the segment being recorded), its cross-validated accuracy
-    once the tree is trained, and the enum name."""
+    once the tree is trained, and the enum name (under the frames when the column is
+    narrow: nothing is cut)."""
 
     def __init__(self, label: str, language: str) -> None:
         super().__init__(id=f"card-{label}", classes="pose-card", markup=False)
         self.label = label
         self.language = language
         self._info: CardInfo | None = None
+        self._width = 0
+        self._lines = 2
 
     def show(self, info: CardInfo) -> None:
         if info == self._info:
@@ -43,18 +95,25 @@ class PoseCard(Static):
         self._info = info
         self.set_class(info.recording, "-recording")
         self.set_class(info.selected, "-selected")
-        text = Text(no_wrap=True, overflow="ellipsis")
-        text.append("● " if info.recording else "  ", "bold red")
-        text.append(label_phrase(info.label, self.language), "bold")
-        text.append("\n  ")
-        text.append(f"{info.frames} frames", "bold" if info.recording else "")
-        if info.pending:
-            text.append(f" +{info.pending} pending", "italic yellow")
-        if info.accuracy is not None:
-            text.append(f"  cv {info.accuracy:.0%}",
-                        "bold green" if info.accuracy >= 0.9 else "bold yellow")
-        text.append(f"  {info.label}", "dim")
-        self.update(text, layout=False)  # two lines, always: no layout pass per frame count
+        self._draw()
+
+    def on_resize(self) -> None:
+        if self.content_size.width != self._width:
+            self._draw()
+
+    def _draw(self) -> None:
+        info = self._info
+        if info is None:
+            return
+        self._width = self.content_size.width
+        lines = card_lines(info, label_phrase(info.label, self.language), self._width)
+        text = Text("\n", no_wrap=True, end="").join(lines)
+        if len(lines) != self._lines:  # a layout pass only when its height changes
+            self._lines = len(lines)
+            self.styles.height = len(lines)
+            self.update(text)
+        else:
+            self.update(text, layout=False)  # the counts change every frame: no layout
 
 
 class PoseCards(VerticalScroll, can_focus=False):

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from rich.cells import cell_len, set_cell_size
 from rich.text import Text
 from textual.widgets import Static
 
@@ -10,6 +13,8 @@ from poseapp.tui.phrases import NONE_OF_THEM, label_phrase
 from poseapp.tui.widgets.body import user_style
 
 BAR_CELLS = 12
+#: The shortest bar beside its phrase; a narrower panel puts the bar under it.
+MIN_CELLS = 8
 _EIGHTHS = " ▏▎▍▌▋▊▉"
 
 
@@ -68,7 +73,7 @@ class PersonPanel(Static):
 
     def describe(self) -> Text:
         style = user_style(self.user)
-        text = Text(no_wrap=True, overflow="ellipsis")
+        text = Text(end="")  # the name, pose and sentence wrap; the bar lines fit
         text.append(f"{person_name(self.user)}  ", style)
         if self.lost:
             text.append("tracking lost", "italic")
@@ -80,24 +85,77 @@ class PersonPanel(Static):
             text.append(f"  {self.confidence:.0%}")
         if self.sentence:
             text.append(f"\n“{self.sentence}”", "italic")
-        room = self.content_size.width or 40
-        width = max((len(label_phrase(c, self.language)) for c in self.pose_classes), default=10)
-        width = min(width, 30, max(room - 6 - 6, 8))
-        cells = max(min(BAR_CELLS, room - width - 6), 3)
+        rows = [(name, NONE_OF_THEM if name == UNKNOWN else label_phrase(name, self.language))
+                for name in [*self.pose_classes, UNKNOWN]]
+        layout = bar_layout(self.content_size.width or 40, [phrase for _n, phrase in rows])
         top = max(self.scores, key=self.scores.get) if self.scores else None
-        for name in [*self.pose_classes, UNKNOWN]:
+        for name, phrase in rows:
             if name == UNKNOWN:
                 value = 1.0 - max(self.scores.values()) if self.scores else 0.0
-                phrase = NONE_OF_THEM
             else:
                 value = self.scores.get(name, 0.0)
-                phrase = label_phrase(name, self.language)
             chosen = name == self.label or (name == UNKNOWN and self.label == UNKNOWN)
+            lead = style if name == top or chosen else "grey50"
             text.append("\n")
-            text.append(f"{phrase[:width]:<{width}} ", "bold" if chosen else "")
-            text.append(bar(value, cells), style if name == top or chosen else "grey50")
-            text.append(f" {value:4.0%}", "bold" if chosen else "dim")
+            text.append_text(bar_row(phrase, value, layout, lead, chosen))
         return text
+
+
+@dataclass(frozen=True)
+class BarLayout:
+    """How a panel lays out a pose's bar (cells of the phrase and of the bar):
+
+    - ``beside``: the phrase, then the bar, then the percentage (a wide panel);
+    - ``behind``: the bar drawn as the background of the whole phrase (a narrow panel: the
+      phrase keeps its room and the row its one line);
+    - ``under``: the phrase whole on its line, the bar under it (phrases too long for
+      either)."""
+
+    kind: str
+    name: int
+    cells: int
+
+
+def bar_layout(room: int, phrases: list[str]) -> BarLayout:
+    """The layout that shows every phrase whole in ``room`` cells (see :class:`BarLayout`)."""
+    longest = max((cell_len(p) for p in phrases), default=10)
+    room = max(room, 12)
+    if longest + 1 + MIN_CELLS + 5 <= room:
+        return BarLayout("beside", longest, min(BAR_CELLS, room - longest - 1 - 5))
+    if longest <= room - 5:
+        return BarLayout("behind", room - 5, room - 5)
+    return BarLayout("under", min(longest, room), max(min(2 * BAR_CELLS, room - 5), 3))
+
+
+def bar_row(phrase: str, value: float, layout: BarLayout, style: str, chosen: bool) -> Text:
+    """One pose's row: its phrase, its bar in ``style`` and its percentage."""
+    percent = Text(f" {value:4.0%}", "bold" if chosen else "dim")
+    weight = "bold" if chosen else ""
+    row = Text(no_wrap=True, end="")
+    if layout.kind == "behind":
+        name = set_cell_size(phrase, layout.name)
+        filled = round(min(max(float(value), 0.0), 1.0) * layout.cells)
+        colour = style.split()[-1]
+        cut = _cells_prefix(name, filled)
+        row.append(cut, f"{weight} black on {colour}".strip())
+        row.append(name[len(cut):], weight)
+    else:
+        row.append(set_cell_size(phrase, layout.name), weight)
+        row.append("\n" if layout.kind == "under" else " ")
+        row.append(bar(value, layout.cells), style)
+    row.append_text(percent)
+    return row
+
+
+def _cells_prefix(text: str, cells: int) -> str:
+    """The longest start of ``text`` that takes at most ``cells`` cells."""
+    out, used = [], 0
+    for ch in text:
+        used += cell_len(ch)
+        if used > cells:
+            break
+        out.append(ch)
+    return "".join(out)
 
 
 UserPanel = PersonPanel
