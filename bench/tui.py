@@ -3,7 +3,7 @@ stalls the screen (before: in the session thread; now: in a child process), and 
 screen's CPU when nothing moves and while frames stream. Headless Textual (App.run_test),
 real clock.
 
-    python bench/tui.py [--only first|training|idle]
+    python bench/tui.py [--only first|training|results|idle] [--kinds child] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -264,6 +264,69 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
     return rows
 
 
+def trained_session(seconds: float) -> tuple[dict, dict]:
+    """The 18-pose session trained headlessly: the results screen's record for the first
+    tree (pending its cross-validation) and for the cross-validated model."""
+    from para_to_tree import script_text
+
+    from poseapp.session.runner import TranscriptFeed, feed_frames
+    from poseapp.session.script import iter_script_frames, parse_script
+    from poseapp.session.teach import TeachSession
+    from poseapp.speech.grammar import Grammar
+
+    script = parse_script(script_text(seconds))
+    frames, said = list(iter_script_frames(script)), script.transcript()
+    with tempfile.TemporaryDirectory() as tmp:
+        session = TeachSession(Path(tmp) / "s", Grammar.load("es"), validate_later=True)
+        feed_frames(session, frames, TranscriptFeed(said), frames[-1].t + 5.0)
+        session.finish("stop")
+        first = {"event": "result", "result": session.result(), "pending": True,
+                 "tree": session.model.describe(), "training": dict(session.model.training_summary)}
+        session.complete_training()
+        final = {"event": "validated", "result": session.result(), "pending": False,
+                 "tree": session.model.describe(), "training": dict(session.model.training_summary)}
+    return first, final
+
+
+async def results_screen(first: dict, final: dict, size: tuple[int, int]) -> dict[str, float]:
+    """The results screen alone (no training running): the longest gap of a 24 Hz timer
+    while it mounts with the first tree, while the cross-validated model replaces it, and
+    while each view is shown for the first time (the arrow keys)."""
+    from textual.screen import Screen
+
+    from poseapp.tui.app import PoseApp
+    from poseapp.tui.phrases import label_phrase
+    from poseapp.tui.screens import ResultScreen
+
+    label_phrase("SIT_LOOKING_LEFT")  # the teller's phrases, loaded by the teach screen
+    app = PoseApp(lambda app: Screen())
+    ticks: list[float] = []
+
+    def gap(a: float, b: float) -> float:
+        edges = [a, *[t for t in ticks if a <= t <= b], b]
+        return max(y - x for x, y in zip(edges, edges[1:], strict=False)) * 1000
+
+    async with app.run_test(size=size) as pilot:
+        app.set_interval(1 / 24, lambda: ticks.append(time.perf_counter()))
+        await pilot.pause(0.5)
+        t0 = time.perf_counter()
+        screen = ResultScreen(dict(first), [])
+        app.push_screen(screen)
+        await pilot.pause(0.5)
+        t1 = time.perf_counter()
+        screen.record = {**screen.record, "result": final["result"], "pending": False}
+        screen.show_training(final["training"], final["tree"])
+        await pilot.pause(0.5)
+        t2 = time.perf_counter()
+        for _ in range(3):
+            await pilot.press("right")
+            await pilot.pause(0.3)
+        t3 = time.perf_counter()
+    return {f"mount, longest gap ms ({size[0]}x{size[1]})": gap(t0, t1),
+            "cross-validated model shown, longest gap ms": gap(t1, t2),
+            "each view shown once, longest gap ms": gap(t2, t3)}
+
+
 def draw_cost() -> float:
     """Milliseconds to draw one skeleton into a 62 x 19 braille view."""
     from poseapp.tui.widgets import BrailleCanvas, draw_front
@@ -285,7 +348,8 @@ def show(rows: dict[str, object]) -> None:
 
 async def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--only", choices=("all", "first", "training", "idle"), default="all")
+    parser.add_argument("--only", choices=("all", "first", "training", "results", "idle"),
+                        default="all")
     parser.add_argument("--seconds", type=float, default=20.0,
                         help="seconds per pose of the training session (18 poses)")
     parser.add_argument("--speed", type=float, default=40.0,
@@ -327,6 +391,14 @@ async def main() -> None:
                     print(f"-- {titles[kind]}" + (f" (run {i + 1})" if args.repeats > 1 else ""))
                     show(await refreshes_while_training(Path(tmp) / f"{kind}{i}", grammar,
                                                         frames, said, kind, args.speed))
+        if args.only in ("all", "results"):
+            first, final = trained_session(args.seconds)
+            print(f"\nthe results screen alone: first tree {first['training']['tree']}, "
+                  f"cross-validated {final['training']['tree']}; "
+                  f"load average {os.getloadavg()[0]:.1f}")
+            for _ in range(args.repeats):
+                for size in ((120, 40), (80, 24)):
+                    show(await results_screen(first, final, size))
         if args.only in ("all", "idle"):
             print(f"\nteach screen CPU over {args.idle_seconds:g} s (whole process, every "
                   f"thread); load average {os.getloadavg()[0]:.1f}")

@@ -10,6 +10,7 @@ from rich.text import Text
 from textual.containers import VerticalScroll
 from textual.widgets import Static
 
+from poseapp.events import ALL_LABELS
 from poseapp.tui.phrases import label_phrase
 
 
@@ -27,15 +28,26 @@ class CardInfo:
 
 
 #: Cells the frame counts and the accuracy of a card's second line may take ("1234 frames
-#: +123 pending", "1234 frames  cv 100%"): the enum name goes beside them only if it fits
-#: after them, so a card does not change its height while the counts grow.
-STATS_CELLS = 26
+#: +123 pending", "1234 frames  cv 100%"), and the longest enum name: a panel shows the enum
+#: name beside the counts only if both fit, on its own line otherwise. Decided per panel from
+#: its width (never from the growing counts): every card of a panel has the same height, and
+#: a card changes height only when the panel is resized.
+STATS_CELLS = 24
+ENUM_CELLS = max(len(label) for label in ALL_LABELS)
+#: Cells of a card's width that are not its text: the panel's borders and scroll bar, the
+#: selected card's left bar and the card's right padding.
+CARD_CHROME = 5
+
+
+def enum_beside(width: int) -> bool:
+    """Whether cards ``width`` cells wide show the enum name beside the counts."""
+    return width >= 2 + STATS_CELLS + 2 + ENUM_CELLS
 
 
 def card_lines(info: CardInfo, phrase: str, width: int) -> list[Text]:
     """A card's lines at ``width`` cells: the phrase (wrapped, never cut), the frames and
-    the accuracy, and the enum name beside them or, when they do not leave room for it, on
-    a line of its own."""
+    the accuracy, and the enum name beside them (:func:`enum_beside`) or on a line of its
+    own. ``width`` 0: not laid out yet (two lines)."""
     words = Text(phrase, "bold", end="")
     parts = list(words.wrap(_console(), max(width - 2, 6), no_wrap=False)) if width > 0 \
         else [words]
@@ -54,7 +66,7 @@ def card_lines(info: CardInfo, phrase: str, width: int) -> list[Text]:
         stats.append(f"  cv {info.accuracy:.0%}",
                      "bold green" if info.accuracy >= 0.9 else "bold yellow")
     enum = Text(info.label, "dim", no_wrap=True, overflow="ellipsis", end="")
-    if width <= 0 or 2 + STATS_CELLS + 2 + len(info.label) <= width:
+    if width <= 0 or enum_beside(width):
         stats.append("  ")
         stats.append_text(enum)
         return [*lines, stats]
@@ -78,8 +90,8 @@ _CONSOLE: Any = None
 class PoseCard(Static):
     """A taught pose: its phrase in the session's language, its frames (committed, and
     apart the pending ones of the segment being recorded), its cross-validated accuracy
-    once the tree is trained, and the enum name (under the frames when the column is
-    narrow: nothing is cut)."""
+    once the tree is trained, and the enum name (under the frames when the panel is
+    narrow: nothing is cut). Its panel says how wide its text may be."""
 
     def __init__(self, label: str, language: str) -> None:
         super().__init__(id=f"card-{label}", classes="pose-card", markup=False)
@@ -89,31 +101,22 @@ class PoseCard(Static):
         self._width = 0
         self._lines = 2
 
-    def show(self, info: CardInfo) -> None:
-        if info == self._info:
-            return
-        self._info = info
+    def show(self, info: CardInfo, width: int) -> bool:
+        """Show ``info`` in ``width`` cells; True when the card's height changed."""
+        if info == self._info and width == self._width:
+            return False
+        self._info, self._width = info, width
         self.set_class(info.recording, "-recording")
         self.set_class(info.selected, "-selected")
-        self._draw()
-
-    def on_resize(self) -> None:
-        if self.content_size.width != self._width:
-            self._draw()
-
-    def _draw(self) -> None:
-        info = self._info
-        if info is None:
-            return
-        self._width = self.content_size.width
-        lines = card_lines(info, label_phrase(info.label, self.language), self._width)
+        lines = card_lines(info, label_phrase(info.label, self.language), width)
         text = Text("\n", no_wrap=True, end="").join(lines)
-        if len(lines) != self._lines:  # a layout pass only when its height changes
-            self._lines = len(lines)
-            self.styles.height = len(lines)
-            self.update(text)
-        else:
+        if len(lines) == self._lines:
             self.update(text, layout=False)  # the counts change every frame: no layout
+            return False
+        self._lines = len(lines)  # a layout pass only when its height changes
+        self.styles.height = len(lines)
+        self.update(text)
+        return True
 
 
 class PoseCards(VerticalScroll, can_focus=False):
@@ -130,6 +133,7 @@ class PoseCards(VerticalScroll, can_focus=False):
         self.order: list[str] = []
         self.selected: str | None = None
         self._recording: str | None = None
+        self._infos: dict[str, CardInfo] = {}
         self._empty = Static(Text(empty or self.EMPTY, "dim italic"), classes="cards-empty")
 
     def compose(self) -> Any:
@@ -153,18 +157,31 @@ class PoseCards(VerticalScroll, can_focus=False):
                 card.remove()
         if self.selected not in infos:
             self.selected = self.order[-1] if self.order else None
-        for card in self.query(PoseCard):
-            info = infos.get(card.label)
-            if info is None:  # being removed
-                continue
-            card.show(dataclasses.replace(info, selected=info.label == self.selected))
+        self._infos = dict(infos)
+        grew = self._show_cards()
         self._empty.display = not self.order
         subtitle = "[ ] choose · x delete · r re-record" if self.order and self.editable else ""
         if getattr(self, "_subtitle", None) != subtitle:  # setting it repaints, always
             self._subtitle = subtitle
             self.border_subtitle = subtitle
-        if follow:  # the pose being recorded is in view (once its card is laid out)
-            self.call_after_refresh(self._bring_into_view, recording)
+        if (follow or grew) and self.selected:  # the card in view once it is laid out
+            self.call_after_refresh(self._bring_into_view, self.selected)
+
+    def _show_cards(self) -> bool:
+        """Draw every card at the panel's width; True when a card's height changed."""
+        width = max(self.outer_size.width - CARD_CHROME, 0) if self.size.width else 0
+        grew = False
+        for card in self.query(PoseCard):
+            info = self._infos.get(card.label)
+            if info is None:  # being removed
+                continue
+            info = dataclasses.replace(info, selected=info.label == self.selected)
+            grew = card.show(info, width) or grew
+        return grew
+
+    def on_resize(self) -> None:
+        if self._show_cards() and self.selected:
+            self.call_after_refresh(self._bring_into_view, self.selected)
 
     def _bring_into_view(self, label: str) -> None:
         # (not "_scroll_to": that name is Textual's own Widget._scroll_to, which scrolling calls)
