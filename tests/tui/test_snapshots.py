@@ -22,6 +22,17 @@ def fixed_teach_app(tmp_path, grammar):
     return app, driver
 
 
+async def settled(pilot) -> None:
+    """The teach screen after its last records: the heard log at its end (it scrolls there
+    after a refresh, which a loaded machine may not have had yet)."""
+    from textual.widgets import RichLog
+
+    await pilot.pause(0.2)
+    for log in pilot.app.screen.query(RichLog):
+        log.scroll_end(animate=False, immediate=True)
+    await pilot.pause()
+
+
 def result_record(model, tmp: Path | None = None) -> dict:
     from poseapp.session.teach import TeachResult
 
@@ -40,7 +51,7 @@ def test_teach_screen(tmp_path, grammar, snap_compare, size):
         driver.advance(0.5)
         driver.say("de pie girado al frente")
         driver.advance(6.0)
-        await pilot.pause(0.2)
+        await settled(pilot)
 
     assert snap_compare(app, terminal_size=size, run_before=run_before)
 
@@ -56,7 +67,7 @@ def test_teach_screen_typing(tmp_path, grammar, snap_compare, size):
 
         app.screen.query_one(PhraseBox).cursor_blink = False  # a steady picture
         await pilot.press("enter", *"cambio")
-        await pilot.pause(0.2)
+        await settled(pilot)
 
     assert snap_compare(app, terminal_size=size, run_before=run_before)
 
@@ -103,7 +114,7 @@ def test_teach_screen_continued(tmp_path, grammar, snap_compare, size):
         driver.advance(0.5)
         driver.say("de pie mirando a la derecha")
         driver.advance(4.0)
-        await pilot.pause(0.2)
+        await settled(pilot)
 
     assert snap_compare(app, terminal_size=size, run_before=run_before)
 
@@ -163,8 +174,17 @@ def test_recognize_screen(model, snap_compare, size):
     app = recognize_app(driver, model_path="SESSION_DIR/model.json")
 
     async def run_before(pilot) -> None:
+        from tuikit import wait_for
+
+        from poseapp.tui.widgets import PersonPanel
+
         driver.advance(3.0)
         await pilot.pause(0.3)
+        # every panel laid out at its own width (the bars follow the width), then drawn
+        await wait_for(pilot, lambda: len(app.screen.query(PersonPanel)) == 2 and all(
+            p.drawn_width and p.drawn_width == p.content_size.width
+            for p in app.screen.query(PersonPanel)))
+        await pilot.pause()
 
     assert snap_compare(app, terminal_size=size, run_before=run_before)
 

@@ -9,8 +9,8 @@ as.
 The screen opens as soon as the first tree is saved; while that tree is pruned and
 cross-validated the parts say so, and the pruned tree replaces the notice once, marked
 cross-validated (see :mod:`poseapp.tui.screens.result_parts`). Mounting is cheap: the
-parts are laid out once into plain text, and each view is filled the first time it is
-shown (the overview at once).
+parts are laid out once into plain text, each view is filled the first time it is shown
+(the overview at once), and a new training reaches the overview one part per refresh.
 """
 
 from __future__ import annotations
@@ -68,6 +68,7 @@ class ResultScreen(PoseScreen):
         self.session_warnings = [w for w in dict.fromkeys(warnings or []) if w not in from_model]
         self._width = 0  # the width the parts were laid out at
         self._filled: set[str] = set()  # the views shown since the training last changed
+        self._steps: list[tuple[str, Any]] = []  # the overview's parts still to show
 
     @property
     def warnings(self) -> list[str]:
@@ -118,11 +119,26 @@ class ResultScreen(PoseScreen):
                 "overview-glossary": parts.glossary_text(record, width)}
 
     def _show_all(self) -> None:
-        """The overview now, the other views when they are shown (the active one now)."""
-        for part, text in self._overview().items():
-            self._set(f"#{part}", text)
+        """A new training (or width) in small steps, one per screen refresh, so that no
+        frame waits for the whole screen: the summary, the per-pose table and the view being
+        looked at now; then the overview's tree, its confusion matrix, its glossary. The
+        other views are laid out when they are shown."""
+        parts = self._overview()
         self._filled.clear()
+        self._set("#summary", parts.pop("summary"))
+        self._set("#accuracy", parts.pop("accuracy"))
         self._fill(self.query_one(TabbedContent).active)
+        first = not self._steps
+        self._steps = list(parts.items())
+        if first:
+            self.call_after_refresh(self._next_step)
+
+    def _next_step(self) -> None:
+        if self._steps:
+            part, text = self._steps.pop(0)
+            self._set(f"#{part}", text)
+            if self._steps:
+                self.call_after_refresh(self._next_step)
 
     def _fill(self, pane: str) -> None:
         """Lay out a view the first time it is shown (after a change of the training)."""

@@ -45,6 +45,8 @@ class PersonPanel(Static):
         self.lost = False
         self.scores: dict[str, float] = {}
         self._shown: str | None = None
+        #: The width the bars were last laid out for.
+        self.drawn_width = 0
 
     def update_from(self, *, label: str | None = None, confidence: float | None = None,
                     sentence: str | None = None, lost: bool | None = None,
@@ -87,7 +89,8 @@ class PersonPanel(Static):
             text.append(f"\n“{self.sentence}”", "italic")
         rows = [(name, NONE_OF_THEM if name == UNKNOWN else label_phrase(name, self.language))
                 for name in [*self.pose_classes, UNKNOWN]]
-        layout = bar_layout(self.content_size.width or 40, [phrase for _n, phrase in rows])
+        self.drawn_width = self.content_size.width  # (0: before its first layout)
+        layout = bar_layout(self.drawn_width or 40, [phrase for _n, phrase in rows])
         top = max(self.scores, key=self.scores.get) if self.scores else None
         for name, phrase in rows:
             if name == UNKNOWN:
