@@ -180,10 +180,19 @@ def test_recognize_screen(model, snap_compare, size):
 
         driver.advance(3.0)
         await pilot.pause(0.3)
-        # every panel laid out at its own width (the bars follow the width), then drawn
-        await wait_for(pilot, lambda: len(app.screen.query(PersonPanel)) == 2 and all(
-            p.drawn_width and p.drawn_width == p.content_size.width
-            for p in app.screen.query(PersonPanel)))
+        # every panel drawn at its own width and laid out at the height that takes (the
+        # bars follow the width; a panel's layout follows its text)
+        def laid_out() -> bool:
+            panels = list(app.screen.query(PersonPanel))
+            return len(panels) == 2 and all(
+                p.drawn_width and p.drawn_width == p.content_size.width
+                and p.size.height == p.get_content_height(p.size, app.size, p.size.width)
+                for p in panels)
+
+        await wait_for(pilot, laid_out)
+        # the people box's scroll bar drawn again for its final content (it kept the thumb of
+        # an earlier, taller layout on a loaded machine)
+        app.screen.query_one("#users").refresh(layout=True)
         await pilot.pause()
 
     assert snap_compare(app, terminal_size=size, run_before=run_before)

@@ -75,7 +75,9 @@ class PersonPanel(Static):
 
     def describe(self) -> Text:
         style = user_style(self.user)
-        text = Text(end="")  # the name, pose and sentence wrap; the bar lines fit
+        # one line each (a panel keeps its height while it is laid out: no layout passes
+        # that move the people below it); the bar rows show every phrase whole
+        text = Text(no_wrap=True, overflow="ellipsis", end="")
         text.append(f"{person_name(self.user)}  ", style)
         if self.lost:
             text.append("tracking lost", "italic")
