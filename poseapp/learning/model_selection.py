@@ -3,8 +3,8 @@
 As ``sklearn.model_selection`` stands apart from ``sklearn.tree``: folds hold out whole
 users, whole recording segments, or contiguous blocks of every segment (never shuffled
 frames, which would leak neighbouring, nearly identical frames), and ``ccp_alpha`` is picked
-from a fixed grid: the alpha of the best cross-validated accuracy (among equals, the largest:
-the simplest tree). The folds are our own (:func:`group_k_fold`, the same assignment as scikit-learn's
+from a fixed grid: the simplest tree whose accuracy is within half a standard error of the
+best. The folds are our own (:func:`group_k_fold`, the same assignment as scikit-learn's
 ``GroupKFold``): importing scikit-learn for them cost 0.7-0.8 s in every training process.
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 from poseapp.learning.tree.builder import grow_tree, presort, subset_order
 from poseapp.learning.tree.pruning import pruned_leaf, pruned_nodes
 
-__all__ = ["SAME_BODY_POSE", "ALPHA_GRID", "ESTIMATES", "assign_folds", "choose_alpha", "confusion_warnings",
+__all__ = ["SAME_BODY_POSE", "ALPHA_GRID", "ESTIMATES", "SE_FRACTION", "assign_folds", "choose_alpha", "confusion_warnings",
            "default_groups", "group_k_fold", "same_pose_groups"]
 
 #: Pairs of labels that are one and the same body pose (looking forward = turned forward).
@@ -28,6 +28,8 @@ SAME_BODY_POSE = {
 CONFUSION_WARNING_FRACTION = 0.30
 CV_MAX_TRAIN = 30000  # frames per fold fit when choosing the pruning (keeps training linear)
 CV_MAX_TEST = 30000
+#: The pruning takes the simplest tree within this many standard errors of the best accuracy.
+SE_FRACTION = 0.5
 #: A fixed geometric grid; alpha is impurity per leaf, relative to the whole training set.
 ALPHA_GRID = np.concatenate(([0.0], np.logspace(-5, -1, 17)))
 
@@ -173,15 +175,16 @@ def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
                  rng: np.random.Generator, group: np.ndarray, tolerance: float,
                  ccp_alpha: float | None = None, cv_folds: int = 3,
                  order: np.ndarray | None = None) -> dict[str, Any]:
-    """Pruning strength by grouped CV over a fixed grid of alphas: the best accuracy (ties:
-    the largest alpha, the simplest tree).
+    """Pruning strength by grouped CV over a fixed grid of alphas: the largest alpha (the
+    simplest tree) whose accuracy is within :data:`SE_FRACTION` (half) of a standard error of
+    the best.
 
-    Not the one-standard-error rule (the simplest tree within one SE of the best): with three
-    folds its SE is 2-7 points, and on the 18-pose ARFF of bench/vs_weka.py (5 seeds of
-    training and test people) it pruned `all` trees to 16 leaves, 0-6 points (mean 3.3) below
-    the best-accuracy choice on other people, never above; `--split j48` the same (mean 1.6
-    below); `body` chose the same trees either way (BENCHMARKS.md).
-
+    Measured on the 18-pose ARFF of bench/vs_weka.py, 100k frames, 5 seeds of training and
+    test people, folds by recording segment and by user (BENCHMARKS.md, j48fast section):
+    one SE (the rule before) is 1.2-8 points with three folds and pruned `all` to 16 leaves,
+    69.5-69.7 % on other people; the best accuracy alone gives `all` 70.6-72.8 % but grows
+    `body` trees of up to 813 leaves when the folds are people; half an SE gives 71.5-72.9 %
+    for `all`, the best `body` figures, and no tree above 38 leaves.
     ``ccp_alpha`` fixes it (the CV then only estimates the accuracy). Returns ``{"alpha",
     "cv"}`` where ``cv`` is None when fewer than two groups exist. ``order`` is
     ``presort(x)`` if the caller has it (each fold's order is then a subset of it).
@@ -221,7 +224,9 @@ def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
     scored = predictions[0] >= 0
     acc = np.array([(predictions[a, scored] == y[scored]).mean() for a in range(n_alpha)])
     best = int(np.argmax(acc))
-    choice = int(np.flatnonzero(acc == acc[best]).max())  # among equals the simplest tree
+    se = fold_acc[:, best].std(ddof=1) / np.sqrt(len(fold_acc)) if len(fold_acc) > 1 else 0.0
+    ok = np.flatnonzero(acc >= acc[best] - SE_FRACTION * se)
+    choice = int(ok.max())  # largest alpha = simplest tree within half an SE
     confusion = np.zeros((k, k), dtype=np.int64)
     np.add.at(confusion, (y[scored], predictions[choice, scored]), 1)
     return {"alpha": float(alphas[choice]), "cv": {
