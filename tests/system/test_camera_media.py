@@ -295,7 +295,15 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
                 driver.advance(0.1)
                 await pilot.pause(0.05)
             driver.advance(0.1)
-            await pilot.pause(0.2)
+
+            def shown_a_pose() -> bool:  # the screen has taken the session's last records
+                panels = list(app.screen.query(UserPanel))
+                return bool(panels) and (panels[0].label is not None or panels[0].lost)
+
+            while not shown_a_pose():  # (slower on a loaded machine: a condition, no delay)
+                assert time.monotonic() < deadline, "no pose reached the person's panel"
+                await pilot.pause(0.05)
+            await pilot.pause()
             assert "tracks one person" in str(app.screen.query_one("#notice").render())
             status = str(app.screen.query_one("#body-pose", Static).render())
             assert "dropped" in status and f"{source.stats.dropped} dropped" in status
@@ -304,7 +312,7 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
             # standing, or (this walker's chest is turned ~130 degrees from the sensor,
             # unlike any taught pose) "none of the taught poses"; never seated
             label = panels[0].label
-            assert label == "UNKNOWN" or label.startswith("STAND_")
+            assert label is None or label == "UNKNOWN" or label.startswith("STAND_")
             shown = panels[0].describe().plain
             if panels[0].lost:  # only after a picture where MediaPipe found nobody
                 assert source.stats.missed > 0 and "tracking lost" in shown
