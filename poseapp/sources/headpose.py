@@ -107,13 +107,18 @@ def _unit(v: np.ndarray) -> np.ndarray | None:
     return v / n if n > 1e-9 and math.isfinite(n) else None
 
 
+def _lateral(pos: np.ndarray) -> np.ndarray:
+    """The body's right-to-left line: right to left shoulder plus right to left hip."""
+    return ((pos[_J["left_shoulder"]] - pos[_J["right_shoulder"]])
+            + (pos[_J["left_hip"]] - pos[_J["right_hip"]]))
+
+
 def torso_rotation(pos: np.ndarray) -> np.ndarray:
     """The torso's rotation (columns: the person's left, up the spine, back) from the
     shoulders and hips; the identity when they are degenerate."""
     up = _unit(0.5 * (pos[_J["left_shoulder"]] + pos[_J["right_shoulder"]])
                - 0.5 * (pos[_J["left_hip"]] + pos[_J["right_hip"]]))
-    lateral = ((pos[_J["left_shoulder"]] - pos[_J["right_shoulder"]])
-               + (pos[_J["left_hip"]] - pos[_J["right_hip"]]))
+    lateral = _lateral(pos)
     if up is None:
         return np.eye(3)
     left = _unit(lateral - (lateral @ up) * up)
@@ -143,8 +148,7 @@ def head_yaw(left_ear: np.ndarray, right_ear: np.ndarray, pos: np.ndarray) -> fl
     """The head's yaw relative to the torso about the camera's up (y), radians, + = the
     person's left: from the shoulder and hip lines to the right-to-left ear vector, both
     seen from above (the features' up; ``poseapp.learning.features``)."""
-    lateral = ((pos[_J["left_shoulder"]] - pos[_J["right_shoulder"]])
-               + (pos[_J["left_hip"]] - pos[_J["right_hip"]]))
+    lateral = _lateral(pos)
     ear = left_ear - right_ear
     yaw = math.atan2(float(ear[2]), float(ear[0])) - math.atan2(float(lateral[2]),
                                                                  float(lateral[0]))
@@ -154,8 +158,7 @@ def head_yaw(left_ear: np.ndarray, right_ear: np.ndarray, pos: np.ndarray) -> fl
 def facing_away(pos: np.ndarray) -> bool:
     """Whether the torso (its shoulder and hip lines seen from above) is turned more than
     FACE_SEEN_MAX_DEGREES from facing the camera: the person shows the camera their back."""
-    lateral = ((pos[_J["left_shoulder"]] - pos[_J["right_shoulder"]])
-               + (pos[_J["left_hip"]] - pos[_J["right_hip"]]))
+    lateral = _lateral(pos)
     yaw = math.degrees(math.atan2(float(lateral[2]), float(lateral[0])))
     return abs(yaw) > FACE_SEEN_MAX_DEGREES
 
