@@ -504,10 +504,6 @@ def _nanmax(a: float, b: float) -> float:
     return b if a != a else (a if b != b else max(a, b))
 
 
-def _nanmin(a: float, b: float) -> float:
-    return b if a != a else (a if b != b else min(a, b))
-
-
 def _norm(v: tuple[float, float, float]) -> float:
     return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 
