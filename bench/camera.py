@@ -154,7 +154,8 @@ def to_pose_events(path: Path, pace: float) -> dict:
     from poseapp.clock import SessionClock
     from poseapp.learning.tree import PoseModel
     from poseapp.session.recognize import RecognizeSession
-    from poseapp.sim.simulator import Person, simulate_batch
+    from poseapp.sim.people import Person
+    from poseapp.sim.recordings import simulate_batch
     from poseapp.sources.camera import CameraSource
 
     labels = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "SIT_LOOKING_RIGHT"]

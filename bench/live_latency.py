@@ -45,7 +45,7 @@ def pin_one_core() -> str:
 def train_model(seed: int = 0):
     from poseapp.events import ALL_LABELS
     from poseapp.learning.tree import PoseModel
-    from poseapp.sim.simulator import simulate_batch
+    from poseapp.sim.recordings import simulate_batch
 
     batch = simulate_batch(4, ALL_LABELS, seconds_per_pose=4.0, seed=seed)
     return PoseModel("body").fit(batch)
@@ -54,7 +54,7 @@ def train_model(seed: int = 0):
 def simulated_stream(n_users: int, seconds: float, seed: int):
     """Frames of ``n_users`` people side by side for about ``seconds``, in time order."""
     from poseapp.events import ALL_LABELS
-    from poseapp.sim.simulator import simulate_batch
+    from poseapp.sim.recordings import simulate_batch
 
     per_pose = max(1.0, seconds / len(ALL_LABELS) - 1.0)
     batch = simulate_batch(n_users, ALL_LABELS, seconds_per_pose=per_pose, seed=seed,
@@ -91,7 +91,7 @@ def latency(model, batch) -> dict[str, float]:
 def recorded_file(n_frames: int, seed: int, directory: Path) -> Path:
     """A .jsonl.gz recording of 6 simulated people (several sessions back to back)."""
     from poseapp.formats.jsonl import FrameWriter
-    from poseapp.sim.simulator import simulate_batches
+    from poseapp.sim.recordings import simulate_batches
 
     path = directory / "recording.jsonl.gz"
     written, t0, session = 0, 0.0, 0

@@ -10,7 +10,9 @@ import time
 from pathlib import Path
 
 from poseapp.events import ALL_LABELS
-from poseapp.sim.simulator import BodySimulator, Person, simulate_batch, simulate_frames
+from poseapp.sim.people import Person
+from poseapp.sim.recordings import simulate_batch, simulate_frames
+from poseapp.sim.simulator import BodySimulator
 
 
 def timed(fn) -> tuple[float, object]:

@@ -16,7 +16,8 @@ import argparse
 import numpy as np
 from sklearn.tree import DecisionTreeClassifier
 
-from poseapp.sim.simulator import random_people, simulate_batch
+from poseapp.sim.people import random_people
+from poseapp.sim.recordings import simulate_batch
 from poseapp.skeleton import FrameBatch
 
 LABELS = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "STAND_TURNED_RIGHT"]

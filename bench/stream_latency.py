@@ -36,7 +36,7 @@ RATE = 30.0
 def train_model(seed: int = 0):
     from poseapp.events import ALL_LABELS
     from poseapp.learning.tree import PoseModel
-    from poseapp.sim.simulator import simulate_batch
+    from poseapp.sim.recordings import simulate_batch
 
     return PoseModel("body").fit(simulate_batch(3, ALL_LABELS, seconds_per_pose=3.0, seed=seed))
 
@@ -44,7 +44,8 @@ def train_model(seed: int = 0):
 def performance(seconds: float, users: int, seed: int = 5):
     """Frames of ``users`` people changing pose every 1.5 s, in time order."""
     from poseapp.events import ALL_LABELS
-    from poseapp.sim.simulator import BodySimulator, random_people
+    from poseapp.sim.people import random_people
+    from poseapp.sim.simulator import BodySimulator
     from poseapp.skeleton import FrameBatch
 
     rng = np.random.default_rng(seed)

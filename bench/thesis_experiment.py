@@ -39,8 +39,9 @@ from poseapp.events import ALL_LABELS  # noqa: E402
 from poseapp.learning.arff import write_arff  # noqa: E402
 from poseapp.learning.features import compute_features, feature_names  # noqa: E402
 from poseapp.learning.tree import PoseModel  # noqa: E402
+from poseapp.sim.people import random_people
+from poseapp.sim.recordings import simulate_batch  # noqa: E402
 from poseapp.sim.sensor import Sensor  # noqa: E402
-from poseapp.sim.simulator import random_people, simulate_batch  # noqa: E402
 
 TURNED = ("STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "STAND_TURNED_RIGHT")
 THESIS = {("D1", "all"): 92.6, ("D1", "orientation"): 92.6, ("D2", "all"): 56.3,

@@ -20,7 +20,8 @@ SIZE = (120, 40)
 
 
 def simulator():
-    from poseapp.sim.simulator import BodySimulator, Person
+    from poseapp.sim.people import Person
+    from poseapp.sim.simulator import BodySimulator
 
     return BodySimulator(Person(1.7, seed=1), seed=1)
 
@@ -107,7 +108,8 @@ def still_frames(rate: float = 30.0):
 def live_simulator():
     """The default simulated body, starting at the session clock's now."""
     from poseapp.clock import shared_clock
-    from poseapp.sim.simulator import BodySimulator, Person
+    from poseapp.sim.people import Person
+    from poseapp.sim.simulator import BodySimulator
 
     return BodySimulator(Person(1.7, seed=1), seed=1, t0=shared_clock().now())
 

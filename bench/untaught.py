@@ -39,7 +39,8 @@ from poseapp.events import ALL_LABELS  # noqa: E402
 from poseapp.learning.model_selection import SAME_BODY_POSE  # noqa: E402
 from poseapp.learning.novelty import PosePartsModel  # noqa: E402
 from poseapp.learning.tree import PoseModel  # noqa: E402
-from poseapp.sim.simulator import random_people, simulate_batch  # noqa: E402
+from poseapp.sim.people import random_people
+from poseapp.sim.recordings import simulate_batch  # noqa: E402
 
 THRESHOLDS = (0.0, 0.25, 0.5, 1.0)
 

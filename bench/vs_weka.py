@@ -37,7 +37,8 @@ from poseapp.events import ALL_LABELS  # noqa: E402
 from poseapp.learning.arff import write_arff  # noqa: E402
 from poseapp.learning.features import compute_features, feature_names  # noqa: E402
 from poseapp.learning.tree import PoseModel  # noqa: E402
-from poseapp.sim.simulator import random_people, simulate_batch  # noqa: E402
+from poseapp.sim.people import random_people
+from poseapp.sim.recordings import simulate_batch  # noqa: E402
 from poseapp.skeleton import FrameBatch  # noqa: E402
 
 WEKA_JAR = Path("/usr/share/java/weka.jar")

@@ -14,7 +14,9 @@ import numpy as np
 
 from poseapp.events import ALL_LABELS, split_label
 from poseapp.learning.tree import PoseModel
-from poseapp.sim.simulator import BodySimulator, random_people, simulate_batch
+from poseapp.sim.people import random_people
+from poseapp.sim.recordings import simulate_batch
+from poseapp.sim.simulator import BodySimulator
 from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, Frame, FrameBatch
 
 RATE = 30.0

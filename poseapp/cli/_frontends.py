@@ -363,7 +363,8 @@ def demo_headless(args: argparse.Namespace) -> int:
 
 
 def _live_simulator(seed: int = 0) -> Any:
-    from poseapp.sim.simulator import BodySimulator, Person
+    from poseapp.sim.people import Person
+    from poseapp.sim.simulator import BodySimulator
 
     return BodySimulator(Person(), seed=seed)
 

@@ -90,7 +90,8 @@ def _simulate(args: argparse.Namespace) -> int:
         raise CliError(f"{out}: the output must end in .jsonl or .jsonl.gz")
 
     from poseapp.formats.jsonl import FrameWriter
-    from poseapp.sim.simulator import random_people, simulate_batches
+    from poseapp.sim.people import random_people
+    from poseapp.sim.recordings import simulate_batches
 
     crowd = random_people(args.users, args.seed)
     meta = {

@@ -259,7 +259,8 @@ def iter_script_frames(script: SessionScript) -> Iterator:
     """
     import numpy as np
 
-    from poseapp.sim.simulator import BodySimulator, Person
+    from poseapp.sim.people import Person
+    from poseapp.sim.simulator import BodySimulator
 
     rng = np.random.default_rng(script.seed)
     start_places = {

@@ -43,7 +43,6 @@ from poseapp.sim.people import (
     Person,
     UserArea,
     pose_target,
-    random_people,
 )
 from poseapp.skeleton import JOINT_INDEX, N_JOINTS, Frame, FrameBatch
 
@@ -405,19 +404,5 @@ class BodySimulator:
         return conf
 
 
-# The recordings (and, for callers of this module's older layout, the people) by their old path.
-from poseapp.sim.recordings import simulate_batch, simulate_batches, simulate_frames  # noqa: E402
 
-__all__ = [
-    "DEFAULT_AREA",
-    "BodySimulator",
-    "Person",
-    "UserArea",
-    "orientation_noise_std",
-    "random_people",
-    "pose_target",
-    "position_noise_std",
-    "simulate_batch",
-    "simulate_batches",
-    "simulate_frames",
-]
+__all__ = ["BodySimulator", "orientation_noise_std", "position_noise_std"]

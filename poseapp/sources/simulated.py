@@ -19,7 +19,8 @@ class SimSource(FrameSource):
     live = True
 
     def __init__(self, seed: int = 0, clock: SessionClock | None = None) -> None:
-        from poseapp.sim.simulator import BodySimulator, Person
+        from poseapp.sim.people import Person
+        from poseapp.sim.simulator import BodySimulator
 
         super().__init__("simulator" if not seed else f"simulator (seed {seed})")
         self.simulator = BodySimulator(Person(), seed=seed)

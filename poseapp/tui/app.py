@@ -355,7 +355,8 @@ def teach_app(driver: TeachDriver, notices: Iterable[str] = (),
 def live_simulator_frames(seed: int = 0) -> Callable[[], Any]:
     """A factory of fresh simulated people to steer (recognize now, continue teaching)."""
     def make() -> Any:
-        from poseapp.sim.simulator import BodySimulator, Person
+        from poseapp.sim.people import Person
+        from poseapp.sim.simulator import BodySimulator
 
         return BodySimulator(Person(), seed=seed)
 

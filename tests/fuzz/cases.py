@@ -146,7 +146,7 @@ def frame_violation(batch: FrameBatch) -> str | None:
 
 @cache
 def _frames_batch() -> FrameBatch:
-    from poseapp.sim.simulator import simulate_batch
+    from poseapp.sim.recordings import simulate_batch
 
     batch = simulate_batch(2, ["STAND_TURNED_LEFT", "SIT_LOOKING_RIGHT"], 0.2)
     return batch
@@ -205,7 +205,7 @@ def _small_batch(n: int = 6) -> FrameBatch:
 
 @cache
 def _model_seeds() -> tuple[bytes, ...]:
-    from poseapp.sim.simulator import simulate_batch
+    from poseapp.sim.recordings import simulate_batch
 
     PoseModel = _pose_model_class()
     batch = simulate_batch(1, ["STAND_TURNED_LEFT", "STAND_TURNED_RIGHT"], 2.0)

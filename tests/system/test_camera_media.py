@@ -272,7 +272,8 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
     from textual.widgets import Static
 
     from poseapp.learning.tree import PoseModel
-    from poseapp.sim.simulator import Person, simulate_batch
+    from poseapp.sim.people import Person
+    from poseapp.sim.recordings import simulate_batch
     from poseapp.tui.app import recognize_app, recognize_driver
     from poseapp.tui.widgets import UserPanel
 

@@ -9,8 +9,9 @@ SIZE = (120, 40)
 
 
 async def test_recognize_screen_shows_the_source_notices(model):
+    from poseapp.sim.people import Person
+    from poseapp.sim.recordings import simulate_batch
     from poseapp.sim.sensor import Sensor, observe
-    from poseapp.sim.simulator import Person, simulate_batch
     from poseapp.tui.app import recognize_app, recognize_driver
     from poseapp.tui.drivers import ReplaySource
 

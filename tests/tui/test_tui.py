@@ -229,7 +229,8 @@ async def test_recognize_shows_each_users_pose_and_the_announcements(model):
 
 
 async def test_recognize_panels_follow_people_entering_and_leaving(model):
-    from poseapp.sim.simulator import BodySimulator, Person
+    from poseapp.sim.people import Person
+    from poseapp.sim.simulator import BodySimulator
     from poseapp.tui.app import recognize_app, recognize_driver
     from poseapp.tui.widgets import UserPanel
 

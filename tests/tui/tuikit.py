@@ -23,7 +23,8 @@ def grammar_fixture():
 def model_fixture():
     """A small real model trained on simulated frames of one person (three poses)."""
     from poseapp.learning.tree import PoseModel
-    from poseapp.sim.simulator import Person, simulate_batch
+    from poseapp.sim.people import Person
+    from poseapp.sim.recordings import simulate_batch
 
     labels = ["STAND_TURNED_LEFT", "STAND_TURNED_FORWARD", "SIT_LOOKING_RIGHT"]
     batch = simulate_batch([Person(1.72, seed=1)], labels, seconds_per_pose=4, seed=1)
@@ -31,7 +32,8 @@ def model_fixture():
 
 
 def simulator(seed: int = 1, height: float = 1.70):
-    from poseapp.sim.simulator import BodySimulator, Person
+    from poseapp.sim.people import Person
+    from poseapp.sim.simulator import BodySimulator
 
     return BodySimulator(Person(height, seed=seed), seed=seed)
 

@@ -9,7 +9,8 @@ from poseapp.events import ALL_LABELS
 from poseapp.learning.features import compute_features
 from poseapp.learning.model_selection import assign_folds, default_groups
 from poseapp.learning.tree import PoseModel
-from poseapp.sim.simulator import random_people, simulate_batch
+from poseapp.sim.people import random_people
+from poseapp.sim.recordings import simulate_batch
 
 
 def _labelled(batch):

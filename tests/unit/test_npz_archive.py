@@ -12,7 +12,7 @@ import poseapp.formats.columnar as columnar
 from poseapp.cli import main
 from poseapp.formats.columnar import NpzReader, write_npz
 from poseapp.formats.jsonl import FrameFileError, read_batch, write_frames
-from poseapp.sim.simulator import simulate_batch
+from poseapp.sim.recordings import simulate_batch
 from poseapp.skeleton import FrameBatch
 from poseapp.sources.files import read_frames
 

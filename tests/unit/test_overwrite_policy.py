@@ -10,7 +10,7 @@ from conftest import CAD60_DIR
 
 from poseapp.cli import main
 from poseapp.formats.jsonl import write_frames
-from poseapp.sim.simulator import simulate_batch
+from poseapp.sim.recordings import simulate_batch
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 

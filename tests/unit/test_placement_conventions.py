@@ -10,7 +10,7 @@ from poseapp.events import ALL_LABELS
 from poseapp.learning.conventions import CONVENTIONS, check_convention, from_nite, normalise
 from poseapp.learning.features import compute_features, feature_names
 from poseapp.learning.placement import estimate_up, level, levelling_rotation, rotate
-from poseapp.sim.simulator import simulate_batch
+from poseapp.sim.recordings import simulate_batch
 from poseapp.skeleton import FrameBatch
 
 

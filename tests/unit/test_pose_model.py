@@ -272,7 +272,8 @@ def test_the_same_body_pose_is_split_last():
 
 def test_one_teacher_is_recognised_in_other_people():
     """The demo's situation on the simulator: one teacher, six poses, two other people."""
-    from poseapp.sim.simulator import Person, simulate_batch
+    from poseapp.sim.people import Person
+    from poseapp.sim.recordings import simulate_batch
 
     poses = ("STAND_TURNED_FORWARD", "STAND_TURNED_LEFT", "STAND_TURNED_RIGHT",
              "STAND_POINTING_RIGHT", "SIT_LOOKING_LEFT", "SIT_POINTING_FORWARD")

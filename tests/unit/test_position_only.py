@@ -23,7 +23,7 @@ from poseapp.learning.arff import write_arff
 from poseapp.learning.features import compute_features, compute_frame_features, feature_names
 from poseapp.learning.model import PoseModel
 from poseapp.live.tracker import IncompatibleStream, check_stream
-from poseapp.sim.simulator import simulate_batch
+from poseapp.sim.recordings import simulate_batch
 from poseapp.skeleton import N_JOINTS, FrameBatch
 
 

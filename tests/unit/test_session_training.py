@@ -20,7 +20,8 @@ from poseapp.session.runner import TranscriptFeed, run_teach
 from poseapp.session.script import iter_script_frames, load_script
 from poseapp.session.teach import TeachSession, TeachSettings
 from poseapp.session.training import TrainingError, fit_here, fit_in_child
-from poseapp.sim.simulator import random_people, simulate_batch
+from poseapp.sim.people import random_people
+from poseapp.sim.recordings import simulate_batch
 from poseapp.speech.grammar import Grammar
 
 DATA = Path(__file__).resolve().parents[1] / "data"

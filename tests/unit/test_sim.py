@@ -17,14 +17,9 @@ from poseapp.sim.body import (
     quat_to_matrix,
     rotvec_to_matrix,
 )
-from poseapp.sim.simulator import (
-    DEFAULT_AREA,
-    BodySimulator,
-    Person,
-    random_people,
-    simulate_batch,
-    simulate_frames,
-)
+from poseapp.sim.people import DEFAULT_AREA, Person, random_people
+from poseapp.sim.recordings import simulate_batch, simulate_frames
+from poseapp.sim.simulator import BodySimulator
 from poseapp.skeleton import JOINT_INDEX as J
 from poseapp.skeleton import Frame, FrameBatch
 

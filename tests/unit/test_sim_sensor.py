@@ -11,8 +11,8 @@ from poseapp.events import ALL_LABELS
 from poseapp.learning.conventions import ConventionGuard, check_convention
 from poseapp.learning.tree import PoseModel
 from poseapp.session.recognize import RecognizeSession
+from poseapp.sim.recordings import simulate_batch
 from poseapp.sim.sensor import Sensor, observe
-from poseapp.sim.simulator import simulate_batch
 from poseapp.skeleton import JOINT_INDEX as J
 
 LABELS = ("STAND_TURNED_LEFT", "STAND_LOOKING_RIGHT", "STAND_POINTING_LEFT")

@@ -15,8 +15,9 @@ from poseapp.formats.jsonl import FrameWriter, read_batch
 from poseapp.learning.placement import estimate_up
 from poseapp.learning.source_check import MIN_TILT_DEG, WINDOW, SourceCheck
 from poseapp.session.script import iter_script_frames, load_script
+from poseapp.sim.people import Person
+from poseapp.sim.recordings import simulate_batch
 from poseapp.sim.sensor import Sensor, observe
-from poseapp.sim.simulator import Person, simulate_batch
 from poseapp.skeleton import FrameBatch
 from poseapp.speech.transcript import write_transcript
 

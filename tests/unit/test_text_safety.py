@@ -9,7 +9,7 @@ import pytest
 
 from poseapp.cli import main
 from poseapp.formats.jsonl import write_frames
-from poseapp.sim.simulator import simulate_batch
+from poseapp.sim.recordings import simulate_batch
 from poseapp.text import LabelError, check_label, csv_cell, safe
 
 TITLE = "\x1b]0;pwned\x07"

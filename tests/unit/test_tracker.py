@@ -18,7 +18,8 @@ from poseapp.live.tracker import (
     check_stream,
     used_feature_names,
 )
-from poseapp.sim.simulator import BodySimulator, simulate_batch
+from poseapp.sim.recordings import simulate_batch
+from poseapp.sim.simulator import BodySimulator
 from poseapp.skeleton import JOINT_INDEX, JOINTS, N_JOINTS, Frame, FrameBatch
 
 HAND = JOINT_INDEX["right_hand"]

@@ -86,7 +86,7 @@ def taught():
     """A real model (features + tree + novelty) taught 4 of the 18 poses by one person, and a
     stream of 3 other people showing 6 poses (2 untaught), with lost-tracking glitches."""
     from poseapp.learning.tree import PoseModel
-    from poseapp.sim.simulator import simulate_batch
+    from poseapp.sim.recordings import simulate_batch
 
     poses = ["STAND_TURNED_LEFT", "STAND_TURNED_RIGHT", "SIT_LOOKING_FORWARD",
              "STAND_POINTING_LEFT"]

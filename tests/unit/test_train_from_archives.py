@@ -11,7 +11,8 @@ from poseapp.cli import main
 from poseapp.formats.columnar import write_archive
 from poseapp.formats.jsonl import write_frames
 from poseapp.learning.tree import PoseModel
-from poseapp.sim.simulator import random_people, simulate_batch
+from poseapp.sim.people import random_people
+from poseapp.sim.recordings import simulate_batch
 
 
 @pytest.fixture(scope="module")

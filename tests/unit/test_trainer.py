@@ -264,7 +264,8 @@ def test_torso_index_matches_lost_convention():
 def test_fused_labels_match_what_the_simulated_person_did():
     """A teaching session with H2's simulator: the person takes a pose, says it when there
     (transition over), says "cambio", takes the next. Every fused label is the true pose."""
-    from poseapp.sim.simulator import BodySimulator, random_people
+    from poseapp.sim.people import random_people
+    from poseapp.sim.simulator import BodySimulator
 
     sim = BodySimulator(random_people(1, seed=4)[0], seed=1, user=1, glitch_rate=6.0)
     frames: list[Frame] = []

@@ -28,7 +28,8 @@ def _datasets():
     ties[rng.random(ties.shape) < 0.1] = np.nan
     yield "ties", ties, rng.integers(0, 3, 600), None, 0.2
     yield "ties64", ties.astype(np.float64) * 0.1, rng.integers(0, 5, 600), None, 0.0
-    from poseapp.sim.simulator import random_people, simulate_batch
+    from poseapp.sim.people import random_people
+    from poseapp.sim.recordings import simulate_batch
 
     people = simulate_batch(random_people(3, seed=2), ALL_LABELS, 1.0, wander=True, seed=2)
     people = people.select(people.tracked & np.array([v is not None for v in people.labels]))
@@ -211,7 +212,8 @@ def test_train_split_j48_records_and_uses_the_choice(tmp_path):
     from poseapp.learning.arff import write_arff
     from poseapp.learning.features import feature_names
     from poseapp.learning.tree import PoseModel
-    from poseapp.sim.simulator import random_people, simulate_batch
+    from poseapp.sim.people import random_people
+    from poseapp.sim.recordings import simulate_batch
 
     batch = simulate_batch(random_people(2, seed=4), ALL_LABELS[:6], 2.0, wander=True, seed=4)
     batch = batch.select(batch.tracked & np.array([v is not None for v in batch.labels]))
@@ -233,7 +235,8 @@ def test_both_training_steps_share_one_tree_and_equal_a_plain_fit(split):
     """``fit_stages`` grows the tree once for the quick tree and prunes it again after the
     cross-validation; ``fit`` grows only what its pruning keeps: the same trees either way."""
     from poseapp.learning.tree import PoseModel
-    from poseapp.sim.simulator import random_people, simulate_batch
+    from poseapp.sim.people import random_people
+    from poseapp.sim.recordings import simulate_batch
 
     batch = simulate_batch(random_people(3, seed=8), ALL_LABELS[:6], 2.0, wander=True, seed=8)
     quick, staged = PoseModel(split=split).fit_stages(batch)

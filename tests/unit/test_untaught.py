@@ -24,7 +24,8 @@ from poseapp.learning.novelty import (
 from poseapp.learning.tree import ModelFileError, PoseModel
 from poseapp.live.teller import sentence
 from poseapp.live.tracker import PoseTracker, TrackerSettings
-from poseapp.sim.simulator import random_people, simulate_batch
+from poseapp.sim.people import random_people
+from poseapp.sim.recordings import simulate_batch
 
 TAUGHT = ("STAND_TURNED_LEFT", "STAND_LOOKING_FORWARD", "STAND_POINTING_RIGHT",
           "SIT_LOOKING_LEFT")
