@@ -228,15 +228,22 @@ def check_feature_set(name: str) -> str:
     return name
 
 
-def compute_features(name: str, batch: FrameBatch,
-                     columns: Collection[int] | None = None) -> np.ndarray:
+def compute_features(name: str, batch: FrameBatch, columns: Collection[int] | None = None,
+                     order: str = "C") -> np.ndarray:
     """Feature matrix ``(n, d)`` float32 of a batch, columns as :func:`feature_names`.
 
     ``columns``: the indices of the columns the caller reads (a tree's split features):
     for ``body`` only those are computed, the others are NaN; a computed column is the
-    same, bit for bit, as in the whole matrix."""
+    same, bit for bit, as in the whole matrix. ``order``: "C" row-major, "F" column-major
+    (each column contiguous: the batch prediction's table, which the tree and the novelty
+    model read column by column; for ``body`` made so directly, without transposing)."""
     check_feature_set(name)
-    return _compute(name, batch.pos, batch.orient, batch.conf, columns)
+    if order not in ("C", "F"):
+        raise ValueError(f"order is 'C' or 'F', not {order!r}")
+    if name == "body":
+        return _body(batch.pos, batch.orient, batch.conf, columns, order)
+    out = _compute(name, batch.pos, batch.orient, batch.conf, columns)
+    return np.asfortranarray(out) if order == "F" else out
 
 
 def compute_frame_features(name: str, frame: Frame) -> np.ndarray:
@@ -277,18 +284,27 @@ _ALL_BODY = frozenset(range(_N_BODY))
 
 
 def _body(pos: np.ndarray, orient: np.ndarray, conf: np.ndarray,
-          columns: Collection[int] | None = None) -> np.ndarray:
+          columns: Collection[int] | None = None, order: str = "C") -> np.ndarray:
     want = _ALL_BODY if columns is None else frozenset(int(c) for c in columns)
     if not want <= _ALL_BODY:
         raise ValueError(f"body feature columns are 0..{_N_BODY - 1}, not {sorted(want)}")
     n = pos.shape[0]
+    pos = np.asarray(pos, dtype=np.float64)
+    orient = np.asarray(orient, dtype=np.float64)
+    conf = np.asarray(conf, dtype=np.float64)
+    if order == "F":
+        # the columns are the rows of a (d, n) table, written block by block in place; the
+        # columns not wanted are NaN
+        table = np.empty((_N_BODY, n), dtype=np.float32)
+        table[sorted(_ALL_BODY - want)] = np.nan
+        for i in range(0, n, _CHUNK):
+            block = slice(i, i + _CHUNK)
+            _body_block(pos[block], orient[block], conf[block], want, table[:, block])
+        return table.T
     out = np.empty((n, _N_BODY), dtype=np.float32)
     # each block's columns are written as rows of ``rows`` (contiguous), then copied into
     # ``out`` at once; the columns not wanted stay NaN
     rows = np.full((_N_BODY, min(n, _CHUNK)), np.nan, dtype=np.float32)
-    pos = np.asarray(pos, dtype=np.float64)
-    orient = np.asarray(orient, dtype=np.float64)
-    conf = np.asarray(conf, dtype=np.float64)
     for i in range(0, n, _CHUNK):
         block = slice(i, i + _CHUNK)
         m = len(pos[block])

@@ -116,23 +116,28 @@ class TreeArrays:
         """Node reached by each row of ``x`` (n, d); ``prune`` marks nodes treated as leaves.
 
         All rows walk down one level at a time (the tree's depth in numpy steps per block of
-        rows), each reading its value at its node by a flat index into ``x``; float32 rows
+        rows), each reading its value at its node by a flat index into ``x`` (row-major, or
+        column-major as the batch prediction's feature table, read in place); float32 rows
         are compared with float32 thresholds (the same decisions, see ``_prepare``)."""
         left, right = self._left, self._right
         if prune is not None:
             nodes = np.arange(self.n_nodes)
             left, right = np.where(prune, nodes, left), np.where(prune, nodes, right)
-        x = np.ascontiguousarray(x)
+        x = np.asarray(x)
         if x.ndim != 2:
             raise ValueError(f"apply needs a (n, d) table, not shape {x.shape}")
         n, d = x.shape
+        if x.flags.f_contiguous and not x.flags.c_contiguous:
+            flat, row_step, feature_step = x.T.reshape(-1), 1, n  # (a view: no copy)
+        else:
+            x = np.ascontiguousarray(x)
+            flat, row_step, feature_step = x.reshape(-1), d, 1
         threshold = self._float32_thresholds() if x.dtype == np.float32 else self.threshold
-        feature, mgl = self._feature, self.missing_go_to_left
-        flat = x.reshape(-1)
+        feature, mgl = self._feature * feature_step, self.missing_go_to_left
         out = np.empty(n, dtype=np.intp)
         for start in range(0, n, _BLOCK):
             m = min(_BLOCK, n - start)
-            base = np.arange(start * d, (start + m) * d, d)  # each row's first value
+            base = np.arange(start * row_step, (start + m) * row_step, row_step)  # row starts
             node = np.zeros(m, dtype=np.intp)
             for _ in range(self.depth):
                 value = flat[base + feature[node]]

@@ -66,7 +66,7 @@ import math
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -135,6 +135,13 @@ ANGLE_PARTS = ("torso_yaw", "head_yaw", "arm_yaw", "arm_elevation")
 #: class alone as taught without scoring it against the others (scores from a matrix
 #: product of another shape may differ in the last bits: of an angle near 0, 1e-6 degrees).
 _SURE_MARGIN = 1e-4
+#: ``PosePartsModel._boxes``: a thigh's cosine bound is raised by this (float32 dot
+#: products of unit-size vectors are within 1e-6 of float64 ones), and a thigh vector whose
+#: size is outside this range is not judged there (float32 squares could under/overflow).
+_THIGH_COS_SLACK = 1e-5
+_NORM_RANGE = (1e-15, 1e15)
+#: Rows checked at once by ``PosePartsModel._inside_predicted`` (its temporaries stay cached).
+_BOX_ROWS = 8192
 
 
 @contextmanager
@@ -346,45 +353,98 @@ class PosePartsModel:
 
     def untaught(self, x: np.ndarray, predicted: np.ndarray | None = None) -> np.ndarray:
         """``score(x) > threshold``. With ``predicted`` (the tree's classes) each frame is
-        first scored against its predicted class alone, like ``untaught_one``: a frame
-        clearly inside it is taught, and only the others are scored against every class
-        (the batch path's cost; the same answers, as the nearest class decides either way)."""
-        if predicted is None or len(self.lo) < 2:
-            return self.score(x) > self.threshold
+        first checked against its predicted class alone, like ``untaught_one``: a frame
+        clearly inside it is taught; the others are checked against every class, and only
+        those clearly inside none are scored (the batch path's cost; the same answers, as
+        the nearest class decides either way). The checks (``_boxes``) compare the feature
+        values themselves with bounds made from the classes' ranges, in float32, without
+        computing an angle."""
+        if predicted is None or len(self.lo) < 2 or not self.threshold >= 0.0:
+            return self.score(x) > self.threshold  # (a negative threshold: every frame)
         x = np.asarray(x)
-        k = len(self.lo)
-        predicted = np.asarray(predicted, dtype=np.intp)
-        valid = (predicted >= 0) & (predicted < k)
-        predicted = np.where(valid, predicted, k)  # (not a class: scored against all)
-        # frames grouped by predicted class (a stable radix sort of small integers), and
-        # the columns class_scores reads gathered once in that order, as float64
-        order = np.argsort(predicted.astype(np.int16 if k < 2**15 else np.intp), kind="stable")
-        bounds = np.concatenate(([0], np.cumsum(np.bincount(predicted, minlength=k + 1))))
-        parts = x[order[:, None], self.index[None, :]].astype(np.float64)
-        sure_sorted = np.zeros(len(x), dtype=bool)
-        for c in range(k):
-            r0, r1 = int(bounds[c]), int(bounds[c + 1])
-            if r0 == r1:
-                continue
-            one = self._one_class(c).class_scores(parts[r0:r1])[:, 0]
-            # (a margin for the last bits: a matrix product of another shape)
-            sure_sorted[r0:r1] = np.maximum(one, 0.0) <= self.threshold - _SURE_MARGIN
-        sure = np.empty(len(x), dtype=bool)
-        sure[order] = sure_sorted
-        out = np.zeros(len(x), dtype=bool)
-        rest = np.flatnonzero(~sure)
+        n = len(x)
+        predicted = np.asarray(predicted, dtype=np.intp).reshape(-1)
+        if predicted.shape != (n,):
+            raise ValueError(f"{len(predicted)} predicted classes for {n} frames")
+        box = self._boxes()
+        rest = np.flatnonzero(~self._inside_predicted(x, predicted, box))
+        out = np.zeros(n, dtype=bool)
+        if len(rest):
+            rest = rest[~self._inside_any(x[rest], box)]
         if len(rest):
             out[rest] = self.score(x[rest]) > self.threshold
         return out
 
-    def _one_class(self, c: int) -> PosePartsModel:
-        """The model of class ``c`` alone (every per-class array cut to row ``c``), reading
-        a table of just the part columns."""
+    def _boxes(self) -> dict[str, Any]:
+        """Per class, bounds on the part feature values as the feature table holds them
+        (``head_turn`` not turned into degrees, thighs not made unit) within which a frame
+        scores at most ``threshold - _SURE_MARGIN`` against the class. A value is outside
+        when below ``lo`` or above ``hi`` (NaN: not compared); the bounds are float32 that
+        decide for a float32 value exactly as the float64 bounds would. A thigh ``v`` is
+        inside when ``v . ref >= cos |v|``, ``cos`` the cosine of the allowed angle raised by
+        ``_THIGH_COS_SLACK`` (float32 dot products of these vectors are within 1e-6)."""
+        s = self.threshold - _SURE_MARGIN  # the score at the bounds
+        with np.errstate(invalid="ignore"):
+            lo = self.lo - (1.0 + s) * self.tol_lo  # (k, 4) degrees; NaN: not compared
+            hi = self.hi + (1.0 + s) * self.tol_hi
+            # the head's yaw is asin(head_turn) in degrees times _HEAD_DEG_PER_DEG: bounds
+            # beyond +-90 asin-degrees hold every value (or none)
+            a, b = lo[:, 1] / _HEAD_DEG_PER_DEG, hi[:, 1] / _HEAD_DEG_PER_DEG
+            lo[:, 1] = np.where(a <= -90.0, -np.inf,
+                                np.where(a > 90.0, 2.0, np.sin(np.radians(a))))
+            hi[:, 1] = np.where(b >= 90.0, np.inf,
+                                np.where(b < -90.0, -2.0, np.sin(np.radians(b))))
+            allowed = self.thigh_allow + THIGH_TOLERANCE_DEG * s  # (k, 2) degrees
+            known = ~np.isnan(self.thigh).any(axis=2)  # (k, 2)
+            cos = np.where(allowed >= 180.0, -np.inf,
+                           np.where(allowed < 0.0, np.inf,
+                                    np.cos(np.radians(allowed)) + _THIGH_COS_SLACK))
+            cos = np.where(known, cos, -np.inf)  # no reference: not compared
+            ref = np.where(known[:, :, None], self.thigh, 0.0)
+            no_raised = self.raised < ARM_MODE_SHARE  # (NaN: neither)
+            no_resting = 1.0 - self.raised < ARM_MODE_SHARE
+        return {"lo": _ceil32(lo.T), "hi": _floor32(hi.T),  # (4, k) each
+                "ref": ref.transpose(1, 2, 0).astype(np.float32),  # (2, 3, k)
+                "cos": _ceil32(cos.T),  # (2, k)
+                "no_raised": no_raised, "no_resting": no_resting,
+                "raised": _ceil32(np.array(self.arm_raised_deg)),
+                "resting": _ceil32(np.array(self.arm_resting_deg))}
+
+    def _inside_predicted(self, x: np.ndarray, predicted: np.ndarray,
+                          box: dict[str, Any]) -> np.ndarray:
+        """Which frames are surely taught: inside the ``_boxes`` of their predicted class, so
+        that their score against it is at most the threshold (frames whose predicted class
+        is not a class, or whose values are not float32 numbers, are not sure). In blocks of
+        rows, so that a block's part columns stay in cache."""
         k = len(self.lo)
-        cut = {f.name: getattr(self, f.name)[c : c + 1] for f in fields(self)
-               if f.init and f.name != "index" and isinstance(getattr(self, f.name), np.ndarray)
-               and getattr(self, f.name).shape[:1] == (k,)}
-        return replace(self, index=np.arange(len(self.index)), **cut)
+        index = self.index.tolist()
+        sure = np.zeros(len(x), dtype=bool)
+        for start in range(0, len(x), _BOX_ROWS):
+            block = slice(start, start + _BOX_ROWS)
+            xb, p = _as_float32(x[block]), predicted[block]
+            if xb is None:
+                continue  # (values that are not float32 ones: scored)
+            valid = (p >= 0) & (p < k)
+            if not valid.all():  # (not a class: not sure)
+                rows = np.flatnonzero(valid)
+                sure[start + rows] = self._inside_predicted(xb[rows], p[rows], box)
+                continue
+            cols = [xb[:, i] for i in index]
+            np.logical_not(_outside(box, cols, lambda a, p=p: a.take(p, axis=-1)),
+                           out=sure[block])
+        return sure
+
+    def _inside_any(self, x: np.ndarray, box: dict[str, Any]) -> np.ndarray:
+        """Which frames are surely taught: inside the ``_boxes`` of some class."""
+        inside = np.zeros(len(x), dtype=bool)
+        rows = max(1, _BOX_ROWS // max(1, len(self.lo)))
+        for start in range(0, len(x), rows):
+            xb = _as_float32(x[start : start + rows])
+            if xb is None:
+                continue
+            cols = [xb[:, i, None] for i in self.index.tolist()]
+            inside[start : start + rows] = ~_outside(box, cols, lambda a: a).all(axis=1)
+        return inside
 
     def untaught_one(self, x: Sequence[float], first: int = 0) -> bool:
         """``untaught`` of one feature row in plain Python (the live path: numpy's per-call
@@ -492,6 +552,56 @@ class PosePartsModel:
         index = np.array([list(names).index(n) for n in PART_FEATURES])
         return cls(index, lo, hi, tol_lo, tol_hi, raised, thigh, thigh_allow, threshold,
                    float(raised_deg), float(resting_deg))
+
+
+def _outside(box: dict[str, Any], cols: list[np.ndarray], get: Any) -> np.ndarray:
+    """Whether frames are outside classes' ``_boxes``: ``cols`` the 10 part columns (float32),
+    ``get`` gives a per-class array (k,) (or (..., k)) for these frames: each frame's class
+    (``take``), or every class (columns (m, 1) broadcast against (k,))."""
+    lo, hi, ref, cos = box["lo"], box["hi"], box["ref"], box["cos"]
+    yaw, head, arm_yaw, elevation = cols[:4]
+    with np.errstate(invalid="ignore", over="ignore"):
+        fail = (yaw < get(lo[0])) | (yaw > get(hi[0]))
+        head = np.clip(head, -1.0, 1.0)
+        head_out = (head < get(lo[1])) | (head > get(hi[1]))
+        fail |= head_out & ~(elevation >= box["resting"])  # the head: arm not raised
+        arm_out = (arm_yaw < get(lo[2])) | (arm_yaw > get(hi[2])) \
+            | (elevation < get(lo[3])) | (elevation > get(hi[3])) | get(box["no_raised"])
+        fail |= arm_out & (elevation >= box["raised"])  # the arm raised
+        fail |= (elevation < box["resting"]) & get(box["no_resting"])
+        for side in range(2):
+            v0, v1, v2 = cols[4 + 3 * side : 7 + 3 * side]
+            r = ref[side]
+            dot = v0 * get(r[0]) + v1 * get(r[1]) + v2 * get(r[2])
+            norm = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+            fail |= dot < get(cos[side]) * norm
+            fail |= (norm < _NORM_RANGE[0]) | (norm > _NORM_RANGE[1])
+    return fail
+
+
+def _as_float32(x: np.ndarray) -> np.ndarray | None:
+    """``x`` as float32 if its values are float32 ones (NaN included), else None."""
+    if x.dtype == np.float32:
+        return x
+    with np.errstate(over="ignore", invalid="ignore"):
+        x32 = x.astype(np.float32)
+        return x32 if np.array_equal(x32.astype(x.dtype), x, equal_nan=True) else None
+
+
+def _ceil32(a: np.ndarray) -> np.ndarray:
+    """The smallest float32 at or above each value: for a float32 ``v``, ``v < ceil32(b)``
+    exactly when ``v < b``, and ``v >= ceil32(b)`` when ``v >= b`` (NaN stays NaN)."""
+    a = np.asarray(a, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = a.astype(np.float32)
+        low = out.astype(np.float64) < a
+    return np.where(low, np.nextafter(out, np.float32(np.inf)), out)
+
+
+def _floor32(a: np.ndarray) -> np.ndarray:
+    """The largest float32 at or below each value (``v > floor32(b)`` exactly when
+    ``v > b``, for a float32 ``v``)."""
+    return -_ceil32(-np.asarray(a, dtype=np.float64))
 
 
 def _unit3(v: Sequence[float]) -> tuple[float, float, float] | None:

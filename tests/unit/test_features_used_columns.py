@@ -183,3 +183,110 @@ def test_the_float32_tree_walk_decides_as_float64_at_every_threshold(cad60_model
         np.testing.assert_array_equal(tree.apply(table), tree.apply(table.astype(np.float64)))
         np.testing.assert_array_equal(tree.predict_proba(table),
                                       [tree.predict_proba_one(row) for row in table])
+
+
+@pytest.mark.parametrize("columns", [None, GROUPS[-4], GROUPS[-2], []],
+                         ids=["all", "parts", "raised", "none"])
+def test_the_column_major_table_holds_the_same_values(batch, columns):
+    """``order="F"`` (the batch prediction's table) is the row-major matrix bit for bit."""
+    want = compute_features("body", batch, columns)
+    got = compute_features("body", batch, columns, order="F")
+    assert got.flags.f_contiguous and got.shape == want.shape and got.dtype == np.float32
+    assert _same_bits(got, want)
+
+
+def test_the_tree_walks_a_column_major_table_as_a_row_major_one(cad60_model, pose_model):
+    for model in (cad60_model, pose_model):
+        x = compute_features("body", FrameBatch.concat([_cad60(), _unsure()]))
+        x[::7, 3] = np.nan
+        nodes = model.tree_.apply(x)
+        np.testing.assert_array_equal(model.tree_.apply(np.asfortranarray(x)), nodes)
+        np.testing.assert_array_equal(model.tree_.apply(np.asfortranarray(x[::3])), nodes[::3])
+
+
+def _at_the_bounds(novelty, x: np.ndarray, predicted: np.ndarray) -> tuple[np.ndarray, list]:
+    """Frames of ``x`` (taught ones) with one body part moved to where its score against
+    a class is the threshold, a little inside and outside it, and the float32 values
+    either side of those: every edge of the batch check's bounds (``_boxes``), with the
+    class each frame is moved against."""
+    from poseapp.learning.novelty import _HEAD_DEG_PER_DEG, THIGH_TOLERANCE_DEG
+
+    thr = novelty.threshold
+    steps = thr + np.array([-3e-4, -1.0001e-4, -1e-4, -0.9999e-4, -1e-6, 0.0, 1e-6, 1e-4, 0.1])
+    index = novelty.index
+    rows, classes = [], []
+
+    def add(base: np.ndarray, cols: list[int], values: np.ndarray, c: int) -> None:
+        for v in np.atleast_2d(values):
+            v32 = v.astype(np.float32)
+            for near in (v32, np.nextafter(v32, np.float32(np.inf)),
+                         np.nextafter(v32, np.float32(-np.inf))):
+                row = base.copy()
+                row[cols] = near
+                rows.append(row)
+                classes.append(c)
+
+    for c in range(len(novelty.lo)):
+        mine = np.flatnonzero(predicted == c)
+        if not len(mine):
+            continue
+        base = x[mine[len(mine) // 2]]
+        for part in range(4):
+            lo, hi = novelty.lo[c, part], novelty.hi[c, part]
+            if np.isnan(lo):
+                continue
+            ends = np.concatenate((lo - (1 + steps) * novelty.tol_lo[c, part],
+                                   hi + (1 + steps) * novelty.tol_hi[c, part]))
+            if part == 1:  # the head: compared with the arm down, held as sin(asin-degrees)
+                ends = np.sin(np.radians(np.clip(ends / _HEAD_DEG_PER_DEG, -90, 90)))
+                ends = np.concatenate((ends, [3.0, -3.0]))  # (beyond sin's range)
+                row = base.copy()
+                row[index[3]] = -60.0
+                add(row, [index[1]], ends[:, None], c)
+            elif part >= 2:  # the arm: compared when raised
+                row = base.copy()
+                row[index[3]] = max(novelty.arm_raised_deg, min(novelty.hi[c, 3], 60.0))
+                add(row, [index[part]], ends[:, None], c)
+            else:
+                add(base, [index[part]], ends[:, None], c)
+        for side in range(2):
+            ref = novelty.thigh[c, side]
+            if np.isnan(ref).any():
+                continue
+            perp = np.cross(ref, [0.0, 0.0, 1.0] if abs(ref[2]) < 0.9 else [1.0, 0.0, 0.0])
+            perp /= np.linalg.norm(perp)
+            angles = np.radians(np.clip(
+                novelty.thigh_allow[c, side] + THIGH_TOLERANCE_DEG * steps, 0.0, 180.0))
+            vectors = np.cos(angles)[:, None] * ref + np.sin(angles)[:, None] * perp
+            # (and sizes whose float32 squares underflow or overflow)
+            vectors = np.concatenate((vectors, 1e-22 * vectors, 1e22 * vectors))
+            add(base, list(index[4 + 3 * side : 7 + 3 * side]), vectors, c)
+    return np.array(rows, dtype=np.float32), classes
+
+
+@pytest.mark.parametrize("which", ["cad60", "simulated"])
+def test_untaught_at_the_edges_of_the_batch_check(which, cad60_model, pose_model):
+    """The batch check against the predicted class (bounds on the feature values, float32)
+    only ever lets through frames the scores call taught: frames moved to every edge of
+    every class's ranges, a hair either side, get the answers of scoring them against
+    every class, whatever class they are said to be, in either memory order and as
+    float64."""
+    model = cad60_model if which == "cad60" else pose_model
+    novelty = model.novelty_
+    batch = FrameBatch.concat([_cad60(), _utkinect(), _unsure()])
+    x = compute_features("body", batch.select(batch.tracked))
+    predicted = np.argmax(model.tree_.predict_proba(x), axis=1)
+    taught = ~novelty.untaught(x, predicted)
+    edges, classes = _at_the_bounds(novelty, x[taught], predicted[taught])
+    want = novelty.score(edges) > novelty.threshold
+    assert want.any() and not want.all()
+    # some frames sit between the check's bounds and the threshold: scored, and taught
+    inside = novelty._inside_predicted(edges, np.array(classes), novelty._boxes())
+    assert (~inside & ~want).any() and inside.any()
+    for predicted in (np.array(classes), np.zeros(len(edges), dtype=int),
+                      np.random.default_rng(5).integers(-1, len(novelty.lo) + 1, len(edges))):
+        np.testing.assert_array_equal(novelty.untaught(edges, predicted), want)
+        np.testing.assert_array_equal(novelty.untaught(np.asfortranarray(edges), predicted),
+                                      want)
+        np.testing.assert_array_equal(novelty.untaught(edges.astype(np.float64), predicted),
+                                      want)

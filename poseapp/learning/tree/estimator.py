@@ -288,8 +288,9 @@ class PoseModel:
 
     def _used_features(self, batch: FrameBatch, novelty: bool = False) -> np.ndarray:
         """The feature matrix with only the columns prediction reads computed (the others
-        NaN; each computed one the same as in ``features``): the batch path's main cost."""
-        return compute_features(self.feature_set, batch, self.used_columns(novelty))
+        NaN; each computed one the same as in ``features``): the batch path's main cost.
+        Column-major: the tree and the novelty model read it column by column."""
+        return compute_features(self.feature_set, batch, self.used_columns(novelty), order="F")
 
     def predict_proba(self, batch: FrameBatch) -> np.ndarray:
         """Class probabilities ``(n, k)``, columns in the order of ``classes_``."""
