@@ -23,3 +23,8 @@ class DeviceUnavailable(PoseappError, RuntimeError):
 
 class OutputError(PoseappError, OSError):
     """A file or folder that cannot be written (exists without --force, read-only, full disk)."""
+
+
+class InternalError(PoseappError, RuntimeError):
+    """A bug in poseapp, reported in one line with where its details were written (the
+    screen it broke closed; what the session recorded is on disk)."""

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from poseapp import records
 from poseapp.cli import CliError
 from poseapp.cli._common import frames_spec, load_grammar, load_model, notice, open_frames
+from poseapp.errors import InternalError
 from poseapp.speech.reasons import reason_of
 
 if TYPE_CHECKING:  # numpy: not loaded at import time
@@ -397,6 +398,9 @@ def teach_tui(args: argparse.Namespace) -> int:
         )
     except SessionFolderError as exc:
         raise CliError(str(exc)) from None
+    except InternalError as exc:  # a bug closed the screen: what was recorded is on disk
+        raise CliError(f"{exc}; what was recorded is kept in {out}: continue it with "
+                       f"poseapp teach --resume {out}") from None
     if result is None or result.model_path is None:
         notice(f"no model trained; the recording is kept in {out}: continue it with "
                f"poseapp teach --resume {out}, or train what it has with poseapp train {out}")

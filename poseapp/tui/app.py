@@ -30,6 +30,8 @@ from textual.app import App
 from textual.binding import Binding
 from textual.screen import Screen
 
+from poseapp.errors import InternalError
+from poseapp.tui import crash
 from poseapp.tui.commands import PoseCommands
 from poseapp.tui.drivers import (
     RecognizeDriver,
@@ -85,6 +87,28 @@ class PoseApp(App):
         self.recognize_events: list[dict[str, Any]] = []
         self.drivers: list[Any] = []
         self.language = getattr(self.studio.grammar, "language", "es")
+        #: An internal error that closed the app (a bug), and the file with its traceback.
+        self.crash: BaseException | None = None
+        self.crash_report: Path | None = None
+
+    def _handle_exception(self, error: Exception) -> None:
+        """Textual's hook for an exception a handler let escape (the app then closes): keep it
+        for :meth:`raise_if_crashed`, with its traceback in a report file."""
+        if self.crash is None:
+            self.crash = error
+            self.crash_report = crash.write_report(error)
+        super()._handle_exception(error)
+
+    def _fatal_error(self) -> None:
+        """Close after an internal error without printing Textual's traceback on the terminal:
+        :meth:`raise_if_crashed` says it in one line once the terminal is restored."""
+        self.bell()
+        self._close_messages_no_wait()
+
+    def raise_if_crashed(self) -> None:
+        """After ``run()``: an ``InternalError`` if the app closed on one."""
+        if self.crash is not None:
+            raise InternalError(crash.one_line(self.crash, self.crash_report))
 
     def on_mount(self) -> None:
         self._exit_on_termination()
@@ -385,6 +409,7 @@ def run_teach_tui(out_dir: str | Path, grammar: Any, frames: Any, *, speech: Any
     app = teach_app(driver, notices, studio)
     app.run()
     driver.wait(timeout=None)
+    app.raise_if_crashed()
     return app.teach_result
 
 
@@ -453,6 +478,7 @@ def run_recognize_tui(model: Any, frames: Any, *, teller: Any = None, settings: 
     app = recognize_app(driver, teller, notices, model_path)
     app.run()
     driver.wait(timeout=30.0)
+    app.raise_if_crashed()
     return list(driver.session.events) if driver.session is not None else []
 
 
@@ -504,4 +530,5 @@ def run_demo_tui(out_dir: str | Path | None = None, *, voice: str = "speak",
             driver.wait(timeout=30.0)
     finally:
         app.flow.clean_up()
+    app.raise_if_crashed()
     return app

@@ -20,6 +20,7 @@ import pytest
 from conftest import require_program
 
 SIZE = (80, 24)
+EXITED = "POSEAPP-EXITED-"  # printed by the pane's shell when the program ends, with its code
 
 
 class Tmux:
@@ -44,6 +45,12 @@ class Tmux:
                              check=False, capture_output=True, text=True)
         return out.stdout
 
+    def history(self) -> str:
+        """The whole pane, scrollback included (what a crash printed before the screen)."""
+        out = subprocess.run([self.tmux, "capture-pane", "-p", "-J", "-S", "-", "-t", self.name],
+                             check=False, capture_output=True, text=True)
+        return out.stdout or f"(no pane: {out.stderr.strip()})"
+
     def wait_for(self, *needles: str, timeout: float = 30.0) -> str:
         """The screen once it shows every one of ``needles``."""
         deadline = time.monotonic() + timeout
@@ -51,8 +58,10 @@ class Tmux:
             shown = self.screen()
             if all(needle in shown for needle in needles):
                 return shown
+            if EXITED in shown:  # the program ended: no use waiting
+                break
             time.sleep(0.2)
-        raise AssertionError(f"{needles!r} never appeared; the screen:\n{self.screen()}")
+        raise AssertionError(f"{needles!r} never appeared; the pane:\n{self.history()}")
 
     def alive(self) -> bool:
         return subprocess.run([self.tmux, "has-session", "-t", self.name],
@@ -67,7 +76,7 @@ class Tmux:
 def tmux_teach(tmp_path):
     out = tmp_path / "session"
     command = (f"{shlex.quote(sys.executable)} -m poseapp teach -o {shlex.quote(str(out))}"
-               f"; sleep 5")
+               f"; echo {EXITED}$?; sleep 600")  # the pane stays: what the program printed is kept
     term = Tmux(command, str(tmp_path))
     yield term, out
     term.close()
@@ -130,9 +139,7 @@ def test_teach_undo_stop_results_recognize_in_a_terminal(tmux_teach):
     assert "person 1" in recognizing and "3 poses" in recognizing and "model.json" in recognizing
     term.wait_for("person 1: ")  # the announcement names the same person
     term.keys("C-q")
-    deadline = time.monotonic() + 10
-    while "model:" not in term.screen() and time.monotonic() < deadline:
-        time.sleep(0.2)
+    term.wait_for(f"{EXITED}0")  # the program ends by itself, exit code 0
 
     events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
     heard = [e["text"] for e in events if e["event"] == "utterance"]

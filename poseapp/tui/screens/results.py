@@ -21,6 +21,7 @@ from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import VerticalScroll
+from textual.css.query import NoMatches
 from textual.widgets import Footer, Static, TabbedContent, TabPane
 
 from poseapp.tui.messages import ResultAction
@@ -134,9 +135,16 @@ class ResultScreen(PoseScreen):
             self.call_after_refresh(self._next_step)
 
     def _next_step(self) -> None:
+        if not self.is_attached:  # left (c, g, q) before it was filled in: nothing to show
+            self._steps.clear()
+            return
         if self._steps:
             part, text = self._steps.pop(0)
-            self._set(f"#{part}", text)
+            try:
+                self._set(f"#{part}", text)
+            except NoMatches:  # the screen is being taken down
+                self._steps.clear()
+                return
             if self._steps:
                 self.call_after_refresh(self._next_step)
 
