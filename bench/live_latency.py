@@ -6,7 +6,9 @@ classifying a recorded file in one batch: the whole ``PoseTracker.update_batch``
 (features + tree + untaught rejection + smoothing and events) over the frames read from a
 .jsonl.gz recording, and each step, side by side with the way it was computed before issue
 14's rewrite (bench/reference_features.py: the previous feature code; every frame scored
-against every class), with a check that both give the same values and events.
+against every class) and by the previous round (batch2: bench/reference_novelty.py, the
+untaught check by class_scores, a row-major feature table), with a check that all give the
+same values and events.
 
     python bench/live_latency.py [--model MODEL.json] [--seconds 60] [--frames 200000]
                                  [--batch-only]
@@ -186,8 +188,31 @@ def previous_probs(model, batch) -> np.ndarray:
     return proba
 
 
+def batch2_call(model, batch) -> list:
+    """The whole update_batch call as the previous round (batch2) made it: the used columns
+    row-major, the tree, the untaught check by ``class_scores`` per predicted class
+    (bench/reference_novelty.py), the tracking from the tree's node table."""
+    import reference_novelty
+
+    from poseapp.learning.features import compute_features
+    from poseapp.live._batch import RowTable, track_batch
+    from poseapp.live.tracker import PoseTracker
+
+    tree = model.tree_
+    x = compute_features(model.feature_set, batch, model.used_columns(novelty=True))
+    nodes = tree.apply(x)
+    table = np.vstack((tree.proba, np.zeros((1, tree.proba.shape[1]))))
+    predicted = np.argmax(tree.proba, axis=1)[nodes]
+    nodes[reference_novelty.untaught(model.novelty_, x, predicted)] = len(tree.proba)
+    return track_batch(PoseTracker(model), np.asarray(batch.t, dtype=np.float64),
+                       np.asarray(batch.user), np.asarray(batch.tracked, dtype=bool),
+                       RowTable(table, nodes))
+
+
 def batch_section(model, batch, size: int, read_s: float) -> None:
-    """The whole update_batch call and its steps, now and the previous way, interleaved."""
+    """The whole update_batch call and its steps, now, the previous round's way and the way
+    before issue 14, interleaved."""
+    import reference_novelty
     from reference_features import body_features
 
     from poseapp.learning.features import compute_features
@@ -204,16 +229,25 @@ def batch_section(model, batch, size: int, read_s: float) -> None:
     plain = TrackerSettings(reject_untaught=False)
     novelty = model.novelty_
     predicted = np.argmax(model.tree_.predict_proba(x), axis=1)
+    x_f = compute_features(model.feature_set, batch, used, order="F")  # the call's table
+    same_untaught = (np.array_equal(novelty.untaught(x_f, predicted),
+                                    novelty.score(x) > novelty.threshold)
+                     and np.array_equal(reference_novelty.untaught(novelty, x, predicted),
+                                        novelty.score(x) > novelty.threshold))
     # side by side, interleaved so that each sees the same load: (name, fn, repeats)
     cases = [
         ("features_prev", lambda: body_features(batch), 3),
         ("features", lambda: compute_features(model.feature_set, batch), 3),
         ("features_used", lambda: compute_features(model.feature_set, batch, used), 3),
+        ("features_used_f", lambda: compute_features(model.feature_set, batch, used,
+                                                     order="F"), 3),
         ("tree", lambda: model.tree_.predict_proba(x), 3),
         ("novelty_prev", lambda: novelty.score(x) > novelty.threshold, 3),
-        ("novelty", lambda: novelty.untaught(x, predicted), 3),
+        ("novelty_batch2", lambda: reference_novelty.untaught(novelty, x, predicted), 3),
+        ("novelty", lambda: novelty.untaught(x_f, predicted), 5),
         ("whole_prev", lambda: PoseTracker(model).update_batch(batch,
                                                                previous_probs(model, batch)), 3),
+        ("whole_batch2", lambda: batch2_call(model, batch), 5),
         ("whole", lambda: PoseTracker(model).update_batch(batch), 5),
         ("whole_plain", lambda: PoseTracker(model, plain).update_batch(batch), 5),
         ("tracking", lambda: PoseTracker(model).update_batch(batch, probs), 5),
@@ -222,38 +256,52 @@ def batch_section(model, batch, size: int, read_s: float) -> None:
     ]
     took = {name: best_of(fn, repeats) for name, fn, repeats in cases}
     events = PoseTracker(model).update_batch(batch)
-    same_events = events == PoseTracker(model).update_batch(batch, previous_probs(model, batch))
+    same_events = (events == PoseTracker(model).update_batch(batch, previous_probs(model, batch))
+                   and events == batch2_call(model, batch))
+    rejected = int((~probs.any(axis=1)).sum())
     print(f"batch classification of a recording: {n} frames, 6 users ({size / 1e6:.1f} MB "
-          f".jsonl.gz), {len(events)} events; the tree reads {len(used)} of "
-          f"{x.shape[1]} features with the novelty model")
-    print(f"{'step':<58} {'wall s':>7} {'cpu s':>7} {'frames/s cpu':>13}  target")
+          f".jsonl.gz), {len(events)} events, {rejected} frames untaught; the tree reads "
+          f"{len(used)} of {x.shape[1]} features with the novelty model")
+    print(f"{'step':<70} {'wall s':>7} {'cpu s':>7} {'frames/s cpu':>13}  target")
 
     def line(label: str, name: str, target: int = 0, note: str = "") -> None:
         wall, cpu = took[name]
         verdict = f">= {target:,}: {'ok' if n / cpu >= target else 'MISSED'}" if target else ""
-        print(f"{label:<58} {wall:>7.3f} {cpu:>7.3f} {n / cpu:>13,.0f}  {verdict}{note}")
+        print(f"{label:<70} {wall:>7.3f} {cpu:>7.3f} {n / cpu:>13,.0f}  {verdict}{note}")
 
-    def ratio(a: str, b: str) -> str:
-        return f"  (x{took[a][1] / took[b][1]:.1f} faster)"
+    def ratio(b_over: str, b: str, *more: str) -> str:
+        """How many times less CPU ``b`` takes than ``b_over`` (and each of ``more``)."""
+        if not more:
+            return f"  (x{took[b_over][1] / took[b][1]:.1f} faster)"
+        times = ", ".join(f"x{took[other][1] / took[b][1]:.2f} vs {other}"
+                          for other in (b_over, *more))
+        return f"  ({times})"
 
-    print(f"{'read_batch (jsonl.gz parse)':<58} {read_s:>7.3f} {'':>7} {'':>13}")
+    print(f"{'read_batch (jsonl.gz parse)':<70} {read_s:>7.3f} {'':>7} {'':>13}")
     line("PoseTracker.update_batch, whole call, previous approach", "whole_prev")
+    line("PoseTracker.update_batch, whole call, previous round (batch2)", "whole_batch2",
+         TRACK_TARGET)
     line("PoseTracker.update_batch, whole call, now", "whole", TRACK_TARGET,
-         ratio("whole_prev", "whole"))
+         ratio("whole_prev", "whole", "whole_batch2"))
     line("  the same without untaught rejection", "whole_plain", TRACK_TARGET)
     line("  features, previous code (whole matrix)", "features_prev")
     line("  features, now, whole matrix", "features", note=ratio("features_prev", "features"))
-    line(f"  features, now, the {len(used)} columns read", "features_used",
+    line(f"  features, now, the {len(used)} columns read, row-major", "features_used",
          note=ratio("features_prev", "features_used"))
+    line(f"  features, now, the {len(used)} columns read, column-major (the call's)",
+         "features_used_f", note=ratio("features_prev", "features_used_f"))
     line("  tree (TreeArrays.predict_proba)", "tree")
     line("  untaught, previous (every frame against every class)", "novelty_prev")
-    line("  untaught, now (against the predicted class first)", "novelty",
-         note=ratio("novelty_prev", "novelty"))
+    line("  untaught, batch2 (class_scores against the predicted class first)",
+         "novelty_batch2", note=ratio("novelty_prev", "novelty_batch2"))
+    line("  untaught, now (float32 bounds of the predicted class first)", "novelty",
+         note=ratio("novelty_prev", "novelty", "novelty_batch2"))
     line("  tracking (given probabilities)", "tracking", TRACK_TARGET)
     line("  tracking, the per-frame loop (the reference)", "loop",
          note=f"  (x{took['loop'][1] / took['tracking'][1]:.1f} the vectorised CPU time)")
     print(f"same features as the previous code bit for bit: {same}; same probabilities: "
-          f"{same_probs}; same events: {same_events}")
+          f"{same_probs}; same untaught frames (now, batch2, every class): {same_untaught}; "
+          f"same events (now, batch2, previous): {same_events}")
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
 
 
