@@ -16,8 +16,14 @@ defaults here are other seeds.
 
 ``--real`` also reports, on real recordings (../shared/data), how many frames a model taught
 on CAD-60 subject 1 (sit / stand, as bench/cross_sensor.py teaches it) rejects of its own and
-of UTKinect's 10 people, per UTKinect action (a few minutes: every file is converted with
-the CLI).
+of UTKinect's 10 people, per UTKinect action, and how many of nine UTKinect people's plain
+sitting / standing a model taught on the tenth's rejects (a narrow teacher: about 50 frames;
+a few minutes: every file is converted with the CLI).
+
+"before" (every figure, in the same run): the rule before for when the torso's facing is
+judged (``PosePartsModel.fit(..., facing_alone=True)``: any class facing 15 degrees or more
+from the sensor made the vocabulary directional; now a look, a pointing arm, or two classes
+of one position facing differently do).
 
 Run: python bench/untaught.py [--teachers 3] [--seconds 10] [--people 6] [--random-splits 4]
      [--real]
@@ -26,6 +32,7 @@ Run: python bench/untaught.py [--teachers 3] [--seconds 10] [--people 6] [--rand
 from __future__ import annotations
 
 import argparse
+import copy
 import sys
 import time
 from pathlib import Path
@@ -39,7 +46,7 @@ from poseapp.events import ALL_LABELS  # noqa: E402
 from poseapp.learning.model_selection import SAME_BODY_POSE  # noqa: E402
 from poseapp.learning.novelty import PosePartsModel  # noqa: E402
 from poseapp.learning.tree import PoseModel  # noqa: E402
-from poseapp.sim.people import random_people
+from poseapp.sim.people import random_people  # noqa: E402
 from poseapp.sim.recordings import simulate_batch  # noqa: E402
 
 THRESHOLDS = (0.0, 0.25, 0.5, 1.0)
@@ -65,8 +72,25 @@ def splits(random_splits: int) -> list[tuple[str, list[str]]]:
     return out
 
 
+def before(model: PoseModel, batch) -> PoseModel:
+    """``model`` (trained on ``batch``) with its pose-parts model refitted by the rule
+    before (``facing_alone``): the "before" figures."""
+    if not isinstance(model.novelty_, PosePartsModel):
+        return model
+    index = {c: i for i, c in enumerate(model.classes_)}
+    y = np.array([index[v] for v in batch.labels])
+    old = copy.copy(model)
+    old.novelty_ = PosePartsModel.fit(model.features(batch), y, len(index),
+                                      model.feature_names, facing_alone=True)
+    return old
+
+
 def same_as_taught(label: str, taught: list[str]) -> bool:
     return any(label in pair and (set(pair) - {label}) <= set(taught) for pair in SAME_BODY_POSE)
+
+
+def share(pair) -> str:
+    return f"{100 * pair[0] / pair[1]:.1f}"
 
 
 def main() -> None:
@@ -95,6 +119,7 @@ def main() -> None:
     print("rejected at threshold " + " / ".join(f"{t:g}" for t in THRESHOLDS)
           + " (default first in brackets): untaught frames | taught frames of other people")
     pooled = np.zeros((len(THRESHOLDS), 4))
+    pooled_before = np.zeros(4)
     for name, taught in [*splits(args.random_splits), FORWARD_ONLY]:
         is_taught = np.isin(truth, taught)
         same = np.array([same_as_taught(lab, taught) for lab in truth])
@@ -103,12 +128,16 @@ def main() -> None:
         per_pose: dict[str, list[int]] = {}
         default = None
         per_teacher = []
+        tally_before = np.zeros(4)
         for train in recordings:
             use = np.isin(train.labels.astype(str), taught)
             model = PoseModel().fit(train.select(use))
             x = model.features(others)
             novelty = model.novelty_
             rejected = model.untaught(x)
+            old = before(model, train.select(use)).untaught(x)
+            tally_before += [old[untaught].sum(), untaught.sum(), old[is_taught].sum(),
+                             is_taught.sum()]
             default = getattr(novelty, "threshold", None)
             if isinstance(novelty, PosePartsModel):
                 score = novelty.score(x)
@@ -126,9 +155,11 @@ def main() -> None:
                 cell[1] += int(m.sum())
         if name != FORWARD_ONLY[0]:
             pooled += tally
+            pooled_before += tally_before
         cells = " / ".join(f"{100 * a / b:5.1f}" for a, b, _, _ in tally)
         cells_t = " / ".join(f"{100 * c / d:4.1f}" for _, _, c, d in tally)
-        print(f"\n{name} (threshold {default:g}): untaught {cells} % | taught {cells_t} %")
+        print(f"\n{name} (threshold {default:g}): untaught {cells} % | taught {cells_t} %"
+              f"  (before: {share(tally_before[:2])} | {share(tally_before[2:])} %)")
         if len(per_teacher) > 1:
             u, t = np.array(per_teacher).T
             print(f"  per teacher: untaught {u.min():.1f}-{u.max():.1f} %, taught "
@@ -144,7 +175,8 @@ def main() -> None:
                 f"{lab} {100 * per_pose[lab][0] / per_pose[lab][1]:.0f}" for lab in twins))
     cells = " / ".join(f"{100 * a / b:5.1f}" for a, b, _, _ in pooled)
     cells_t = " / ".join(f"{100 * c / d:4.1f}" for _, _, c, d in pooled)
-    print(f"\nall splits: untaught {cells} % | taught {cells_t} %  (targets >= 90 % | <= 2 %)")
+    print(f"\nall splits: untaught {cells} % | taught {cells_t} %  (targets >= 90 % | <= 2 %)"
+          f"  (before: {share(pooled_before[:2])} | {share(pooled_before[2:])} %)")
     if args.real:
         real_data()
     print(f"{time.perf_counter() - start:.0f} s wall")
@@ -172,30 +204,68 @@ def real_data() -> None:
         files = sorted((SHARED / "utkinect").glob("*.txt"))
         test, names, person = read_utkinect(files, work, 0.2)
     plain = np.isin(names, ("sitDown", "standUp"))
-    rejected = model.untaught(model.features(test))
+    x = model.features(test)
+    rejected = model.untaught(x)
+    old_model = before(model, own)
+    old = old_model.untaught(x)
     print(f"\nreal: taught on CAD-60 subject 1 (SIT / STAND): its own frames rejected "
-          f"{100 * model.untaught(model.features(own)).mean():.1f} %; UTKinect "
-          f"({len(test)} labelled frames of 10 people) {100 * rejected.mean():.1f} %, "
-          f"tree accuracy {100 * (model.predict(test) == test.labels).mean():.1f} %")
+          f"{100 * model.untaught(model.features(own)).mean():.1f} % (before "
+          f"{100 * old_model.untaught(model.features(own)).mean():.1f} %); UTKinect "
+          f"({len(test)} labelled frames of 10 people) {100 * rejected.mean():.1f} % (before "
+          f"{100 * old.mean():.1f} %), tree accuracy "
+          f"{100 * (model.predict(test) == test.labels).mean():.1f} %")
     for label in ("SIT", "STAND"):
         m = plain & (test.labels == label)
         print(f"  plain {label:5} (ends of sitDown / standUp) {int(m.sum()):5} frames  "
-              f"rejected {100 * rejected[m].mean():5.1f} %")
+              f"rejected {100 * rejected[m].mean():5.1f} % (before {100 * old[m].mean():5.1f} %)")
     for action in np.unique(names):
         m = names == action
         print(f"  {action:10} {int(m.sum()):5} frames  rejected "
-              f"{100 * rejected[m].mean():5.1f} %")
+              f"{100 * rejected[m].mean():5.1f} % (before {100 * old[m].mean():5.1f} %)")
     print("taught on one UTKinect person's plain sitting / standing (about 50 frames), shown "
           "the nine others' plain sitting / standing:")
-    shares = []
+    shares, shares_before = [], []
+    causes = np.zeros(3, dtype=int)
     for p in np.unique(person):
-        one = PoseModel().fit(test.select(plain & (person == p)))
+        teach = test.select(plain & (person == p))
+        one = PoseModel().fit(teach)
         rest = test.select(plain & (person != p))
-        r = one.untaught(one.features(rest))
+        xr = one.features(rest)
+        r = one.untaught(xr)
         shares.append(100 * r.mean())
-        print(f"  person {p:2}: rejected {shares[-1]:5.1f} %, tree right "
-              f"{100 * (one.predict(rest) == rest.labels).mean():5.1f} %")
-    print(f"  mean {np.mean(shares):.1f} %, {np.min(shares):.1f}-{np.max(shares):.1f} %")
+        shares_before.append(100 * before(one, teach).untaught(xr).mean())
+        causes += why(one, xr[r])
+        print(f"  person {p:2}: rejected {shares[-1]:5.1f} % (before {shares_before[-1]:5.1f} %), "
+              f"tree right {100 * (one.predict(rest) == rest.labels).mean():5.1f} %")
+    print(f"  mean {np.mean(shares):.1f} %, {np.min(shares):.1f}-{np.max(shares):.1f} % "
+          f"(before {np.mean(shares_before):.1f} %, {np.min(shares_before):.1f}-"
+          f"{np.max(shares_before):.1f} %)")
+    print(f"  rejected now, why (the nearest class's failing part): arm raised where the class's "
+          f"never is {causes[0]}, the thighs or another part {causes[1]}, facing {causes[2]}")
+
+
+def why(model: PoseModel, x: np.ndarray) -> np.ndarray:
+    """For rejected frames ``x``: how many fail their nearest class by the raised arm, by
+    a thigh, by the torso's facing (the arm first: it scores FAR)."""
+    from poseapp.learning.novelty import ARM_MODE_SHARE, _parts
+
+    nov = model.novelty_
+    out = np.zeros(3, dtype=int)
+    if not isinstance(nov, PosePartsModel) or not len(x):
+        return out
+    nearest = nov.class_scores(x).argmin(axis=1)
+    angles, raised, _ = _parts(x, nov.index, nov.arm_raised_deg, nov.arm_resting_deg)
+    share = nov.raised[nearest]
+    arm = ((raised == 1.0) & (share < ARM_MODE_SHARE)) \
+        | ((raised == 0.0) & (1.0 - share < ARM_MODE_SHARE))
+    reach = 1.0 + nov.threshold
+    with np.errstate(invalid="ignore"):
+        facing = (angles[:, 0] < nov.lo[nearest, 0] - reach * nov.tol_lo[nearest, 0]) \
+            | (angles[:, 0] > nov.hi[nearest, 0] + reach * nov.tol_hi[nearest, 0])
+    out[0] = int(arm.sum())
+    out[2] = int((facing & ~arm).sum())
+    out[1] = len(x) - out[0] - out[2]
+    return out
 
 
 if __name__ == "__main__":

@@ -26,10 +26,15 @@ a 38-degree turn forward); towards neutral an end within ``MIN_TOLERANCE_DEG`` o
 by that much. A pointing arm's
 elevation varies by ``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``. Other
 features (the resting arm, the elbows, the lean, the shins) are personal and not compared.
-Where the torso faces is compared only when some taught pose is a direction (a class whose
-median turn, look or pointing yaw is ``MOVEMENT_DEG`` or more): it is measured against the
-sensor's line of sight, so for a vocabulary of sitting and standing it says where the robot
-stands, not what the pose is (people sit on chairs set at any angle to it).
+Where the torso faces is compared only when some taught pose is a direction: a class whose
+median look or pointing yaw (both against the torso) is ``MOVEMENT_DEG`` or more, or two
+classes of one position (their thighs alike) whose median facings differ by that much.
+Facing is measured against the sensor's line of sight, so for a vocabulary of sitting and
+standing it says where the robot stands, not what the pose is (people sit on chairs set at
+any angle to it); and one class's facing alone is not a turn: a teacher who sat turned 40
+degrees to the sensor and stood facing it made every pose "directional" before, and other
+people, facing the sensor otherwise, were rejected (one UTKinect person's sitting and
+standing taught: 16.6 % of the nine others' rejected, 3.6 % now; BENCHMARKS.md).
 While the arm is raised the head is not compared either: people follow a pointing arm with
 their head by very different amounts (20-90 % of the way in the simulator).
 
@@ -231,6 +236,42 @@ def _main_part(angles: np.ndarray, raised_share: float) -> int:
     return best if middle[best] >= MOVEMENT_DEG else -1
 
 
+def _directional(moves: Sequence[int], lo: np.ndarray, facing: np.ndarray,
+                 thigh: np.ndarray, thigh_allow: np.ndarray) -> bool:
+    """Whether some taught pose is a direction, so that where the torso faces is judged: a
+    class whose main movement (``moves``, from ``_main_part``) is a look or a pointing arm
+    that the class judges (``lo`` of that part known: both are against the torso, not the
+    sensor), or two classes of one position (each thigh within both classes' allowance of
+    the other's: see ``_same_position``) whose median facings differ by ``MOVEMENT_DEG`` or
+    more. A class's facing alone is not a direction: it is measured against the sensor's
+    line of sight, and a teacher who sits turned 40 degrees to it and stands facing it
+    (where the chair is) has taught sitting and standing, not a turn."""
+    for c, main in enumerate(moves):
+        if main in (1, 2) and not np.isnan(lo[c, main]):
+            return True
+    for c in range(len(moves)):
+        for d in range(c + 1, len(moves)):
+            if (abs(facing[c] - facing[d]) >= MOVEMENT_DEG
+                    and _same_position(thigh[[c, d]], thigh_allow[[c, d]])):
+                return True
+    return False
+
+
+def _same_position(thigh: np.ndarray, allow: np.ndarray) -> bool:
+    """Whether two classes' thighs (``thigh`` (2, 2, 3) unit directions, NaN: unknown;
+    ``allow`` (2, 2) degrees) hold one position: each thigh seen in both is within the
+    smaller allowance of the other's direction (the thigh part accepts either class's thigh
+    in both). A thigh not seen in one of them does not tell them apart."""
+    for side in range(2):
+        a, b = thigh[0, side], thigh[1, side]
+        if np.isnan(a).any() or np.isnan(b).any():
+            continue
+        angle = math.degrees(math.acos(max(-1.0, min(1.0, float(a @ b)))))
+        if angle > min(allow[0, side], allow[1, side]):
+            return False
+    return True
+
+
 def _amount_interval(lo: float, hi: float, outward_ratio: float | None = None
                      ) -> tuple[float, float, float, float]:
     """Widen the teacher's range [lo, hi] of a signed amount (degrees from neutral). Away
@@ -270,8 +311,11 @@ class PosePartsModel:
     kind = "pose-parts"
 
     @classmethod
-    def fit(cls, x: np.ndarray, y: np.ndarray, k: int, names: Sequence[str]) -> PosePartsModel:
-        """From training features ``x`` (columns ``names``) and class indices ``y``."""
+    def fit(cls, x: np.ndarray, y: np.ndarray, k: int, names: Sequence[str],
+            facing_alone: bool = False) -> PosePartsModel:
+        """From training features ``x`` (columns ``names``) and class indices ``y``.
+        ``facing_alone``: the rule before ``_directional`` (any class facing ``MOVEMENT_DEG``
+        or more from the sensor is a direction), kept for bench/untaught.py's "before"."""
         index = np.array([list(names).index(n) for n in PART_FEATURES])
         angles, raised, thighs = _parts(x, index)
         y = np.asarray(y)
@@ -282,7 +326,8 @@ class PosePartsModel:
         up = np.full(k, np.nan)
         thigh = np.full((k, 2, 3), np.nan)
         thigh_allow = np.full((k, 2), 180.0)
-        directional = False  # whether some taught pose is a direction (a turn, look, point)
+        facing = np.full(k, np.nan)  # each class's median torso yaw
+        moves: list[int] = []  # each class's main part (-1: none)
         for c in range(k):
             rows = y == c
             if not rows.any():
@@ -291,7 +336,9 @@ class PosePartsModel:
                 up[c] = np.nanmean(raised[rows])
                 q = np.nanpercentile(angles[rows], [_PERCENTILE, 100 - _PERCENTILE], axis=0)
             main = _main_part(angles[rows], up[c])
-            directional |= main >= 0
+            moves.append(main)
+            with _quiet_nan_statistics():
+                facing[c] = np.nanmedian(angles[rows, 0])
             arm_free = min(up[c], 1.0 - up[c]) >= ARM_MODE_SHARE
             for part in range(4):
                 a, b = q[0, part], q[1, part]
@@ -320,6 +367,8 @@ class PosePartsModel:
                 thigh[c, side] = ref
                 thigh_allow[c, side] = float(np.percentile(dev, 100 - _PERCENTILE)) \
                     + THIGH_TOLERANCE_DEG
+        directional = any(m >= 0 for m in moves) if facing_alone else \
+            _directional(moves, lo, facing, thigh, thigh_allow)
         if not directional:
             lo[:, 0] = hi[:, 0] = np.nan  # no taught pose is a direction: facing is placement
         return cls(index, lo, hi, tol_lo, tol_hi, up, thigh, thigh_allow)

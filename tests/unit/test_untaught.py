@@ -326,13 +326,14 @@ def test_a_class_with_a_free_arm_does_not_judge_its_direction(teacher):
 
 def test_a_yaw_range_across_neutral_and_far_to_one_side_is_mirrored(teacher):
     """A class whose teacher faced forward and turned 100 degrees one way (standing at a
-    whiteboard) takes a turn the other way too; a turned class does not."""
+    whiteboard) takes a turn the other way too; a turned class does not (its facing differs
+    from the other standing class's: a direction, judged)."""
     x, y = _two_classes(teacher, "STAND_LOOKING_FORWARD", "STAND_TURNED_LEFT")
     yaw = NAMES.index("torso_yaw")
     rng = np.random.default_rng(5)
     wide = x.copy()
     wide[y == 0, yaw] = rng.uniform(-5.0, 100.0, int((y == 0).sum()))
-    wide[y == 1, yaw] = rng.uniform(40.0, 60.0, int(y.sum()))
+    wide[y == 1, yaw] = rng.uniform(65.0, 85.0, int(y.sum()))
     novelty = PosePartsModel.fit(wide, y, 2, NAMES)
     probe = wide.copy()
     probe[:, yaw] = -80.0
@@ -390,7 +391,10 @@ def test_a_model_file_with_the_one_gate_of_before_keeps_it(model, tmp_path):
 def test_facing_is_judged_only_when_some_taught_pose_is_a_direction(teacher):
     """Sitting / standing taught facing the sensor: a person sitting at 45 degrees to it is
     sitting (the torso's yaw is against the line of sight: it says where the robot stands).
-    Once a taught pose is a turn, the same frame is far from the forward classes."""
+    So is it when the teacher sat turned 40-60 degrees and stood facing the sensor (where
+    the chair was: a narrow real teacher, tests/unit/test_untaught_real.py). Once two taught
+    poses of one position face differently (standing forward, standing turned), facing is a
+    direction: a person standing at 45 degrees is far from the standing class."""
     labels = teacher.labels.astype(str)
     yaw = NAMES.index("torso_yaw")
     plain = teacher.select(np.isin(labels, ["STAND_LOOKING_FORWARD", "SIT_LOOKING_LEFT"]))
@@ -400,7 +404,20 @@ def test_facing_is_judged_only_when_some_taught_pose_is_a_direction(teacher):
     probe = x.copy()
     probe[:, yaw] = 45.0
     assert not PosePartsModel.fit(x, y, 2, NAMES).untaught(probe).any()
-    turned = x.copy()
-    turned[y == 1, yaw] = np.random.default_rng(7).uniform(-60.0, -40.0, int(y.sum()))
-    novelty = PosePartsModel.fit(turned, y, 2, NAMES)
+    rng = np.random.default_rng(7)
+    sat_turned = x.copy()
+    sat_turned[y == 1, yaw] = rng.uniform(-60.0, -40.0, int(y.sum()))
+    novelty = PosePartsModel.fit(sat_turned, y, 2, NAMES)
+    assert np.isnan(novelty.lo[:, 0]).all()
+    assert not novelty.untaught(probe).any()
+    standing = x[y == 0]
+    turned = standing.copy()
+    turned[:, yaw] = rng.uniform(-60.0, -40.0, len(turned))
+    two = np.concatenate([standing, turned])
+    novelty = PosePartsModel.fit(two, np.repeat([0, 1], len(standing)), 2, NAMES)
     assert novelty.untaught(probe[y == 0]).all()
+    # the same turn with a sitting class facing forward (another position): not a direction
+    sat = x[y == 1]
+    mixed = PosePartsModel.fit(np.concatenate([sat, turned]),
+                               np.repeat([0, 1], [len(sat), len(turned)]), 2, NAMES)
+    assert np.isnan(mixed.lo[:, 0]).all()
