@@ -191,11 +191,12 @@ def previous_probs(model, batch) -> np.ndarray:
 def batch2_call(model, batch) -> list:
     """The whole update_batch call as the previous round (batch2) made it: the used columns
     row-major, the tree, the untaught check by ``class_scores`` per predicted class
-    (bench/reference_novelty.py), the tracking from the tree's node table."""
+    (bench/reference_novelty.py), the tracking from the tree's node table on (m, k) rows
+    (bench/reference_tracking.py)."""
     import reference_novelty
+    from reference_tracking import RowTable, track_batch
 
     from poseapp.learning.features import compute_features
-    from poseapp.live._batch import RowTable, track_batch
     from poseapp.live.tracker import PoseTracker
 
     tree = model.tree_
@@ -207,6 +208,17 @@ def batch2_call(model, batch) -> list:
     return track_batch(PoseTracker(model), np.asarray(batch.t, dtype=np.float64),
                        np.asarray(batch.user), np.asarray(batch.tracked, dtype=bool),
                        RowTable(table, nodes))
+
+
+def batch2_tracking(model, batch, probs: np.ndarray) -> list:
+    """``update_batch(batch, probs)`` with the previous round's tracking."""
+    from reference_tracking import track_batch
+
+    from poseapp.live.tracker import PoseTracker
+
+    return track_batch(PoseTracker(model), np.asarray(batch.t, dtype=np.float64),
+                       np.asarray(batch.user), np.asarray(batch.tracked, dtype=bool),
+                       np.asarray(probs, dtype=np.float64))
 
 
 def batch_section(model, batch, size: int, read_s: float) -> None:
@@ -251,13 +263,15 @@ def batch_section(model, batch, size: int, read_s: float) -> None:
         ("whole", lambda: PoseTracker(model).update_batch(batch), 5),
         ("whole_plain", lambda: PoseTracker(model, plain).update_batch(batch), 5),
         ("tracking", lambda: PoseTracker(model).update_batch(batch, probs), 5),
+        ("tracking_batch2", lambda: batch2_tracking(model, batch, probs), 5),
         ("loop", lambda: PoseTracker(model)._update_loop(batch.t, batch.user, batch.tracked,
                                                          probs), 1),
     ]
     took = {name: best_of(fn, repeats) for name, fn, repeats in cases}
     events = PoseTracker(model).update_batch(batch)
     same_events = (events == PoseTracker(model).update_batch(batch, previous_probs(model, batch))
-                   and events == batch2_call(model, batch))
+                   and events == batch2_call(model, batch)
+                   and events == batch2_tracking(model, batch, probs))
     rejected = int((~probs.any(axis=1)).sum())
     print(f"batch classification of a recording: {n} frames, 6 users ({size / 1e6:.1f} MB "
           f".jsonl.gz), {len(events)} events, {rejected} frames untaught; the tree reads "
@@ -296,12 +310,14 @@ def batch_section(model, batch, size: int, read_s: float) -> None:
          "novelty_batch2", note=ratio("novelty_prev", "novelty_batch2"))
     line("  untaught, now (float32 bounds of the predicted class first)", "novelty",
          note=ratio("novelty_prev", "novelty", "novelty_batch2"))
-    line("  tracking (given probabilities)", "tracking", TRACK_TARGET)
+    line("  tracking (given probabilities)", "tracking", TRACK_TARGET,
+         ratio("tracking_batch2", "tracking"))
+    line("  tracking, batch2 ((m, k) rows)", "tracking_batch2")
     line("  tracking, the per-frame loop (the reference)", "loop",
          note=f"  (x{took['loop'][1] / took['tracking'][1]:.1f} the vectorised CPU time)")
     print(f"same features as the previous code bit for bit: {same}; same probabilities: "
           f"{same_probs}; same untaught frames (now, batch2, every class): {same_untaught}; "
-          f"same events (now, batch2, previous): {same_events}")
+          f"same events (now, batch2, batch2's tracking, previous): {same_events}")
     print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
 
 

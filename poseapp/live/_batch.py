@@ -28,12 +28,19 @@ class RowTable:
     def __init__(self, table: np.ndarray, index: np.ndarray) -> None:
         self.table = np.asarray(table, dtype=np.float64)
         self.index = np.asarray(index, dtype=np.intp)
+        self._by_class: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.index)
 
     def __getitem__(self, rows: Any) -> np.ndarray:
         return self.table[self.index[rows]]
+
+    def columns(self, rows: Any) -> np.ndarray:
+        """The rows of these frames as the columns of a (k, m) table."""
+        if self._by_class is None:
+            self._by_class = np.ascontiguousarray(self.table.T)
+        return self._by_class.take(self.index[rows], axis=1)
 
     def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
         out = self.table[self.index]
@@ -132,10 +139,18 @@ def _rows_by_user(users: np.ndarray) -> tuple[list[int], list[np.ndarray]]:
 
 def _smooth(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float,
             tau: float) -> np.ndarray:
-    """Smoothed probabilities of consecutive frames of one user (prev: state before)."""
-    m = len(t)
+    """Smoothed probabilities (m, k) of consecutive frames of one user (prev: state before)."""
+    p = np.ascontiguousarray(np.asarray(p, dtype=np.float64).T)
+    return _smooth_columns(prev, t, p, last_t, tau).T
+
+
+def _smooth_columns(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float,
+                    tau: float) -> np.ndarray:
+    """``_smooth`` with the classes as rows: ``p`` and the result are (k, m), each class's
+    frames contiguous (the scan's cumulative sums and the ranking run along them)."""
+    m = p.shape[1]
     if prev is None:  # a new state starts at the first frame's probabilities
-        prev, p = p[0], p
+        prev = p[:, 0]
         dt = np.concatenate(([0.0], np.diff(t)))
     else:
         dt = np.diff(np.concatenate(([last_t], t)))
@@ -144,7 +159,8 @@ def _smooth(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float
         if (dt <= 0).any():  # no update at a repeated time: carry the last value
             keep = np.where(dt > 0, np.arange(m), -1)
             keep = np.maximum.accumulate(keep)
-            out = np.where((keep >= 0)[:, None], p[np.maximum(keep, 0)], prev[None, :])
+            out = np.where((keep >= 0)[None, :], p[:, np.maximum(keep, 0)],
+                           np.asarray(prev, dtype=np.float64)[:, None])
         return out
     lq = np.where(dt > 0, -dt / tau, 0.0)
     a = np.where(dt > 0, -np.expm1(lq), 0.0)
@@ -155,22 +171,23 @@ def _smooth(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float
         if s0 == s1:
             continue
         if lq[s0] < -_MAX_STEP:  # a long pause: this frame alone, then the scan
-            state = state + a[s0] * (p[s0] - state)
-            out[s0] = state
+            state = state + a[s0] * (p[:, s0] - state)
+            out[:, s0] = state
             s0 += 1
             if s0 == s1:
                 continue
-        state = _scan(state, lq[s0:s1], a[s0:s1], p[s0:s1], out[s0:s1])
+        state = _scan(state, lq[s0:s1], a[s0:s1], p[:, s0:s1], out[:, s0:s1])
     return out
 
 
 def _scan(state: np.ndarray, lq: np.ndarray, a: np.ndarray, p: np.ndarray,
           out: np.ndarray) -> np.ndarray:
-    """s_i = exp(lq_i) s_{i-1} + a_i p_i for lq_i in [-_MAX_STEP, 0]; writes ``out``,
-    returns the last state. In pieces of at most _CHUNK frames (temporaries in cache) whose
-    decay stays within exp(-_MAX_DECAY) (no overflow): within a piece the closed form
-    s_i = D_i (s_0 + sum_{j <= i} a_j p_j / D_j), D_i = exp(lq_1 + ... + lq_i)."""
-    m = len(p)
+    """s_i = exp(lq_i) s_{i-1} + a_i p_i for lq_i in [-_MAX_STEP, 0], ``p`` and ``out``
+    (k, m); writes ``out``, returns the last state. In pieces of at most _CHUNK frames
+    (temporaries in cache) whose decay stays within exp(-_MAX_DECAY) (no overflow): within
+    a piece the closed form s_i = D_i (s_0 + sum_{j <= i} a_j p_j / D_j), D_i = exp(lq_1 +
+    ... + lq_i)."""
+    m = p.shape[1]
     fall = -np.cumsum(lq)  # non-decreasing: where each piece must end
     c0 = 0
     while c0 < m:
@@ -178,12 +195,12 @@ def _scan(state: np.ndarray, lq: np.ndarray, a: np.ndarray, p: np.ndarray,
         c1 = int(np.searchsorted(fall, base + _MAX_DECAY, side="right"))
         c1 = max(c0 + 1, min(c1, c0 + _CHUNK, m))
         decay = np.exp(np.cumsum(lq[c0:c1]))
-        z = out[c0:c1]  # computed in place
-        np.multiply(p[c0:c1], (a[c0:c1] / decay)[:, None], out=z)
-        np.cumsum(z, axis=0, out=z)
-        z += state
-        z *= decay[:, None]
-        state = z[-1].copy()
+        z = out[:, c0:c1]  # computed in place
+        np.multiply(p[:, c0:c1], (a[c0:c1] / decay)[None, :], out=z)
+        np.cumsum(z, axis=1, out=z)
+        z += state[:, None]
+        z *= decay[None, :]
+        state = z[:, -1].copy()
         c0 = c1
     return state
 
@@ -207,6 +224,34 @@ def _ranked(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         r[np.arange(c1 - c0), top[c0:c1]] = -np.inf
         np.max(r, axis=1, out=second[c0:c1])
     return top, top_p, second
+
+
+def _ranked_columns(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_ranked`` of a (k, m) table (classes as rows): a running maximum down the k rows,
+    each step along the frames (4x faster than ranking (m, k) rows; the same values)."""
+    k, n = s.shape
+    top_p = np.max(s, axis=0)
+    if k < 2:
+        return np.zeros(n, dtype=np.intp), top_p, np.zeros(n)
+    if np.isnan(top_p).any():  # (argmax's rule for NaN)
+        return _ranked(s.T)
+    best, second = s[0].copy(), np.full(n, -np.inf)
+    top = np.zeros(n, dtype=np.intp)
+    for j in range(1, k):  # best, its first class and the best of the others so far
+        v = s[j]
+        above = v > best
+        np.maximum(second, v, out=second)
+        np.copyto(second, best, where=above)
+        np.copyto(best, v, where=above)
+        np.copyto(top, j, where=above)
+    return top, top_p, second
+
+
+def _class_columns(probs: np.ndarray | RowTable, rows: np.ndarray) -> np.ndarray:
+    """The probabilities of these frames as a (k, m) table."""
+    if isinstance(probs, RowTable):
+        return probs.columns(rows)
+    return np.ascontiguousarray(np.asarray(probs[rows], dtype=np.float64).T)
 
 
 def _smooth_exact(prev: np.ndarray | None, t: np.ndarray, p: np.ndarray, last_t: float,
@@ -237,14 +282,14 @@ def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np
     t = t_all[rows]
     state = states.get(user)
     fresh = state is None
-    p = probs[rows]
+    p = _class_columns(probs, rows)  # (k, m): each class's frames contiguous
     if state is None:
-        s = _smooth(None, t, p, 0.0, cfg.smoothing)
-        state = _UserState(smoothed=p[0].copy(), last_t=float(t[0]))
+        s = _smooth_columns(None, t, p, 0.0, cfg.smoothing)
+        state = _UserState(smoothed=p[:, 0].copy(), last_t=float(t[0]))
         states[user] = state
     else:
-        s = _smooth(state.smoothed, t, p, state.last_t, cfg.smoothing)
-    top, top_p, second = _ranked(s)
+        s = _smooth_columns(state.smoothed, t, p, state.last_t, cfg.smoothing)
+    top, top_p, second = _ranked_columns(s)
     # A verdict that could turn on the last bits: confident or not; and, for a frame that
     # may be confident, the lead and the best class (a frame clearly not confident is
     # judged on its confidence alone: its ties, as at the zeros of untaught frames, do not
@@ -254,9 +299,9 @@ def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np
             | (maybe_confident & ((np.abs(top_p - second - cfg.margin) < _NEAR)
                                   | (top_p - second < _NEAR))))
     if near.any():  # then the per-frame arithmetic
-        s = _smooth_exact(state.smoothed if fresh is False else None, t, p,
-                          state.last_t, cfg.smoothing)
-        top, top_p, second = _ranked(s)
+        s = _smooth_exact(state.smoothed if fresh is False else None, t, p.T,
+                          state.last_t, cfg.smoothing).T
+        top, top_p, second = _ranked_columns(s)
     confident = top_p >= cfg.min_confidence
     lead = (top_p - second) >= cfg.margin
     code = np.where(confident, np.where(lead, top, -1), -2)
@@ -267,7 +312,7 @@ def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np
     times = t.tolist()  # plain floats: the same arithmetic as the per-frame path
 
     def emit(i: int, label: str) -> None:
-        row = s[i]
+        row = s[:, i]
         keyed.append((int(rows[i]), 1, key, PoseEvent(
             t=times[i], user=user, label=label, confidence=float(top_p[i]),
             probabilities=dict(zip(classes, row.tolist(), strict=True)))))
@@ -300,7 +345,7 @@ def _run_life(tracker: Any, states: dict, user: int, rows: np.ndarray, t_all: np
             state.current, state.current_index = classes[c], c
             state.candidate = -1
             emit(hit, state.current)
-    state.smoothed = s[-1].copy()
+    state.smoothed = s[:, -1].copy()
     state.last_t = max(state.last_t, float(t[-1]))
     if math.isnan(state.last_t):  # pragma: no cover - times are finite
         state.last_t = float(t[-1])

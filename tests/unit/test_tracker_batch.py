@@ -179,3 +179,21 @@ def test_ties_below_confidence_keep_the_vectorised_path(monkeypatch):
     for a, b in zip(got, expected, strict=True):
         assert a.confidence == pytest.approx(b.confidence, abs=1e-9)
     assert calls == []
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 18])
+def test_the_ranking_by_columns_is_the_ranking_by_rows(k):
+    """The ranking on (k, m) columns (a running maximum) gives the best class (the first
+    of ties), its value and the runner-up's (equal on ties) of the ranking on rows, with
+    ties, zeros, infinities and missing values."""
+    from poseapp.live._batch import _ranked, _ranked_columns
+
+    rng = np.random.default_rng(k)
+    s = rng.integers(0, 4, (500, k)) / 4.0  # many ties
+    s[rng.random(s.shape) < 0.02] = -np.inf
+    s[rng.random(s.shape) < 0.02] = np.inf
+    for table in (s, np.where(rng.random(s.shape) < 0.01, np.nan, s)):
+        want = _ranked(table)
+        got = _ranked_columns(np.ascontiguousarray(table.T))
+        for a, b in zip(got, want, strict=True):
+            np.testing.assert_array_equal(a, b)
