@@ -20,6 +20,9 @@ of UTKinect's 10 people, per UTKinect action, and how many of nine UTKinect peop
 sitting / standing a model taught on the tenth's rejects (a narrow teacher: about 50 frames;
 a few minutes: every file is converted with the CLI).
 
+Also: random vocabularies of 2-4 taught poses (where the facing rules differ), and the narrow
+real teacher with only the first 5 or 10 frames of each pose (do few frames matter?).
+
 "before" (every figure, in the same run): the rule before for when the torso's facing is
 judged (``PosePartsModel.fit(..., facing_alone=True)``: any class facing 15 degrees or more
 from the sensor made the vocabulary directional; now a look, a pointing arm, or two classes
@@ -72,17 +75,46 @@ def splits(random_splits: int) -> list[tuple[str, list[str]]]:
     return out
 
 
-def before(model: PoseModel, batch) -> PoseModel:
+def before(model: PoseModel, batch, unnamed: bool = False) -> PoseModel:
     """``model`` (trained on ``batch``) with its pose-parts model refitted by the rule
-    before (``facing_alone``): the "before" figures."""
+    before (``facing_alone``): the "before" figures; ``unnamed``: by today's rule, but as
+    if no label named a side (a vocabulary of the user's own words)."""
     if not isinstance(model.novelty_, PosePartsModel):
         return model
     index = {c: i for i, c in enumerate(model.classes_)}
     y = np.array([index[v] for v in batch.labels])
     old = copy.copy(model)
     old.novelty_ = PosePartsModel.fit(model.features(batch), y, len(index),
-                                      model.feature_names, facing_alone=True)
+                                      model.feature_names, facing_alone=not unnamed)
     return old
+
+
+def small_vocabularies(recordings, others, truth, sizes=(2, 3, 4), count=8, seed=11) -> None:
+    """Random vocabularies of 2-4 taught poses: where the rules for facing differ (one
+    turned class, the other position forward: only the label's side says it is a turn)."""
+    rng = np.random.default_rng(seed)
+    tally = np.zeros((3, 4))
+    differ = 0
+    for size in sizes:
+        for _ in range(count):
+            taught = sorted(rng.choice(np.array(ALL_LABELS), size, replace=False).tolist())
+            is_taught = np.isin(truth, taught)
+            untaught = ~is_taught & ~np.array([same_as_taught(v, taught) for v in truth])
+            for train in recordings[:3]:
+                part = train.select(np.isin(train.labels.astype(str), taught))
+                model = PoseModel().fit(part)
+                x = model.features(others)
+                rows = [m.untaught(x) for m in (model, before(model, part),
+                                                 before(model, part, unnamed=True))]
+                differ += int(any((r != rows[0]).any() for r in rows[1:]))
+                for k, r in enumerate(rows):
+                    tally[k] += [r[untaught].sum(), untaught.sum(), r[is_taught].sum(),
+                                 is_taught.sum()]
+    cells = [f"{share(t[:2])} | {share(t[2:])} %" for t in tally]
+    print(f"\nsmall vocabularies ({', '.join(map(str, sizes))} poses, {count} random each, "
+          f"seed {seed}, {min(3, len(recordings))} teachers): untaught | taught rejected "
+          f"{cells[0]}; before {cells[1]}; no label naming a side {cells[2]} "
+          f"({differ} models of {len(sizes) * count * min(3, len(recordings))} differ)")
 
 
 def same_as_taught(label: str, taught: list[str]) -> bool:
@@ -177,6 +209,7 @@ def main() -> None:
     cells_t = " / ".join(f"{100 * c / d:4.1f}" for _, _, c, d in pooled)
     print(f"\nall splits: untaught {cells} % | taught {cells_t} %  (targets >= 90 % | <= 2 %)"
           f"  (before: {share(pooled_before[:2])} | {share(pooled_before[2:])} %)")
+    small_vocabularies(recordings, others, truth)
     if args.real:
         real_data()
     print(f"{time.perf_counter() - start:.0f} s wall")
@@ -242,6 +275,16 @@ def real_data() -> None:
           f"{np.max(shares_before):.1f} %)")
     print(f"  rejected now, why (the nearest class's failing part): arm raised where the class's "
           f"never is {causes[0]}, the thighs or another part {causes[1]}, facing {causes[2]}")
+    for first in (5, 10):
+        few = []
+        for p in np.unique(person):
+            rows = np.flatnonzero(plain & (person == p))
+            keep = np.concatenate([rows[test.labels[rows] == v][:first] for v in ("SIT", "STAND")])
+            one = PoseModel().fit(test.select(np.isin(np.arange(len(test)), keep)))
+            rest = test.select(plain & (person != p))
+            few.append(100 * one.untaught(one.features(rest)).mean())
+        print(f"  taught on the first {first} frames of each pose only: mean {np.mean(few):.1f} %, "
+              f"{np.min(few):.1f}-{np.max(few):.1f} %")
 
 
 def why(model: PoseModel, x: np.ndarray) -> np.ndarray:

@@ -27,7 +27,8 @@ by that much. A pointing arm's
 elevation varies by ``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``. Other
 features (the resting arm, the elbows, the lean, the shins) are personal and not compared.
 Where the torso faces is compared only when some taught pose is a direction: a class whose
-median look or pointing yaw (both against the torso) is ``MOVEMENT_DEG`` or more, or two
+median look or pointing yaw (both against the torso) is ``MOVEMENT_DEG`` or more, a class
+turned that much whose label names a side (``STAND_TURNED_LEFT``, ``TURN_RIGHT``), or two
 classes of one position (their thighs alike) whose median facings differ by that much.
 Facing is measured against the sensor's line of sight, so for a vocabulary of sitting and
 standing it says where the robot stands, not what the pose is (people sit on chairs set at
@@ -163,10 +164,12 @@ def has_parts(names: Sequence[str]) -> bool:
 
 
 def fit_novelty(x: np.ndarray, y: np.ndarray, k: int, predicted: np.ndarray,
-                names: Sequence[str]) -> PosePartsModel | ClassSpreadModel:
-    """The novelty model for a training table: pose parts when the features have them."""
+                names: Sequence[str], labels: Sequence[str] | None = None
+                ) -> PosePartsModel | ClassSpreadModel:
+    """The novelty model for a training table: pose parts when the features have them
+    (``labels``: the classes' labels, which may name a direction: ``PosePartsModel.fit``)."""
     if has_parts(names):
-        return PosePartsModel.fit(x, y, k, names)
+        return PosePartsModel.fit(x, y, k, names, labels=labels)
     return ClassSpreadModel.fit(x, y, k, predicted)
 
 
@@ -236,18 +239,26 @@ def _main_part(angles: np.ndarray, raised_share: float) -> int:
     return best if middle[best] >= MOVEMENT_DEG else -1
 
 
+def names_a_side(label: str) -> bool:
+    """Whether a label names a side: one of its words (split at ``_``) is LEFT or RIGHT."""
+    return bool({"LEFT", "RIGHT"} & set(str(label).upper().split("_")))
+
+
 def _directional(moves: Sequence[int], lo: np.ndarray, facing: np.ndarray,
-                 thigh: np.ndarray, thigh_allow: np.ndarray) -> bool:
+                 thigh: np.ndarray, thigh_allow: np.ndarray, named: Sequence[bool]) -> bool:
     """Whether some taught pose is a direction, so that where the torso faces is judged: a
     class whose main movement (``moves``, from ``_main_part``) is a look or a pointing arm
     that the class judges (``lo`` of that part known: both are against the torso, not the
-    sensor), or two classes of one position (each thigh within both classes' allowance of
-    the other's: see ``_same_position``) whose median facings differ by ``MOVEMENT_DEG`` or
-    more. A class's facing alone is not a direction: it is measured against the sensor's
-    line of sight, and a teacher who sits turned 40 degrees to it and stands facing it
-    (where the chair is) has taught sitting and standing, not a turn."""
+    sensor), or a turn whose label names a side (``named``), or two classes of one
+    position (each thigh within both classes' allowance of the other's: see
+    ``_same_position``) whose median facings differ by ``MOVEMENT_DEG`` or more. A class's
+    facing alone is not a direction: it is measured against the sensor's line of sight,
+    and a teacher who sits turned 40 degrees to it and stands facing it (where the chair
+    is) has taught sitting and standing, not a turn."""
     for c, main in enumerate(moves):
         if main in (1, 2) and not np.isnan(lo[c, main]):
+            return True
+        if main == 0 and named[c]:
             return True
     for c in range(len(moves)):
         for d in range(c + 1, len(moves)):
@@ -312,8 +323,12 @@ class PosePartsModel:
 
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, k: int, names: Sequence[str],
-            facing_alone: bool = False) -> PosePartsModel:
-        """From training features ``x`` (columns ``names``) and class indices ``y``.
+            facing_alone: bool = False, labels: Sequence[str] | None = None
+            ) -> PosePartsModel:
+        """From training features ``x`` (columns ``names``) and class indices ``y``;
+        ``labels`` (one per class, optional): a class whose label names a side (a word
+        ``LEFT`` or ``RIGHT``: ``STAND_TURNED_LEFT``) and that faces ``MOVEMENT_DEG`` or more
+        from the sensor was taught as a turn (``_directional``).
         ``facing_alone``: the rule before ``_directional`` (any class facing ``MOVEMENT_DEG``
         or more from the sensor is a direction), kept for bench/untaught.py's "before"."""
         index = np.array([list(names).index(n) for n in PART_FEATURES])
@@ -327,7 +342,7 @@ class PosePartsModel:
         thigh = np.full((k, 2, 3), np.nan)
         thigh_allow = np.full((k, 2), 180.0)
         facing = np.full(k, np.nan)  # each class's median torso yaw
-        moves: list[int] = []  # each class's main part (-1: none)
+        moves = [-1] * k  # each class's main part (-1: none)
         for c in range(k):
             rows = y == c
             if not rows.any():
@@ -336,7 +351,7 @@ class PosePartsModel:
                 up[c] = np.nanmean(raised[rows])
                 q = np.nanpercentile(angles[rows], [_PERCENTILE, 100 - _PERCENTILE], axis=0)
             main = _main_part(angles[rows], up[c])
-            moves.append(main)
+            moves[c] = main
             with _quiet_nan_statistics():
                 facing[c] = np.nanmedian(angles[rows, 0])
             arm_free = min(up[c], 1.0 - up[c]) >= ARM_MODE_SHARE
@@ -367,8 +382,9 @@ class PosePartsModel:
                 thigh[c, side] = ref
                 thigh_allow[c, side] = float(np.percentile(dev, 100 - _PERCENTILE)) \
                     + THIGH_TOLERANCE_DEG
+        named = [names_a_side(v) for v in labels] if labels is not None else [False] * k
         directional = any(m >= 0 for m in moves) if facing_alone else \
-            _directional(moves, lo, facing, thigh, thigh_allow)
+            _directional(moves, lo, facing, thigh, thigh_allow, named)
         if not directional:
             lo[:, 0] = hi[:, 0] = np.nan  # no taught pose is a direction: facing is placement
         return cls(index, lo, hi, tol_lo, tol_hi, up, thigh, thigh_allow)

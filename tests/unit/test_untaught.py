@@ -410,6 +410,11 @@ def test_facing_is_judged_only_when_some_taught_pose_is_a_direction(teacher):
     novelty = PosePartsModel.fit(sat_turned, y, 2, NAMES)
     assert np.isnan(novelty.lo[:, 0]).all()
     assert not novelty.untaught(probe).any()
+    # ... unless the teacher named the turn: a label with a side in it
+    named = PosePartsModel.fit(sat_turned, y, 2, NAMES, labels=["STAND", "SIT_TURNED_RIGHT"])
+    assert named.untaught(probe[y == 1]).all()
+    assert np.isnan(PosePartsModel.fit(sat_turned, y, 2, NAMES,
+                                       labels=["STAND", "SIT"]).lo[:, 0]).all()
     standing = x[y == 0]
     turned = standing.copy()
     turned[:, yaw] = rng.uniform(-60.0, -40.0, len(turned))
@@ -421,3 +426,18 @@ def test_facing_is_judged_only_when_some_taught_pose_is_a_direction(teacher):
     mixed = PosePartsModel.fit(np.concatenate([sat, turned]),
                                np.repeat([0, 1], [len(sat), len(turned)]), 2, NAMES)
     assert np.isnan(mixed.lo[:, 0]).all()
+
+
+def test_a_model_taught_a_named_turn_judges_facing():
+    """``PoseModel.fit`` passes the labels on: sitting forward and standing turned left (no
+    two classes of one position) still judge facing, so standing turned right and sitting
+    turned are none of the taught poses."""
+    taught = ("SIT_TURNED_FORWARD", "STAND_TURNED_LEFT")
+    teacher = labelled(simulate_batch(random_people(1, seed=41), taught, 6.0, wander=True,
+                                      seed=41))
+    model = PoseModel().fit(teacher)
+    assert not np.isnan(model.novelty_.lo[:, 0]).any()
+    shown = labelled(simulate_batch(random_people(1, seed=43), ("STAND_TURNED_RIGHT",
+                                                                "SIT_TURNED_LEFT"), 3.0,
+                                    wander=True, seed=43))
+    assert model.untaught(model.features(shown)).mean() > 0.9

@@ -200,7 +200,8 @@ class PoseModel:
         self.classes_ = classes.astype(object)
         self.tree_ = compact(full, pruned_nodes(full, risk, chosen["alpha"]))
         predicted = np.argmax(self.tree_.value[self.tree_.apply(x)], axis=1)
-        self.novelty_ = fit_novelty(x, y_idx, len(classes), predicted, feature_names(best))
+        self.novelty_ = fit_novelty(x, y_idx, len(classes), predicted, feature_names(best),
+                                    labels=[str(c) for c in classes])
         # classes absent from a fold's training data still have their own column
         cv = None if chosen["cv"] is None else dict(chosen["cv"])
         warnings = []
