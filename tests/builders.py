@@ -168,3 +168,26 @@ def scenario_frames(seed: int = 3) -> list[Frame]:
     return out
 
 
+
+
+class ManualTime:
+    """A stand-in for the ``time`` module of code that paces itself (``monotonic``, ``sleep``):
+    time moves only when the code sleeps or the test calls :meth:`spend`, so a pacing test
+    checks the schedule exactly, on any machine under any load. ``sleeps`` lists the delays
+    asked for."""
+
+    def __init__(self, start: float = 1000.0) -> None:
+        self.now = float(start)
+        self.sleeps: list[float] = []
+
+    def monotonic(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        assert seconds >= 0, seconds
+        self.sleeps.append(seconds)
+        self.now += seconds
+
+    def spend(self, seconds: float) -> None:
+        """The consumer works for ``seconds`` (the clock moves on without a sleep)."""
+        self.now += seconds

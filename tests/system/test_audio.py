@@ -6,10 +6,10 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
-import time
 
 import numpy as np
 import pytest
+from builders import ManualTime
 from conftest import require
 from scipy.io import wavfile
 
@@ -92,19 +92,27 @@ def test_chunks_cover_the_file_exactly(tmp_path):
     assert source.duration == pytest.approx(len(data) / 16000)
 
 
-def test_realtime_replay_follows_the_audio_clock(tmp_path):
+def test_realtime_replay_follows_the_audio_clock(tmp_path, monkeypatch):
+    """Each chunk comes when its audio has ended on the audio clock, counted from the start
+    (a consumer's own work does not push the schedule back); without realtime, no waiting.
+    On a manual clock (builders.ManualTime), so the schedule is checked exactly, at any load."""
+    import poseapp.speech.audio as audio_module
+
     path = tmp_path / "half.wav"
     wavfile.write(path, TARGET_RATE, np.zeros(8000, dtype=np.int16))
-    started = time.monotonic()
+    clock = ManualTime()
+    monkeypatch.setattr(audio_module, "time", clock)
+    started = clock.now
     arrivals = []
-    for _chunk in WavSource(path, realtime=True, chunk=0.1):
-        arrivals.append(time.monotonic() - started)
-    assert len(arrivals) == 5
-    for index, arrival in enumerate(arrivals, start=1):  # a chunk arrives when it has ended
-        assert index * 0.1 - 0.01 <= arrival < index * 0.1 + 0.08
-    started = time.monotonic()
+    for index, _chunk in enumerate(WavSource(path, realtime=True, chunk=0.1)):
+        arrivals.append(round(clock.now - started, 9))
+        clock.spend(0.03 if index != 2 else 0.15)  # the consumer's work; once slower than audio
+    # a chunk arrives when it has ended; after the slow consumer the next is due at once,
+    # and the one after that is back on the audio clock
+    assert arrivals == [0.1, 0.2, 0.3, 0.45, 0.5]
+    clock.sleeps.clear()
     assert len(list(WavSource(path))) == 5
-    assert time.monotonic() - started < 0.05
+    assert clock.sleeps == []
 
 
 def test_bad_wav_files_give_one_line(tmp_path):

@@ -12,12 +12,22 @@ def test_at_normal_speed_the_tui_clock_is_the_process_session_clock():
     clock = SessionClock()
     clock.start()
     for _ in range(3):
-        assert abs(clock.now() - shared_clock().now()) < 0.01
+        # bracketed by two readings of the process clock (no tolerance: the same origin,
+        # the same time source; a thread switch between the readings cannot break it)
+        before = shared_clock().now()
+        now = clock.now()
+        after = shared_clock().now()
+        assert before <= now <= after
         time.sleep(0.02)
 
 
 def test_a_faster_demo_clock_keeps_its_own_start():
+    before = time.monotonic()
     clock = SessionClock(speed=4.0)
     clock.start()
+    after_start = time.monotonic()
     time.sleep(0.05)
-    assert 0.15 <= clock.now() < 2.0  # four times 0.05 s from its own start
+    low = time.monotonic() - after_start
+    now = clock.now()
+    high = time.monotonic() - before
+    assert 4 * low <= now <= 4 * high  # four times the time since its own start()

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
+from builders import ManualTime
 
 from poseapp.events import SpeechStart, Utterance
 from poseapp.speech.transcript import (
@@ -94,14 +93,18 @@ def test_zero_length_utterance_keeps_start_before_end():
     assert events == [SpeechStart(1.0), Utterance(1.0, 1.0, "para")]
 
 
-def test_realtime_iteration_sleeps_to_the_clock():
+def test_realtime_iteration_sleeps_to_the_clock(monkeypatch):
+    """Each event comes at its time from the start of iteration; without realtime, no
+    waiting. On a manual clock (builders.ManualTime): exact, at any load."""
+    import poseapp.speech.transcript as transcript_module
+
+    clock = ManualTime()
+    monkeypatch.setattr(transcript_module, "time", clock)
     source = TranscriptSource([Utterance(0.1, 0.3, "cambio")], realtime=True)
-    started = time.monotonic()
-    stamps = [(time.monotonic() - started, event) for event in source]
-    assert [e for _, e in stamps] == [SpeechStart(0.1), Utterance(0.1, 0.3, "cambio")]
-    assert 0.09 <= stamps[0][0] < 0.25
-    assert 0.29 <= stamps[1][0] < 0.45
+    started = clock.now
+    stamps = [(round(clock.now - started, 9), event) for event in source]
+    assert stamps == [(0.1, SpeechStart(0.1)), (0.3, Utterance(0.1, 0.3, "cambio"))]
+    clock.sleeps.clear()
     fast = TranscriptSource([Utterance(5.0, 9.0, "x")])
-    started = time.monotonic()
     assert len(list(fast)) == 2
-    assert time.monotonic() - started < 0.1
+    assert clock.sleeps == []
