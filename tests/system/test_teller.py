@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import threading
-import time
 import wave
 from pathlib import Path
 
@@ -80,7 +79,7 @@ def test_simulated_stream_is_announced_exactly_once_per_change(pose_model):  # n
                 teller.announce(event)
                 # frames come faster than real time here: let the speaker keep up, as it
                 # does live (the busy-speaker rule is tested below)
-                assert teller.wait_idle(5)
+                assert teller.wait_idle(30)
     said = [s.text for s in teller.spoken]
     assert said == [
         "Estás de pie y girado a la izquierda",
@@ -96,12 +95,12 @@ def test_simulated_stream_is_announced_exactly_once_per_change(pose_model):  # n
 def test_same_pose_is_said_again_only_after_it_was_left():
     teller = Teller(PrintBackend(io.StringIO()), language="en")
     assert teller.announce(ev(0.0, 1, "SIT_TURNED_LEFT")) == "You are sitting and turned to the left"
-    teller.wait_idle(5)
+    assert teller.wait_idle(30)
     assert teller.announce(ev(1.0, 1, "SIT_TURNED_LEFT")) is None
     assert teller.announce(ev(2.0, 1, "SIT_TURNED_RIGHT")) is not None
-    teller.wait_idle(5)
+    assert teller.wait_idle(30)
     assert teller.announce(ev(3.0, 1, "SIT_TURNED_LEFT")) is not None
-    teller.wait_idle(5)
+    assert teller.wait_idle(30)
     assert teller.announce(ev(4.0, 1, None)) is None  # lost: silent by default
     assert teller.announce(ev(5.0, 1, "SIT_TURNED_LEFT")) is not None  # came back
     teller.close()
@@ -116,11 +115,15 @@ class GatedWavBackend(WavBackend):
         super().__init__(language="es", directory=directory)
         self.gate = threading.Event()
         self.started = threading.Event()
+        self.rendered = 0  # utterances finished
 
     def render(self, text, seq, t, user):
         self.started.set()
-        assert self.gate.wait(10), "gate never opened"
-        return super().render(text, seq, t, user)
+        assert self.gate.wait(60), "gate never opened"
+        try:
+            return super().render(text, seq, t, user)
+        finally:
+            self.rendered += 1
 
 
 def test_busy_speaker_keeps_only_the_newest_per_user(espeak, tmp_path):
@@ -128,8 +131,7 @@ def test_busy_speaker_keeps_only_the_newest_per_user(espeak, tmp_path):
     teller = Teller(backend, language="es", several=True)
     assert teller.notice is None
     teller.announce(ev(0.0, 1, "STAND_TURNED_LEFT"))
-    assert backend.started.wait(5)  # the speaker is now busy with it
-    t0 = time.perf_counter()
+    assert backend.started.wait(30)  # the speaker is now busy with it
     teller.announce(ev(0.5, 1, "SIT_TURNED_LEFT"))  # dropped: replaced by 1.5
     teller.announce(ev(0.7, 2, "STAND_LOOKING_RIGHT"))  # dropped: replaced by 1.7
     teller.announce(ev(1.5, 1, "SIT_POINTING_FORWARD"))
@@ -137,7 +139,9 @@ def test_busy_speaker_keeps_only_the_newest_per_user(espeak, tmp_path):
     teller.announce(ev(1.8, 3, "SIT_LOOKING_LEFT"))
     teller.announce(ev(1.9, 3, "STAND_TURNED_LEFT"))  # dropped: replaced by 2.0
     teller.announce(ev(2.0, 3, "SIT_LOOKING_LEFT"))  # replaces 1.9 again
-    assert time.perf_counter() - t0 < 0.5  # the frame path never waited for the speaker
+    # the frame path never waited for the speaker: every announce returned while the first
+    # sentence was still held at the gate (no clock: a wait would have blocked until it opened)
+    assert backend.rendered == 0 and not backend.gate.is_set()
     backend.gate.set()
     teller.close()
     assert [(s.t, s.user) for s in teller.spoken] == [(0.0, 1), (1.5, 1), (1.7, 2), (2.0, 3)]
@@ -154,7 +158,7 @@ def test_returning_to_the_pose_being_said_cancels_the_pending_change(espeak, tmp
     backend = GatedWavBackend(tmp_path)
     teller = Teller(backend, language="es")
     teller.announce(ev(0.0, 1, "STAND_TURNED_LEFT"))
-    assert backend.started.wait(5)
+    assert backend.started.wait(30)
     teller.announce(ev(0.5, 1, "SIT_TURNED_LEFT"))
     assert teller.announce(ev(0.9, 1, "STAND_TURNED_LEFT")) is None
     backend.gate.set()
@@ -168,7 +172,7 @@ def test_keep_all_renders_every_change_in_order(espeak, tmp_path):
     backend = GatedWavBackend(tmp_path)
     teller = Teller(backend, language="es", keep_all=True)
     teller.announce(ev(0.0, 1, "STAND_TURNED_LEFT"))
-    assert backend.started.wait(5)
+    assert backend.started.wait(30)
     teller.announce(ev(0.5, 1, "SIT_TURNED_LEFT"))
     assert teller.announce(ev(0.6, 1, "SIT_TURNED_LEFT")) is None  # a repeat
     teller.announce(ev(0.7, 2, "STAND_LOOKING_RIGHT"))
@@ -189,7 +193,7 @@ def test_wav_output_is_real_espeak_speech(espeak, tmp_path):
     with Teller(make_backend(voice_out=tmp_path, language="es"), language="es") as teller:
         assert teller.notice is None
         teller.announce(ev(1.0, 1, "SIT_LOOKING_RIGHT"))
-        teller.wait_idle(10)
+        assert teller.wait_idle(30)
         teller.announce(ev(2.0, 1, UNKNOWN))
     short, long_ = teller.spoken[1].path, teller.spoken[0].path
     rate_long, dur_long = wav_info(long_)

@@ -87,11 +87,13 @@ class GatedSink(EventSink):
 def test_a_stalled_sender_never_blocks_and_drops_the_oldest(receiver):
     port = receiver.getsockname()[1]
     sink = GatedSink("udp", "127.0.0.1", port, queue_records=4)
-    started = time.perf_counter()
-    for i in range(10):
-        sink.send({**POSE, "t": float(i)})
-    # The sender thread is stalled: a send that waited for it would never return.
-    assert time.perf_counter() - started < 2.0
+    sending = threading.Thread(
+        target=lambda: [sink.send({**POSE, "t": float(i)}) for i in range(10)], daemon=True)
+    sending.start()
+    # The sender thread is stalled until the gate opens: a send that waited for it would
+    # never return. All ten returned with the gate still shut (30 s: only a hang guard).
+    sending.join(timeout=30)
+    assert not sending.is_alive() and not sink.gate.is_set()
     sink.gate.set()
     sink.close()
     times = [json.loads(receiver.recv(65536))["t"] for _ in range(4)]

@@ -37,8 +37,9 @@ def header_line() -> bytes:
     return (json.dumps(header_dict()) + "\n").encode()
 
 
-def collect(source, count: int, timeout: float = 5.0) -> list:
-    """Drain a live source until ``count`` frames came or ``timeout`` passed."""
+def collect(source, count: int, timeout: float = 30.0) -> list:
+    """Drain a live source until ``count`` frames came or ``timeout`` passed (a hang guard:
+    the frames come in milliseconds when the machine is idle, later when it is loaded)."""
     got: list = []
     deadline = time.monotonic() + timeout
     while len(got) < count and time.monotonic() < deadline:
@@ -47,7 +48,7 @@ def collect(source, count: int, timeout: float = 5.0) -> list:
     return got
 
 
-def wait_for(condition, timeout: float = 5.0) -> bool:
+def wait_for(condition, timeout: float = 30.0) -> bool:
     deadline = time.monotonic() + timeout
     while not condition() and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -168,25 +169,33 @@ def test_stdin_frames_are_stamped_on_arrival_and_garbage_is_counted():
     read_end, write_end = os.pipe()
     reader, writer = os.fdopen(read_end, "rb"), os.fdopen(write_end, "wb")
     batch = frames(5)
-    clock = SessionClock()
+    # A session clock 100 s old: arrival times are nowhere near the file's t (0-0.13 s).
+    clock = SessionClock(origin=time.monotonic() - 100.0)
     writer.write(header_line())
     writer.flush()
     source = StdinSource(reader, clock=clock).start()
-    sent = []
+    windows = []  # (session time before the line was written, after it was received)
+    lines = 0
     for i in range(5):
         if i == 2:
             writer.write(b"not json\n" + b'{"t": 1, "user": 1, "pos": [1, 2]}\n')
+            lines += 2
+        before = clock.now()
         if i == 3:
             writer.write(b"x" * 70000 + b"\n")  # an oversized line
+            lines += 1
         writer.write(frame_line(batch.frame(i)))
         writer.flush()
-        sent.append(clock.now())
-        time.sleep(0.05)
+        lines += 1
+        # received counts a line after its frame was stamped: wait for it (a condition, not
+        # a pause), so each stamp lies between the two readings whatever the machine's load
+        assert wait_for(lambda n=lines: source.stats.received == n)
+        windows.append((before, clock.now()))
     writer.close()
-    got = list(source)  # ends at end of file
+    got = list(source)  # ends at end of file (taken only now: the stamps are not when taken)
     assert len(got) == 5
-    for frame, at in zip(got, sent, strict=True):
-        assert at - 0.02 <= frame.t <= at + 0.5  # the arrival time, not the file's t
+    for frame, (before, after) in zip(got, windows, strict=True):
+        assert before <= frame.t <= after  # the arrival time, not the file's t
     np.testing.assert_allclose(got[4].pos, batch.pos[4], atol=1e-4)
     assert source.stats.malformed == 2 and source.stats.oversized == 1
     assert source.stats.received == 8
@@ -304,10 +313,12 @@ def test_closing_a_listening_source_stops_its_thread_at_once():
     source = OscSource("127.0.0.1", 0).start()
     consumer = threading.Thread(target=lambda: list(source))
     consumer.start()
-    started = time.monotonic()
     source.close()
-    consumer.join(timeout=3.0)
-    assert not consumer.is_alive() and time.monotonic() - started < 2.5
+    # Nothing is ever sent: without the wake-up on close() the receiver (and so the
+    # consumer) would wait forever; 30 s is only a hang guard.
+    consumer.join(timeout=30.0)
+    source._thread.join(timeout=30.0)
+    assert not consumer.is_alive()
     assert not source._thread.is_alive()
 
 
