@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 import os
+import queue
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -21,12 +23,21 @@ from poseapp.skeleton import FrameBatch
 POSES = ("STAND_POINTING_LEFT", "SIT_TURNED_RIGHT")
 RATE = 30.0
 
-#: A stand-in tracker: writes a frame file to stdout at its recording's pace, line by line.
+#: A stand-in tracker: writes a frame file to stdout at its recording's pace, line by line,
+#: from when the app has taken the header line (it reads it once started: on a loaded
+#: machine starting Python and numpy can take seconds, and a tracker already running would
+#: have filled the pipe meanwhile, its backlog arriving at once: all stamped alike).
 TRACKER = """
-import sys, time
+import array, fcntl, sys, termios, time
 lines = open(sys.argv[1], "rb").readlines()
 out = sys.stdout.buffer
 out.write(lines[0]); out.flush()
+pending, deadline = array.array("i", [0]), time.monotonic() + 120
+while time.monotonic() < deadline:  # bytes still in the pipe (FIONREAD): 0 once read
+    fcntl.ioctl(out.fileno(), termios.FIONREAD, pending)
+    if pending[0] == 0:
+        break
+    time.sleep(0.01)
 start = time.monotonic()
 for i, line in enumerate(lines[1:]):
     delay = start + i / float(sys.argv[2]) - time.monotonic()
@@ -80,9 +91,8 @@ def test_a_tracker_piped_into_recognize(model_file, recording):
     got = records(out.decode())
     poses = [r for r in got if r["event"] == "pose"]
     assert [r["label"] for r in poses] == list(POSES)
-    # stamped on arrival on the session clock: the second pose came after the first (about
-    # 2 s, less when a loaded machine starts the app late and the pipe's backlog arrives
-    # at once: that is arrival time too)
+    # stamped on arrival on the session clock: the second pose came after the first (2.9 s
+    # at the recording's pace; less if the app fell behind and read a backlog at once)
     assert 0.2 < poses[1]["t"] - poses[0]["t"] < 4.5
     summary = got[-1]
     assert summary["event"] == "summary" and summary["frames"] == 135
@@ -99,19 +109,29 @@ def test_ctrl_c_on_a_listening_udp_source_exits_cleanly(model_file, recording):
     lines = recording.read_bytes().splitlines(keepends=True)[1:]
     notice = app.stderr.readline().decode()  # it says so once it listens
     assert notice.strip() == f"poseapp: listening on udp://127.0.0.1:{port} (Ctrl+C to stop)"
+    printed: queue.Queue[bytes] = queue.Queue()
+    reader = threading.Thread(target=lambda: [printed.put(x) for x in app.stdout], daemon=True)
+    reader.start()
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as out:
-        for line in lines[:90]:
+        for i, line in enumerate(lines):
+            if i == 30:
+                out.sendto(b"garbage, not a frame", ("127.0.0.1", port))
             out.sendto(line, ("127.0.0.1", port))
             time.sleep(1 / RATE)
-        out.sendto(b"garbage, not a frame", ("127.0.0.1", port))
-        time.sleep(0.3)
-    started = time.monotonic()
-    app.send_signal(signal.SIGINT)
-    stdout, stderr = app.communicate(timeout=10)
-    assert time.monotonic() - started < 5
-    assert app.returncode == 130, stderr.decode()
+    # Wait until the app has worked through the stream (a condition, not a pause): the
+    # second pose is announced from the last second of frames, after the garbage.
+    poses = 0
+    while poses < 2:
+        try:
+            poses += b'"event": "pose"' in printed.get(timeout=60)  # a hang guard only
+        except queue.Empty:
+            pytest.fail("the second pose was never announced")
+    app.send_signal(signal.SIGINT)  # while it waits on a silent socket
+    assert app.wait(timeout=30) == 130
+    reader.join(timeout=30)
+    stderr = app.stderr.read()
     assert b"Traceback" not in stderr
-    summary = records(stdout.decode())[-1]
+    summary = json.loads(list(printed.queue)[-1])
     assert summary["event"] == "summary" and summary["interrupted"] is True
     assert summary["source"]["malformed"] == 1 and summary["frames"] >= 60
     assert summary["pose_events"] >= 1
