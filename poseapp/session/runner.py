@@ -97,8 +97,8 @@ class AudioFeed:
 class MicFeed:
     """Live microphone audio decoded by a Vosk recognizer, on the session clock.
 
-    A reader thread queues audio blocks as PortAudio delivers them; ``poll`` decodes what
-    arrived (in the caller's thread) and never waits. The recognizer's times are put on
+    A reader thread queues audio blocks as PortAudio delivers them; ``poll(now)`` decodes
+    what arrived up to ``now`` (in the caller's thread) and never waits. The recognizer's times are put on
     ``clock`` (default: the process's session clock, the one live frame sources stamp
     with; anything with ``at(monotonic) -> session seconds``) from the time of the
     microphone's first sample (``MicSource.start_time``), so a word said at session time T
@@ -114,6 +114,7 @@ class MicFeed:
         self.mic = mic
         self.clock = clock
         self._blocks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+        self._held: bytes | None = None  # taken from the queue, not due yet
         self.listening = False  # the first audio block arrived
         self._thread = threading.Thread(target=self._read, name="poseapp-mic", daemon=True)
         self._thread.start()
@@ -134,13 +135,23 @@ class MicFeed:
             self.recognizer.t0 = self.clock.at(start)
 
     def poll(self, now: float) -> list[SpeechEvent]:
-        """Decode the audio that arrived; the first block also gives an ``AudioStarted``
-        (the session's ``listening`` record: speech before it was not heard)."""
+        """Decode the audio that arrived, up to session time ``now`` (as AudioFeed does): a
+        block that ends later waits for a later call, so speech never overtakes the frames
+        before it (a consumer that fell behind the frames, on a loaded machine, got "stop"
+        before frames that came before it, and the session ended without them). The first
+        block also gives an ``AudioStarted`` (the session's ``listening`` record: speech
+        before it was not heard)."""
         events: list[SpeechEvent] = []
         with contextlib.suppress(queue.Empty):
             while True:
-                block = self._blocks.get_nowait()
+                if self._held is None:
+                    self._held = self._blocks.get_nowait()
+                block = self._held
                 self._stamp()
+                ends = self.recognizer.time + len(block) / (2 * self.recognizer.sample_rate)
+                if ends > now:
+                    break
+                self._held = None
                 if not self.listening:
                     self.listening = True
                     device = getattr(self.mic, "device_name", None) or getattr(

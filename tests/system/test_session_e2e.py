@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from poseapp.events import Utterance
 from poseapp.formats.jsonl import FrameReader
 from poseapp.session import store
 from poseapp.session.script import iter_script_frames, load_script
@@ -239,7 +240,7 @@ def test_microphone_feed_reports_listening_before_what_it_hears(tmp_path, korean
     write_wav(tmp_path / "said.wav", samples)
     script = load_script(DATA / "ko-teach.script")
     feed = MicFeed(VoskRecognizer(korean_model, ko), WavSource(tmp_path / "said.wav"))
-    time.sleep(0.5)  # the reader thread queues the blocks
+    feed._thread.join(timeout=30)  # the reader thread has queued every block
     session = TeachSession(tmp_path / "s", ko)
     run_teach(session, iter_script_frames(script), feed)
     log = [json.loads(x) for x in (tmp_path / "s" / "events.jsonl").read_text().splitlines()]
@@ -247,3 +248,28 @@ def test_microphone_feed_reports_listening_before_what_it_hears(tmp_path, korean
     assert "listening" in kinds and "utterance" in kinds
     assert kinds.index("listening") < kinds.index("utterance")
     assert log[kinds.index("listening")]["t"] == 0.0
+
+
+def test_microphone_speech_never_overtakes_the_frames(tmp_path, korean_model):
+    """Audio that has arrived is decoded only up to the time asked for (the next frame's),
+    as from a WAV file: a session that fell behind its frames (a loaded machine) does not
+    hear "stop" before the frames that came before it, which it then never recorded."""
+    from poseapp.session.runner import MicFeed
+    from poseapp.speech.asr import VoskRecognizer
+    from poseapp.speech.audio import WavSource
+    from poseapp.speech.grammar import Grammar
+    from poseapp.speech.synth import render_timeline, write_wav
+    from tests.conftest import require_program
+
+    require_program("espeak-ng")
+    samples, truth = render_timeline([(0.5, "정지")], "ko")
+    write_wav(tmp_path / "stop.wav", samples)
+    feed = MicFeed(VoskRecognizer(korean_model, Grammar.load("ko")),
+                   WavSource(tmp_path / "stop.wav"))
+    feed._thread.join(timeout=30)  # all the audio has arrived: the consumer is behind it
+    said = truth[0].end
+    before = feed.poll(said)  # the frame at the end of the word: its result is not due
+    assert feed.recognizer.time <= said
+    assert not [e for e in before if isinstance(e, Utterance)]
+    after = feed.poll(len(samples) / 16000) + feed.finish()
+    assert [e.text for e in after if isinstance(e, Utterance)] == ["정지"]
