@@ -22,7 +22,9 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+import wave
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +34,8 @@ from conftest import require
 
 SINK = "vmic"
 SOURCE = f"{SINK}.monitor"
+#: Seconds of silence :meth:`AudioServer.play` plays before and after a WAV.
+PLAY_LEAD, PLAY_TAIL = 0.25, 0.5
 
 
 def _pactl(*args: str, env: dict[str, str] | None = None, timeout: float = 10) -> subprocess.CompletedProcess:
@@ -116,12 +120,42 @@ class AudioServer:
         env.pop("PULSE_SERVER", None)
         return env
 
-    def play(self, wav: Path, latency_ms: int = 20) -> subprocess.Popen:
-        """Start playing ``wav`` into the sink (heard by every recorder of the source)."""
-        return subprocess.Popen(
-            ["paplay", f"--device={self.sink}", f"--latency-msec={latency_ms}", str(wav)],
-            env=self.env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    def play(self, wav: Path, latency_ms: int = 1000) -> subprocess.Popen:
+        """Start playing ``wav`` into the sink (heard by every recorder of the source),
+        after ``PLAY_LEAD`` seconds of silence: the WAV's sample at t is in the sink at about
+        (this call) + ``PLAY_LEAD`` + t.
+
+        The stream keeps ``latency_ms`` of audio queued in the server, so playback is
+        continuous: with 20 ms queued, paplay underran on a loaded machine (load 5-7 on 2
+        cores: the stream stopped and restarted 10-20 times a session), and each underrun put
+        the rest of the WAV later (0.2-0.4 s after 15 s), which test_mic_session measured as
+        late segments. With that much queued the null sink mixes a new stream in at once
+        (a rewind) and its monitor misses the first 80-90 ms it had already delivered: the
+        lead of silence is what is lost. A tail of silence follows the WAV's own audio
+        (sent through paplay's stdin).
+        """
+        with wave.open(str(wav)) as source:
+            rate, channels, width = (source.getframerate(), source.getnchannels(),
+                                     source.getsampwidth())
+            data = source.readframes(source.getnframes())
+        if width != 2:
+            raise ValueError(f"{wav}: only 16-bit WAVs are played here")
+        silence = b"\0\0" * channels
+        data = silence * int(PLAY_LEAD * rate) + data + silence * int(PLAY_TAIL * rate)
+        player = subprocess.Popen(
+            ["paplay", "--raw", f"--device={self.sink}", f"--latency-msec={latency_ms}",
+             "--format=s16le", f"--rate={rate}", f"--channels={channels}"],
+            env=self.env, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
         )
+
+        def feed(stream=player.stdin) -> None:
+            with contextlib.suppress(OSError):  # (BrokenPipeError: the test killed it)
+                stream.write(data)
+                stream.close()
+
+        threading.Thread(target=feed, daemon=True).start()
+        return player
 
     def record(self, wav: Path, rate: int = 16000) -> subprocess.Popen:
         """Start recording what is played into the sink to ``wav`` (mono, 16-bit)."""

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from audio_server import PLAY_LEAD
 
 from poseapp.speech.audio import MicSource, input_devices
 from poseapp.speech.synth import write_wav
@@ -66,5 +67,5 @@ def test_the_microphone_knows_when_its_first_sample_was(audio_server, tmp_path):
         start = mic.start_time
     heard = np.frombuffer(b"".join(blocks), dtype=np.int16)
     onset = np.flatnonzero(np.abs(heard.astype(np.int32)) > 0.1 * 32767)[0] / rate
-    assert start + onset == pytest.approx(launched, abs=0.15)
+    assert start + onset == pytest.approx(launched + PLAY_LEAD, abs=0.15)
     assert quiet < -60 and max(levels) > -15  # the tone's RMS is -11 dBFS

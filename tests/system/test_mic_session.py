@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from audio_server import PLAY_LEAD
 from conftest import require, require_program
 
 from poseapp.formats.jsonl import FrameReader, frame_line, header_dict
@@ -122,10 +123,10 @@ def test_teaching_from_the_microphone_labels_frames_on_one_clock(
             record = json.loads(line)
             out.append(record)
             if record["event"] == "listening" and player is None:
-                sender.start_at = time.monotonic() + 0.05
-                sender.go.set()
-                time.sleep(max(0.0, sender.start_at - time.monotonic()))
+                launched = time.monotonic()
                 player = audio_server.play(rendered / "audio.wav")
+                sender.start_at = launched + PLAY_LEAD  # the WAV's start, in the sink
+                sender.go.set()
             assert time.monotonic() < deadline, "the session did not end"
         child.wait(60)
     finally:
