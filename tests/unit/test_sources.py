@@ -263,8 +263,11 @@ def test_a_slow_consumer_loses_the_oldest_frames_not_the_newest():
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as out:
             for i in range(10):
                 out.sendto(frame_line(batch.frame(i)), source.address)
-        assert wait_for(lambda: source.stats.received == 10)
+        # received counts a datagram before its frame is queued (and the oldest dropped):
+        # wait until the last one is in the queue, not only counted
+        assert wait_for(lambda: source.stats.dropped + source._queue.qsize() == 10)
         got = source.due()
+        assert source.stats.received == 10
         assert source.stats.dropped == 6 and len(got) == 4
         np.testing.assert_allclose(got[-1].pos, batch.pos[9], atol=1e-4)
     finally:
