@@ -25,7 +25,7 @@ def start(args: list[str], cwd: Path) -> subprocess.Popen[str]:
                             stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
 
 
-def wait_for_file_lines(path: Path, lines: int, timeout: float = 30.0) -> None:
+def wait_for_file_lines(path: Path, lines: int, timeout: float = 90.0) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if path.exists() and path.read_text(encoding="utf-8").count("\n") >= lines:
@@ -78,16 +78,17 @@ def test_tui_teach_killed_restores_the_terminal_and_says_how_to_go_on(tmp_path):
     name = f"poseapp-term-{uuid.uuid4().hex[:8]}"
     out = tmp_path / "session"
     command = (f"{shlex.quote(sys.executable)} -m poseapp teach -o {shlex.quote(str(out))}; "
-               f"echo EXIT=$?; sleep 20")
+               f"echo EXIT=$?; sleep 60")
     env = {**os.environ, "TERM": "xterm-256color"}
     subprocess.run([tmux, "new-session", "-d", "-s", name, "-x", "80", "-y", "24",
                     "-c", str(tmp_path), command], check=True, env=env)
     try:
         wait_for_file_lines(out / "frames.jsonl", 40)
-        deadline = time.monotonic() + 30  # and the screen is up (its handlers installed)
-        while time.monotonic() < deadline and "f1 help" not in subprocess.run(
+        deadline = time.monotonic() + 60  # and the screen is up (its handlers installed)
+        while "f1 help" not in subprocess.run(
                 [tmux, "capture-pane", "-p", "-t", name], capture_output=True, text=True,
                 check=False).stdout:
+            assert time.monotonic() < deadline, "the teach screen never showed its footer"
             time.sleep(0.2)
         pid = subprocess.run([tmux, "list-panes", "-t", name, "-F", "#{pane_pid}"],
                              capture_output=True, text=True, check=True).stdout.strip()
@@ -95,7 +96,7 @@ def test_tui_teach_killed_restores_the_terminal_and_says_how_to_go_on(tmp_path):
         children = subprocess.run(["pgrep", "-P", pid], capture_output=True, text=True,
                                   check=True).stdout.split()
         os.kill(int(children[0]), signal.SIGTERM)
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 60
         screen = ""
         while time.monotonic() < deadline and "EXIT=" not in screen:
             time.sleep(0.2)
@@ -120,23 +121,30 @@ def test_tui_recognize_sends_pose_events_out_too(tmp_path, pose_model):
     pose_model.save(model_path)
     receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     receiver.bind(("127.0.0.1", 0))
-    receiver.settimeout(20.0)
+    receiver.settimeout(90.0)  # a hang guard: a loaded machine starts the TUI in seconds
     port = receiver.getsockname()[1]
     name = f"poseapp-out-{uuid.uuid4().hex[:8]}"
     command = (f"{shlex.quote(sys.executable)} -m poseapp recognize --no-voice "
                f"--model {shlex.quote(str(model_path))} --events-out udp://127.0.0.1:{port}; "
-               f"echo EXIT=$?; sleep 20")
+               f"echo EXIT=$?; sleep 60")
     env = {**os.environ, "TERM": "xterm-256color"}
     subprocess.run([tmux, "new-session", "-d", "-s", name, "-x", "120", "-y", "40",
                     "-c", str(tmp_path), command], check=True, env=env)
     try:
         record = json.loads(receiver.recv(65536))
         assert record["event"] == "pose" and record["label"] in pose_model.classes_
-        screen = subprocess.run([tmux, "capture-pane", "-p", "-J", "-t", name],
-                                capture_output=True, text=True, check=False).stdout
-        assert f"pose events also go to udp://127.0.0.1:{port}" in screen, screen
+        # The event is sent from the session thread; the screen may not have been drawn
+        # yet: wait for the line (a condition), 30 s as a hang guard.
+        wanted = f"pose events also go to udp://127.0.0.1:{port}"
+        deadline = time.monotonic() + 30
+        screen = ""
+        while time.monotonic() < deadline and wanted not in screen:
+            screen = subprocess.run([tmux, "capture-pane", "-p", "-J", "-t", name],
+                                    capture_output=True, text=True, check=False).stdout
+            time.sleep(0.2)
+        assert wanted in screen, screen
         subprocess.run([tmux, "send-keys", "-t", name, "C-q"], check=True)
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + 60
         while time.monotonic() < deadline and "EXIT=" not in screen:
             time.sleep(0.2)
             screen = subprocess.run([tmux, "capture-pane", "-p", "-J", "-t", name],
