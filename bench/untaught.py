@@ -25,8 +25,9 @@ real teacher with only the first 5 or 10 frames of each pose (do few frames matt
 
 "before" (every figure, in the same run): the rule before for when the torso's facing is
 judged (``PosePartsModel.fit(..., facing_alone=True)``: any class facing 15 degrees or more
-from the sensor made the vocabulary directional; now a look, a pointing arm, or two classes
-of one position facing differently do).
+from the sensor made the vocabulary directional; now a look, a pointing arm, a turn named
+LEFT / RIGHT, or two classes of one position facing differently do), and seated thighs not
+widened up to a low couch's (``seated_reach=False``).
 
 Run: python bench/untaught.py [--teachers 3] [--seconds 10] [--people 6] [--random-splits 4]
      [--real]
@@ -53,6 +54,11 @@ from poseapp.sim.people import random_people  # noqa: E402
 from poseapp.sim.recordings import simulate_batch  # noqa: E402
 
 THRESHOLDS = (0.0, 0.25, 0.5, 1.0)
+
+
+#: What subject 1 does in each of bench/cross_sensor.py's STAND + SIT recordings.
+CAD60_WHAT = ("STAND still", "STAND on the phone", "STAND at a whiteboard",
+              "SIT talking on a couch", "SIT relaxing on a couch", "SIT at a computer")
 
 
 def labelled(batch):
@@ -85,7 +91,8 @@ def before(model: PoseModel, batch, unnamed: bool = False) -> PoseModel:
     y = np.array([index[v] for v in batch.labels])
     old = copy.copy(model)
     old.novelty_ = PosePartsModel.fit(model.features(batch), y, len(index),
-                                      model.feature_names, facing_alone=not unnamed)
+                                      model.feature_names, facing_alone=not unnamed,
+                                      seated_reach=unnamed)
     return old
 
 
@@ -234,6 +241,12 @@ def real_data() -> None:
         poseapp("train", str(cad), "-o", str(work / "model.json"))
         model = PoseModel.load(work / "model.json")
         own = labelled(read_batch(cad)[0])
+        cad_recordings = {}
+        for r, what in zip(STAND + SIT, CAD60_WHAT, strict=True):
+            one_file = work / f"{r}.jsonl"
+            poseapp("convert", "cad60", str(SHARED / "cad60-subject1" / f"{r}.txt"),
+                    "--label", "STAND" if r in STAND else "SIT", "-o", str(one_file))
+            cad_recordings[what] = labelled(read_batch(one_file)[0])
         files = sorted((SHARED / "utkinect").glob("*.txt"))
         test, names, person = read_utkinect(files, work, 0.2)
     plain = np.isin(names, ("sitDown", "standUp"))
@@ -275,6 +288,18 @@ def real_data() -> None:
           f"{np.max(shares_before):.1f} %)")
     print(f"  rejected now, why (the nearest class's failing part): arm raised where the class's "
           f"never is {causes[0]}, the thighs or another part {causes[1]}, facing {causes[2]}")
+    print("the same ten models shown CAD-60 subject 1 (another sensor and room), by recording "
+          "(mean over the ten teachers):")
+    for rec, frames in cad_recordings.items():
+        now, old_rule = [], []
+        for p in np.unique(person):
+            teach = test.select(plain & (person == p))
+            one = PoseModel().fit(teach)
+            xc = one.features(frames)
+            now.append(100 * one.untaught(xc).mean())
+            old_rule.append(100 * before(one, teach).untaught(xc).mean())
+        print(f"  {rec:30} {len(frames):5} frames  rejected {np.mean(now):5.1f} % "
+              f"(before {np.mean(old_rule):5.1f} %)")
     for first in (5, 10):
         few = []
         for p in np.unique(person):

@@ -24,7 +24,10 @@ teacher's amount or ``MIN_TOLERANCE_DEG`` from neutral, whichever is further (no
 teacher's end plus a margin: a teacher whose forward leans 14 degrees aside does not make
 a 38-degree turn forward); towards neutral an end within ``MIN_TOLERANCE_DEG`` of it widens
 by that much. A pointing arm's
-elevation varies by ``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``. Other
+elevation varies by ``ELEVATION_TOLERANCE_DEG``; a thigh by ``THIGH_TOLERANCE_DEG``, and a
+seated thigh's range also reaches up to ``SEATED_THIGH_TOP_DEG`` above the horizontal (people
+sit on seats of every height; one teacher shows one: taught on a UTKinect person's chair,
+CAD-60's subject on a low couch was 90 % rejected, 0 % now), its edge towards standing kept. Other
 features (the resting arm, the elbows, the lean, the shins) are personal and not compared.
 Where the torso faces is compared only when some taught pose is a direction: a class whose
 median look or pointing yaw (both against the torso) is ``MOVEMENT_DEG`` or more, a class
@@ -114,6 +117,13 @@ MOVEMENT_DEG = 15.0
 ELEVATION_TOLERANCE_DEG = 40.0
 #: A thigh's direction: this many degrees beyond the teacher's own largest deviation.
 THIGH_TOLERANCE_DEG = 25.0
+#: A thigh whose direction is this far above the horizontal (or more) is seated (standing
+#: thighs hang at -90 to -70, seated ones at -45 to +20).
+SEATED_THIGH_DEG = -60.0
+#: People sit on seats of every height: thighs from sloping down off a high chair (about -45
+#: degrees) to knees above the hips on a low couch (about +20). One teacher shows one seat,
+#: so a seated thigh's allowed cone reaches up to this elevation (``_seated_reach``).
+SEATED_THIGH_TOP_DEG = 20.0
 #: Frames scoring above this (a fraction of the widening) are untaught.
 PARTS_THRESHOLD = 0.25
 #: A class holds the arm raised (or resting) when at least this share of its frames do: a
@@ -244,6 +254,21 @@ def names_a_side(label: str) -> bool:
     return bool({"LEFT", "RIGHT"} & set(str(label).upper().split("_")))
 
 
+def _seated_reach(ref: np.ndarray, allow: float) -> tuple[np.ndarray, float]:
+    """A seated thigh's cone (unit ``ref`` in the body frame, ``allow`` degrees) widened up
+    to ``SEATED_THIGH_TOP_DEG`` of elevation: the reference tilts up by half the shortfall
+    and the allowance grows by as much, so the cone's lowest edge (towards standing) stays
+    where the teacher's was. A thigh below ``SEATED_THIGH_DEG`` (standing) is unchanged."""
+    elevation = math.degrees(math.asin(max(-1.0, min(1.0, float(ref[1])))))
+    level = math.hypot(float(ref[0]), float(ref[2]))
+    short = SEATED_THIGH_TOP_DEG - (elevation + allow)
+    if elevation < SEATED_THIGH_DEG or short <= 0.0 or not level > 1e-9:
+        return ref, allow
+    up = math.radians(elevation + 0.5 * short)
+    out = np.array([ref[0] / level * math.cos(up), math.sin(up), ref[2] / level * math.cos(up)])
+    return out, allow + 0.5 * short
+
+
 def _directional(moves: Sequence[int], lo: np.ndarray, facing: np.ndarray,
                  thigh: np.ndarray, thigh_allow: np.ndarray, named: Sequence[bool]) -> bool:
     """Whether some taught pose is a direction, so that where the torso faces is judged: a
@@ -323,14 +348,16 @@ class PosePartsModel:
 
     @classmethod
     def fit(cls, x: np.ndarray, y: np.ndarray, k: int, names: Sequence[str],
-            facing_alone: bool = False, labels: Sequence[str] | None = None
-            ) -> PosePartsModel:
+            facing_alone: bool = False, labels: Sequence[str] | None = None,
+            seated_reach: bool = True) -> PosePartsModel:
         """From training features ``x`` (columns ``names``) and class indices ``y``;
         ``labels`` (one per class, optional): a class whose label names a side (a word
         ``LEFT`` or ``RIGHT``: ``STAND_TURNED_LEFT``) and that faces ``MOVEMENT_DEG`` or more
         from the sensor was taught as a turn (``_directional``).
         ``facing_alone``: the rule before ``_directional`` (any class facing ``MOVEMENT_DEG``
-        or more from the sensor is a direction), kept for bench/untaught.py's "before"."""
+        or more from the sensor is a direction), and ``seated_reach=False``: seated thighs
+        not widened up to ``SEATED_THIGH_TOP_DEG`` (``_seated_reach``), both kept for
+        bench/untaught.py's "before"."""
         index = np.array([list(names).index(n) for n in PART_FEATURES])
         angles, raised, thighs = _parts(x, index)
         y = np.asarray(y)
@@ -379,9 +406,10 @@ class PosePartsModel:
                     continue
                 dev = _angle(v, ref)
                 dev = dev[np.isfinite(dev)]
-                thigh[c, side] = ref
-                thigh_allow[c, side] = float(np.percentile(dev, 100 - _PERCENTILE)) \
-                    + THIGH_TOLERANCE_DEG
+                allow = float(np.percentile(dev, 100 - _PERCENTILE)) + THIGH_TOLERANCE_DEG
+                if seated_reach:
+                    ref, allow = _seated_reach(ref, allow)
+                thigh[c, side], thigh_allow[c, side] = ref, allow
         named = [names_a_side(v) for v in labels] if labels is not None else [False] * k
         directional = any(m >= 0 for m in moves) if facing_alone else \
             _directional(moves, lo, facing, thigh, thigh_allow, named)

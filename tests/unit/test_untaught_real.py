@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from poseapp.formats.cad60 import read_cad60
 from poseapp.formats.utkinect import read_utkinect
-from poseapp.learning.novelty import _parts
+from poseapp.learning.novelty import PosePartsModel, _parts
 from poseapp.learning.tree import PoseModel
 from poseapp.skeleton import FrameBatch
 
@@ -45,3 +46,22 @@ def test_a_teacher_seated_turned_to_the_sensor_accepts_people_who_face_it():
         others = plain(name)
         assert (model.predict(others) == others.labels).all()
         assert not model.untaught(model.features(others)).any(), name
+
+
+def test_a_teacher_on_a_chair_accepts_sitting_on_a_low_couch():
+    """Person 9 sat on a chair, thighs 30-40 degrees below the horizontal; CAD-60 subject 1,
+    talking on a couch (another sensor, another room), holds them 5-10 degrees above it. A
+    seated thigh's cone reaches up to SEATED_THIGH_TOP_DEG (before: 90 % of those frames
+    were "none of the taught poses"), and its lower edge stays, so standing is still far."""
+    teacher = FrameBatch.concat([plain("sitDown_s09_e01"), plain("standUp_s09_e01")])
+    model = PoseModel().fit(teacher)
+    couch = read_cad60(DATA.parent / "cad60" / "0512174513.txt", label="SIT")
+    couch = couch.select(couch.tracked)
+    assert len(couch) > 100
+    assert (model.predict(couch) == "SIT").all()
+    assert not model.untaught(model.features(couch)).any()
+    sat = model.features(teacher.select(teacher.labels == "SIT"))
+    sitting_only = PosePartsModel.fit(sat, np.zeros(len(sat), int), 1, model.feature_names)
+    standing = plain("standUp_s02_e01")
+    standing = standing.select(standing.labels == "STAND")
+    assert sitting_only.untaught(model.features(standing)).all()
