@@ -38,7 +38,7 @@ standing it says where the robot stands, not what the pose is (people sit on cha
 any angle to it); and one class's facing alone is not a turn: a teacher who sat turned 40
 degrees to the sensor and stood facing it made every pose "directional" before, and other
 people, facing the sensor otherwise, were rejected (one UTKinect person's sitting and
-standing taught: 16.6 % of the nine others' rejected, 3.6 % now; BENCHMARKS.md).
+standing taught: 16.6 % of the nine others' rejected before, 3.4 % now; BENCHMARKS.md).
 While the arm is raised the head is not compared either: people follow a pointing arm with
 their head by very different amounts (20-90 % of the way in the simulator).
 
