@@ -23,10 +23,13 @@ DATA = Path(__file__).resolve().parents[1] / "data"
 RATE = 16000
 
 
-def bursts(samples: np.ndarray, threshold: float = 0.01, gap: float = 0.35,
+def bursts(samples: np.ndarray, threshold: float = 0.01, gap: float = 0.2,
            rate: int = RATE) -> list[tuple[float, float]]:
     """(start, end) seconds of the stretches with sound (10 ms RMS over ``threshold``),
-    joining stretches separated by less than ``gap`` seconds (the pauses between words)."""
+    joining stretches separated by less than ``gap`` seconds (the pauses between words:
+    at most 0.09 s in espeak-ng's sentences of every label in es and ko, while each WAV
+    ends in 0.3 s of silence, so sentences said back to back are >= 0.3 s apart however
+    fast the machine; 0.35 s, as before, could join them)."""
     hop = rate // 100
     x = samples[: samples.size // hop * hop].astype(np.float64).reshape(-1, hop) / 32768
     loud = np.flatnonzero(np.sqrt((x**2).mean(axis=1)) > threshold)
@@ -78,10 +81,13 @@ def test_the_teller_plays_each_sentence_into_the_sink(audio_server, espeak, tmp_
         subprocess.run([espeak, "-v", "roa/es", "-w", str(path), s.text], check=True)
         ((a, b),) = bursts(read_wav(path))
         assert end - start == pytest.approx(b - a, abs=0.15), s.text
-    # ... and the sounds are as far apart as the announcements were (one clock: monotonic)
-    gaps_heard = np.diff([a for a, _ in heard])
-    gaps_said = np.diff([s.started for s in said])
-    assert np.allclose(gaps_heard, gaps_said, atol=0.3), (gaps_heard, gaps_said)
+    # ... and each sound lies within its own announcement's rendering (``started`` before
+    # espeak-ng, ``ended`` after aplay drained), on one clock: some single offset from the
+    # recording's time to monotonic time puts every sound inside its window (how late in
+    # its window a sound starts depends on the machine's load, not on the clock).
+    latest_offset = min(s.ended - end for (_, end), s in zip(heard, said, strict=True))
+    earliest_offset = max(s.started - start for (start, _), s in zip(heard, said, strict=True))
+    assert earliest_offset <= latest_offset + 0.1, (heard, [(s.started, s.ended) for s in said])
     assert spoken_record(said[0])["event"] == "spoken"
 
 
