@@ -37,9 +37,9 @@ def test_hostile_files_are_read_or_refused(loader: str, data) -> None:
         if data.draw(st.booleans(), label="truncate gzip"):
             content = content[: data.draw(st.integers(1, len(content)), label="cut")]
     with tempfile.TemporaryDirectory() as folder:
-        started = time.perf_counter()
+        started = time.thread_time()  # CPU seconds of this thread: load does not count
         outcome = cases.run_case(loader, content, Path(folder))
-        elapsed = time.perf_counter() - started
+        elapsed = time.thread_time() - started
     assert outcome.kind in ("ok", "refused"), outcome
     assert elapsed < 10.0, f"{loader}: {elapsed:.1f} s"
 

@@ -246,17 +246,17 @@ def test_hostile_grammars_are_refused_fast_naming_the_rule(name: str) -> None:
     text, reason = _HOSTILE[name]
     assert len(text.encode()) < 64 * 1024
     tracemalloc.start()
-    started = time.perf_counter()
-    try:
+    started = time.thread_time()  # CPU seconds of this thread: other processes' load and
+    try:                            # other threads do not count, only the work done here
         with pytest.raises(GrammarError) as info:
             compile_grammar(parse(text))
-        elapsed = time.perf_counter() - started
+        elapsed = time.thread_time() - started
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
     assert reason in str(info.value)
     assert "\n" not in str(info.value)
-    assert elapsed < 5.0, elapsed  # 1 s on an idle machine; generous for a shared one
+    assert elapsed < 5.0, elapsed  # CPU: 1 s idle; the wall clock took 2.7 s at load 7.6
     assert peak < 200 << 20, peak
 
 

@@ -89,10 +89,10 @@ def test_hostile_data_rows_are_refused_quickly(tmp_path, data, match):
 
     path = tmp_path / "h.arff"
     path.write_text("@relation r\n@attribute a numeric\n@attribute b numeric\n@data\n" + data)
-    start = time.perf_counter()
+    start = time.thread_time()  # CPU seconds of this thread: the machine's load does not count
     with pytest.raises(ArffError, match=match):
         read_arff(path)
-    assert time.perf_counter() - start < 1.0  # linear: 40,000 spaces after a quote took 20 s
+    assert time.thread_time() - start < 1.0  # linear: 40,000 spaces after a quote took 20 s
 
 
 def test_fast_and_line_by_line_paths_agree(tmp_path):

@@ -103,14 +103,14 @@ def test_decompression_bomb_is_refused_in_bounded_memory(tmp_path: Path) -> None
         stream.write(compressor.compress(b'"}') + compressor.flush())
     assert path.stat().st_size < 1 << 20
     tracemalloc.start()
-    started = time.perf_counter()
+    started = time.thread_time()  # CPU seconds of this thread, not the loaded wall clock
     try:
         _refused(path, "decompresses to more than")
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
     assert peak < 3 * MAX_MODEL_BYTES, peak
-    assert time.perf_counter() - started < 10
+    assert time.thread_time() - started < 10
 
 
 def test_truncated_gzip_huge_file_pickle_and_folders_are_refused(tmp_path: Path, payload) -> None:
