@@ -286,14 +286,25 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
     # One clock for the pictures' stamps and the session (as poseapp.clock gives a real
     # session): the test's manual clock, so the machine's load cannot age the frames.
     source.clock = driver.clock
-    source.start()
     app = recognize_app(driver)
     try:
         async with app.run_test(size=(120, 40)) as pilot:
+            # The camera starts once the screen is up: started before, its 2 s of pictures
+            # could all be over while a loaded machine was still starting the app (every
+            # one stamped at session time 0: no pose).
+            source.start()
             deadline = time.monotonic() + 60
+            started = time.monotonic()
             while not source.done:
                 assert time.monotonic() < deadline, "the camera source did not finish"
-                driver.advance(0.1)
+                # The pictures come in real time (30/s): the session's clock follows the
+                # wall clock while they play (advancing a fixed 0.1 s a turn made the 2 s
+                # video last 0.7 s of session time when a loaded machine turned slowly, too
+                # short for the tracker to announce), and stops once they end (a real clock
+                # would go on and forget the person: "tracking lost" with nothing missed).
+                behind = time.monotonic() - started - driver.clock.now()
+                if behind > 0:
+                    driver.advance(behind)
                 await pilot.pause(0.05)
             driver.advance(0.1)
 
