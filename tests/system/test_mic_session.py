@@ -93,15 +93,26 @@ class FrameSender(threading.Thread):
 
 #: Load average per core above which live audio is not reliable here: PulseAudio (not
 #: real-time scheduled) and PortAudio then lose audio (seen at 5 per core: a command
-#: misheard), which says nothing about poseapp. Passed at 3-3.4 per core.
+#: misheard), which says nothing about poseapp. Passed at 3-4 per core (paplay with 1 s
+#: queued, tests/audio_server.py).
 MAX_LOAD_PER_CORE = 4.0
+
+
+def quiet_enough(patience: float = 120.0) -> bool:
+    """True once the 1-minute load per core is under MAX_LOAD_PER_CORE: a passing peak (a
+    test before this one) is waited out (a condition), for up to ``patience`` seconds."""
+    deadline = time.monotonic() + patience
+    while os.getloadavg()[0] / (os.cpu_count() or 1) >= MAX_LOAD_PER_CORE:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(5.0)
+    return True
 
 
 def test_teaching_from_the_microphone_labels_frames_on_one_clock(
         audio_server, rendered, korean_model, tmp_path):
-    load = os.getloadavg()[0] / (os.cpu_count() or 1)
-    require(load < MAX_LOAD_PER_CORE,
-            f"machine too loaded for live audio timing (load {load:.1f} per core)")
+    require(quiet_enough(), "machine too loaded for live audio timing "
+            f"(load {os.getloadavg()[0] / (os.cpu_count() or 1):.1f} per core for 2 minutes)")
     frames = list(FrameReader(rendered / "frames.jsonl"))
     truth = [line.split("\t") for line in (rendered / "transcript.tsv").read_text().splitlines()]
     truth_ends = [float(end) for _, end, _ in truth]
