@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from poseapp.learning.tree.builder import grow_tree, presort, subset_order
+from poseapp.learning.tree.builder import grow_tree, presort_values, subset_sorted
 from poseapp.learning.tree.pruning import pruned_leaf, pruned_nodes
 
 __all__ = ["SAME_BODY_POSE", "ALPHA_GRID", "ESTIMATES", "SE_FRACTION", "assign_folds", "choose_alpha", "confusion_warnings",
@@ -174,7 +174,9 @@ def confusion_warnings(confusion: np.ndarray, classes: Sequence[str],
 def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
                  rng: np.random.Generator, group: np.ndarray, tolerance: float,
                  ccp_alpha: float | None = None, cv_folds: int = 3,
-                 order: np.ndarray | None = None) -> dict[str, Any]:
+                 order: np.ndarray | None = None,
+                 sorted_values: np.ndarray | None = None,
+                 columns: np.ndarray | None = None) -> dict[str, Any]:
     """Pruning strength by grouped CV over a fixed grid of alphas: the largest alpha (the
     simplest tree) whose accuracy is within :data:`SE_FRACTION` (half) of a standard error of
     the best.
@@ -187,7 +189,9 @@ def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
     for `all`, the best `body` figures, and no tree above 38 leaves.
     ``ccp_alpha`` fixes it (the CV then only estimates the accuracy). Returns ``{"alpha",
     "cv"}`` where ``cv`` is None when fewer than two groups exist. ``order`` is
-    ``presort(x)`` if the caller has it (each fold's order is then a subset of it).
+    ``presort(x)`` if the caller has it (each fold's order is then a subset of it), and
+    ``sorted_values`` its sorted values (``presort_values``); ``columns`` is ``x`` transposed
+    and contiguous, if the caller has it (the fold trees read their columns from it).
     """
     n_groups = len(np.unique(groups))
     if ccp_alpha is not None and n_groups < 2:
@@ -206,9 +210,11 @@ def choose_alpha(x: np.ndarray, y: np.ndarray, k: int, groups: np.ndarray,
         if len(test) == 0:
             continue
         if order is None:
-            order = presort(x)
-        arrays, risk = grow_tree(x[train], y[train], k, group, tolerance,
-                                 order=subset_order(order, train))
+            order, sorted_values = presort_values(x)
+        fold_order, fold_values = subset_sorted(order, sorted_values, train)
+        x_train = x[train] if columns is None else np.take(columns, train, axis=1).T
+        arrays, risk = grow_tree(x_train, y[train], k, group, tolerance,
+                                 order=fold_order, sorted_values=fold_values)
         leaf = arrays.apply(x[test])  # the full tree's leaves; each alpha cuts above them
         best_class = np.argmax(arrays.value, axis=1)
         accs = []

@@ -11,7 +11,13 @@ from poseapp.events import ALL_LABELS
 from poseapp.learning.features import compute_features
 from poseapp.learning.model_selection import ALPHA_GRID, group_k_fold, same_pose_groups
 from poseapp.learning.modelfile import TreeArrays
-from poseapp.learning.tree.builder import J48_CHOICE, grow_tree, split_tolerance
+from poseapp.learning.tree.builder import (
+    J48_CHOICE,
+    grow_tree,
+    presort_values,
+    split_tolerance,
+    subset_sorted,
+)
 from poseapp.learning.tree.export import export_text
 from poseapp.learning.tree.pruning import compact, pruned_nodes
 
@@ -79,6 +85,33 @@ def test_growing_for_a_pruning_strength_gives_the_same_pruned_tree(case):
         assert short.n_nodes <= full.n_nodes
         cut_short += short.n_nodes < full.n_nodes
     assert cut_short > 0  # the early stop happened, or this proves nothing
+
+
+@pytest.mark.parametrize("case", list(_datasets()), ids=lambda c: c[0])
+def test_sorted_once_for_every_tree_gives_the_same_trees(case):
+    """The sorted orders and values made once (``presort_values``, ``subset_sorted`` for a
+    fold's rows) are numpy's stable sort of each column, and the trees grown from them (and
+    from a transposed view of the matrix) are those grown from the matrix alone."""
+    _, x, y, group, tolerance = case
+    k = int(y.max()) + 1
+    order, values = presort_values(x)
+    want = np.argsort(x.T, axis=1, kind="stable")
+    np.testing.assert_array_equal(order, want)
+    np.testing.assert_array_equal(values, np.take_along_axis(x.T, want, axis=1))
+    rows = np.flatnonzero(np.random.default_rng(1).random(len(y)) < 0.6)
+    sub_order, sub_values = subset_sorted(order, values, rows)
+    np.testing.assert_array_equal(sub_order, np.argsort(x[rows].T, axis=1, kind="stable"))
+    np.testing.assert_array_equal(sub_values, np.take_along_axis(x[rows].T, sub_order, axis=1))
+    columns = np.ascontiguousarray(x.T)
+    for alpha in (0.0, 0.01):
+        plain, plain_risk = grow_tree(x, y, k, group, tolerance, alpha=alpha)
+        given, given_risk = grow_tree(columns.T, y, k, group, tolerance, order=order,
+                                      sorted_values=values, alpha=alpha)
+        _same_tree(given, plain)
+        np.testing.assert_array_equal(given_risk, plain_risk)
+    fold, _ = grow_tree(x[rows], y[rows], k, group, tolerance)
+    _same_tree(grow_tree(x[rows], y[rows], k, group, tolerance, order=sub_order,
+                         sorted_values=sub_values)[0], fold)
 
 
 def _clog(c):

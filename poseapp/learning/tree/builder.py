@@ -13,7 +13,7 @@ import numpy as np
 from poseapp.learning.modelfile import TreeArrays
 
 __all__ = ["J48_CHOICE", "MIN_SAMPLES_LEAF", "SPLIT_CHOICES", "SPLIT_GAIN_TOLERANCE", "MARGIN_QUANTILE", "grow_tree", "presort",
-           "split_tolerance", "subset_order"]
+           "presort_values", "split_tolerance", "subset_order", "subset_sorted"]
 
 #: C4.5's ``-M 2``: at least two frames on each side of a split.
 MIN_SAMPLES_LEAF = 2
@@ -27,6 +27,9 @@ _MIN_BLOCK = 16
 #: Fast gains (running sums) differ from C4.5's exact sums by far less than this (bits);
 #: every split within it of a decision boundary is recomputed exactly.
 _SLACK = 1e-7
+#: Features whose fast gain is this far (bits) below the candidates' bound keep no near-best
+#: cuts (they cannot be chosen; far more room than the fast gains' error).
+_NEAR_ROOM = 1e-6
 
 
 #: The ``tolerance`` that asks :func:`grow_tree` for J48's split choice (C4.5 release 8 as
@@ -64,9 +67,17 @@ def presort(x: np.ndarray) -> np.ndarray:
     its stable one, and only the runs of equal values (NaN included) are then put back in
     row order: exactly ``np.argsort(x.T, axis=1, kind="stable")``. A column with many ties
     (or constant) takes the stable sort directly."""
+    return presort_values(x)[0]
+
+
+def presort_values(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`presort` and the sorted values themselves (d, n): ``np.take_along_axis(x.T,
+    order, axis=1)``, which the sort computes anyway and :func:`grow_tree` needs at its root
+    (``values=``; 0.17 s on 100,000 x 120 when gathered again)."""
     xt = np.ascontiguousarray(np.asarray(x).T)
     d, n = xt.shape
     out = np.empty((d, n), dtype=_index_type(n))
+    values = np.empty((d, n), dtype=xt.dtype)
     for j in range(d):
         column = xt[j]
         o = np.argsort(column)
@@ -77,9 +88,8 @@ def presort(x: np.ndarray) -> np.ndarray:
             same |= nan[1:] & nan[:-1]
         ties = int(np.count_nonzero(same))
         if ties > n // 16:
-            out[j] = np.argsort(column, kind="stable")
-            continue
-        if ties:
+            o = np.argsort(column, kind="stable")
+        elif ties:
             start = np.flatnonzero(same)
             in_run = np.zeros(n, dtype=bool)
             in_run[start] = True
@@ -88,16 +98,30 @@ def presort(x: np.ndarray) -> np.ndarray:
             run = np.cumsum(np.concatenate(([True], ~same[pos[1:] - 1])))
             o[pos] = o[pos][np.lexsort((o[pos], run))]
         out[j] = o
-    return out
+        if ties:  # put back in row order: equal values, but -0.0 and 0.0 may have moved
+            np.take(column, o, out=values[j])
+        else:
+            values[j] = v
+    return out, values
 
 
 def subset_order(order: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """The presorted order of ``x[rows]`` (``rows`` ascending) from that of ``x``."""
+    return subset_sorted(order, None, rows)[0]
+
+
+def subset_sorted(order: np.ndarray, values: np.ndarray | None,
+                  rows: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`subset_order` and, when ``values`` (the sorted values of :func:`presort_values`)
+    are given, the sorted values of ``x[rows]`` (the same selection of them)."""
     inside = np.zeros(order.shape[1], dtype=bool)
     inside[rows] = True
     local = np.full(order.shape[1], -1, dtype=order.dtype)
     local[rows] = np.arange(len(rows), dtype=order.dtype)
-    return local[order[inside[order]].reshape(order.shape[0], len(rows))]
+    keep = inside[order].ravel()
+    shape = (order.shape[0], len(rows))
+    sub = local[np.compress(keep, order.ravel()).reshape(shape)]
+    return sub, (None if values is None else np.compress(keep, values.ravel()).reshape(shape))
 
 
 def _index_type(n: int) -> type:
@@ -107,7 +131,8 @@ def _index_type(n: int) -> type:
 def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = None,
               tolerance: float = SPLIT_GAIN_TOLERANCE,
               order: np.ndarray | None = None,
-              alpha: float = 0.0) -> tuple[TreeArrays, np.ndarray]:
+              alpha: float = 0.0,
+              sorted_values: np.ndarray | None = None) -> tuple[TreeArrays, np.ndarray]:
     """Grow the full C4.5-like tree; returns it and each node's pruning risk.
 
     Split search is C4.5's: per feature, the threshold with the largest information gain
@@ -134,7 +159,8 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
     (Not J48's: missing values still go to the larger child, and the threshold stays the
     midpoint, where J48 moves it down to a training value.)
 
-    ``order`` is :func:`presort` of ``x`` when the caller has it already.
+    ``order`` is :func:`presort` of ``x`` when the caller has it already, and
+    ``sorted_values`` (with ``order`` only) its sorted values (:func:`presort_values`).
 
     ``alpha``: the cost-complexity pruning the tree is for. A node whose risk is at most
     ``alpha`` is cut back to a leaf by that pruning whatever grows below it (its subtree
@@ -190,7 +216,10 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
         return len(left_of) - 1
 
     root_rows = np.arange(n_all, dtype=index_type)
-    root_order = presort(x) if order is None else order.astype(index_type, copy=False)
+    if order is None:
+        root_order, sorted_values = presort_values(x)
+    else:
+        root_order = order.astype(index_type, copy=False)
     # features with one known value cannot split anything: left out before gathering
     root_active = np.arange(d)
     if n_all:
@@ -201,15 +230,28 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
         if not varies.all():
             root_active = root_active[varies]
             root_order = root_order[varies]
-    root_sorted = np.take_along_axis(xt[root_active], root_order, axis=1)
+    if sorted_values is None:
+        root_sorted = np.take_along_axis(xt[root_active], root_order, axis=1)
+    else:
+        root_sorted = sorted_values if len(root_active) == d else sorted_values[root_active]
+    del sorted_values
+
+    def searched(node: int) -> bool:
+        """Whether a node's split is looked for (else it is a leaf, known from its counts:
+        its sorted orders are then never made)."""
+        n = len_of[node]
+        if entropy[node] <= 1e-12 or n < 2 * MIN_SAMPLES_LEAF:
+            return False
+        return not (alpha > 0 and entropy[node] * float(n) / float(n_all) <= alpha)  # risk
+
+    len_of: list[int] = []
     stack = [(new_node(root_rows), root_rows, root_order, root_sorted, root_active)]
+    len_of.append(n_all)
+    if not searched(0):
+        stack = []
     while stack:
         node, rows, order, sorted_x, active = stack.pop()
         n = len(rows)
-        if entropy[node] <= 1e-12 or n < 2 * MIN_SAMPLES_LEAF:
-            continue
-        if alpha > 0 and entropy[node] * float(n) / float(n_all) <= alpha:  # = risk[node]
-            continue
         # A feature with one known value here (NaN sorts last) cannot split this node or
         # any below it: it is dropped from the sorted orders the children inherit.
         last = sorted_x[:, -1]
@@ -239,19 +281,31 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
                                          for side in (rows_left, rows_right)], alpha):
             continue  # the pruning at alpha cuts this node back to a leaf anyway
         feature[node], threshold[node], nan_left[node] = j, thr, left_larger
+        sides = []
+        for side_rows in (rows_left, rows_right):
+            child = new_node(side_rows)
+            len_of.append(len(side_rows))
+            sides.append((child, side_rows, searched(child)))
+        left_of[node], right_of[node] = sides[0][0], sides[1][0]
+        if not (sides[0][2] or sides[1][2]):
+            continue  # two leaves: no sorted orders to split
         is_left[rows_left] = True
         mask = is_left[order].ravel()
         is_left[rows_left] = False
-        children = []
-        # np.compress on the flat arrays: 2.4x faster than boolean indexing in 2-D
+        # the positions of each side once, then np.take of both flat arrays: 1.3x faster
+        # than np.compress of each (which finds the positions again), 3x faster than
+        # boolean indexing in 2-D
         flat_order, flat_sorted = order.ravel(), sorted_x.ravel()
-        for side, side_rows in ((mask, rows_left), (~mask, rows_right)):
+        children = []
+        for (child, side_rows, search), side in zip(sides, (mask, None), strict=True):
+            if not search:
+                continue
+            at = np.flatnonzero(~mask if side is None else side)
             shape = (len(active), len(side_rows))
-            children.append((new_node(side_rows), side_rows,
-                             np.compress(side, flat_order).reshape(shape),
-                             np.compress(side, flat_sorted).reshape(shape), active))
+            children.append((child, side_rows, np.take(flat_order, at).reshape(shape),
+                             np.take(flat_sorted, at).reshape(shape), active))
+            del at
         del order, sorted_x, mask, flat_order, flat_sorted
-        left_of[node], right_of[node] = children[0][0], children[1][0]
         stack += children[::-1]
     tree = TreeArrays(np.array(left_of), np.array(right_of), np.array(feature),
                       np.array(threshold), np.array(nan_left, dtype=bool), np.array(values))
@@ -290,7 +344,12 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
     """
     d, n = order.shape
     fast = np.full(d, -np.inf)  # best fast gain per feature
-    near: list[np.ndarray] = []  # per feature: cut positions within _SLACK of its best
+    # per feature that can still matter (its fast gain near the candidates'): its cut
+    # positions within _SLACK of its best; the first of them and how many, per feature
+    near: dict[int, np.ndarray] = {}
+    near_first = np.zeros(d, dtype=np.intp)
+    near_count = np.zeros(d, dtype=np.intp)
+    running_top = -np.inf
     known = np.zeros(d, dtype=np.intp)
     block = int(np.clip(_BLOCK_CELLS // max(n, 1), _MIN_BLOCK, d))
     node_counts = np.bincount(labels[rows], minlength=k)
@@ -342,14 +401,33 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
         # equal neighbours cannot be cut apart (NaN neighbours are past m - 2, cut below)
         np.copyto(score, -np.inf, where=vs[:, 1:] <= vs[:, :-1])
         score[:, : MIN_SAMPLES_LEAF - 1] = -np.inf
-        for jj in range(b):
-            score[jj, max(int(m[jj]) - MIN_SAMPLES_LEAF, 0):] = -np.inf
+        if len(partial):
+            for jj in range(b):
+                score[jj, max(int(m[jj]) - MIN_SAMPLES_LEAF, 0):] = -np.inf
+        else:
+            score[:, max(n - MIN_SAMPLES_LEAF, 0):] = -np.inf
         best = score.max(axis=1) if n > 1 else np.full(b, -np.inf)
         fast[start:stop] = best / n
-        floor = np.where(np.isfinite(best), best - _SLACK * n, np.inf)
-        col, pos = np.nonzero(score >= floor[:, None])
-        bounds = np.searchsorted(col, np.arange(b + 1))
-        near += [pos[bounds[jj]:bounds[jj + 1]] for jj in range(b)]
+        # The near-best cuts are needed only for features that can be candidates or decide
+        # the boundary: their gain is within a few _SLACK of (1 - tolerance) x the node's
+        # best. The best so far only grows, so skipping below its bound (with room to spare)
+        # skips no feature the choice below reads.
+        running_top = max(running_top, float(fast[start:stop].max()))
+        if np.isfinite(running_top):
+            bound = min((1.0 - tolerance) * running_top, running_top) - 1e-12 - _NEAR_ROOM
+            keep = np.flatnonzero(fast[start:stop] >= bound)
+        else:
+            keep = np.arange(0)
+        if len(keep):
+            floor = np.where(np.isfinite(best[keep]), best[keep] - _SLACK * n, np.inf)
+            col, pos = np.nonzero(score[keep] >= floor[:, None])
+            bounds = np.searchsorted(col, np.arange(len(keep) + 1))
+            for i, jj in enumerate(keep.tolist()):
+                p = pos[bounds[i]:bounds[i + 1]]
+                near[start + jj] = p
+                near_count[start + jj] = len(p)
+                if len(p):
+                    near_first[start + jj] = p[0]
     if c45:
         return _c45_choice(c45_gain, c45_cut, sorted_x, known, n)
     if not np.isfinite(fast).any() or fast.max() <= 1e-9 - _SLACK:
@@ -361,8 +439,8 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
     boundary = (1.0 - tolerance) * top - 1e-12
     ambiguous = np.abs(fast - boundary) <= 3 * _SLACK
     exact = fast.copy()
-    cut = np.array([p[0] if len(p) else 0 for p in near], dtype=np.intp)
-    redo = ambiguous | (np.array([len(p) > 1 for p in near]) & (fast > boundary))
+    cut = near_first.copy()
+    redo = ambiguous | ((near_count > 1) & (fast > boundary))
     if ambiguous.any() or top <= 1e-9 + 3 * _SLACK:
         redo |= fast >= top - 3 * _SLACK
     redo_at = np.flatnonzero(redo)
@@ -476,8 +554,8 @@ _EXACT_CELLS = 1 << 21
 
 
 def _exact_gains(labels: np.ndarray, order: np.ndarray, which: np.ndarray,
-                 near: list[np.ndarray], known: np.ndarray, n: int, present: np.ndarray, k: int,
-                 clog: np.ndarray) -> list[tuple[float, int]]:
+                 near: dict[int, np.ndarray], known: np.ndarray, n: int, present: np.ndarray,
+                 k: int, clog: np.ndarray) -> list[tuple[float, int]]:
     """:func:`_exact_gain` of the features ``which`` (rows of ``order``), bit for bit: the
     features without missing values at once when small enough (the same operations in the
     same order on every element, at every cut, then read at the near-best ones)."""
@@ -498,13 +576,13 @@ def _exact_gains(labels: np.ndarray, order: np.ndarray, which: np.ndarray,
         children = (clog[n_left] - s_left) + (clog[np.maximum(n - n_left, 0)] - s_right)
         gain = ((clog[n] - s_known) - children) / n
         for row, i in enumerate(full):
-            positions = near[which[i]]
+            positions = near[int(which[i])]
             at = gain[row, positions]
             best = int(np.argmax(at))
             out[i] = (float(at[best]), int(positions[best]))
     for i, j in enumerate(which.tolist()):
         if out[i] is None:
-            out[i] = _exact_gain(np.take(labels, order[j]), near[j], int(known[j]), n, present,
+            out[i] = _exact_gain(np.take(labels, order[j]), near[int(j)], int(known[j]), n, present,
                                  k, clog)
     return out  # type: ignore[return-value]
 

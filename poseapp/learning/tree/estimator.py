@@ -48,7 +48,7 @@ from poseapp.learning.novelty import (
     fit_novelty,
     novelty_from_json,
 )
-from poseapp.learning.tree.builder import grow_tree, presort, split_tolerance
+from poseapp.learning.tree.builder import grow_tree, presort_values, split_tolerance
 from poseapp.learning.tree.export import export_dot, export_text
 from poseapp.learning.tree.pruning import compact, pruned_nodes
 from poseapp.skeleton import Frame, FrameBatch
@@ -170,9 +170,14 @@ class PoseModel:
             raise ValueError(f"only one label ({classes[0]}) in the training data: need two or more")
         folds = assign_folds(groups, y_idx, strategy, self.cv_folds)
         # sorted once for the fold trees and the final tree
-        orders = {name: presort(x) for name, x in matrices.items()}
+        # one feature per row, made once: the sort and every tree read columns (a transposed
+        # view of it is what they are given, so none copies the matrix again)
+        columns = {name: np.ascontiguousarray(x.T) for name, x in matrices.items()}
+        sorted_ = {name: presort_values(xt.T) for name, xt in columns.items()}
         return _Fit(self.feature_set, matrices, classes, y_idx, same_pose_groups(classes),
-                    folds, strategy, orders, self.split)
+                    folds, strategy, {name: o for name, (o, _) in sorted_.items()}, self.split,
+                    sorted_values={name: v for name, (_, v) in sorted_.items()},
+                    columns=columns)
 
     def _quick(self, fit: _Fit) -> dict[str, Any]:
         """The one tree: no folds, pruned at ``ccp_alpha`` or not at all."""
@@ -186,7 +191,9 @@ class PoseModel:
         candidates = {
             name: choose_alpha(x, fit.y_idx, len(fit.classes), fit.folds, rng, fit.group,
                                split_tolerance(name, fit.split), self.ccp_alpha, self.cv_folds,
-                               order=fit.orders[name])
+                               order=fit.orders[name],
+                               sorted_values=fit.sorted_values[name],
+                               columns=fit.columns[name])
             for name, x in fit.matrices.items()}
         return self._conclude(fit, _preferred(candidates), candidates)
 
@@ -430,6 +437,8 @@ class _Fit:
     strategy: str
     orders: dict[str, np.ndarray]
     split: str = "auto"
+    sorted_values: dict[str, np.ndarray] = field(default_factory=dict)  # as ``orders``
+    columns: dict[str, np.ndarray] = field(default_factory=dict)  # each matrix transposed
     grown: dict[str, tuple[TreeArrays, np.ndarray, float]] = field(default_factory=dict)
 
     def full_tree(self, name: str, alpha: float = 0.0) -> tuple[TreeArrays, np.ndarray]:
@@ -438,9 +447,11 @@ class _Fit:
         (``grow_tree(alpha=...)``: the same pruned trees, much less growing when the
         pruning is strong); grown again only for a smaller alpha."""
         if name not in self.grown or alpha < self.grown[name][2]:
-            tree, risk = grow_tree(self.matrices[name], self.y_idx, len(self.classes),
+            x = self.columns[name].T if name in self.columns else self.matrices[name]
+            tree, risk = grow_tree(x, self.y_idx, len(self.classes),
                                    self.group, split_tolerance(name, self.split),
-                                   order=self.orders[name], alpha=alpha)
+                                   order=self.orders[name], alpha=alpha,
+                                   sorted_values=self.sorted_values.get(name))
             self.grown[name] = (tree, risk, alpha)
         return self.grown[name][:2]
 
