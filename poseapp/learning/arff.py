@@ -10,6 +10,7 @@ missing values ``?`` (NaN for numbers, None for the rest), and sparse rows
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 import warnings
@@ -252,20 +253,25 @@ def read_arff(path: str | Path) -> ArffData:
     """Parse an ARFF file (dense and sparse rows); ArffError with file:line on bad input.
 
     The usual table (numeric attributes, at most a nominal or string class last, no quotes
-    in the data) is parsed by numpy's C reader once the header is read (np.loadtxt speed);
-    any other data section, and any file that reader refuses, goes line by line, which
-    gives the error with its line number.
+    in the data) is parsed by numpy's C reader once the header is read (np.loadtxt speed):
+    from the file's bytes when the data section has no comments, missing values or blank
+    lines with spaces (:func:`_fast_bytes`), else from its lines; any other data section,
+    and any file that reader refuses, goes line by line, which gives the error with its
+    line number.
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8", errors="strict")
+        raw = path.read_bytes()
     except OSError as exc:
         raise ArffError(f"{path}: cannot read it ({exc.strerror})") from None
+    fast = _fast_bytes(raw, path)
+    if fast is not None:
+        return fast
+    try:
+        text = raw.decode("utf-8", errors="strict")
     except UnicodeDecodeError:
-        try:
-            text = path.read_text(encoding="latin-1")
-        except OSError as exc:  # pragma: no cover - same file just read
-            raise ArffError(f"{path}: cannot read it ({exc})") from None
+        text = raw.decode("latin-1")
+    del raw
     relation, attributes, data_line, data_start = _read_header(text, path)
     data = text[data_start:]
     lines = data.splitlines()
@@ -274,6 +280,70 @@ def read_arff(path: str | Path) -> ArffData:
         if fast is not None:
             return ArffData(relation, attributes, fast[0], block=fast[1])
     return ArffData(relation, attributes, _slow_columns(lines, data_line, attributes, path))
+
+
+_DATA_LINE = re.compile(rb"^[ \t]*@data\b[^\n]*\n", re.IGNORECASE | re.MULTILINE)
+
+
+def _fast_bytes(raw: bytes, path: Path) -> ArffData | None:
+    """The usual table read straight from the file's bytes, or None for the other paths
+    (which also give every error message).
+
+    Numeric attributes and at most a nominal or string class last, and a data section with
+    no quotes, braces, comments, missing values or blank lines: numpy's C reader parses the
+    bytes in chunks, the class column going through a converter that keeps its text (the
+    reader still checks that every row has every column). No copy of the text is made: on
+    100,000 rows x 121 attributes (119 MB) the decoded text, its data part, its lines and
+    their numeric parts were four 119 MB copies (0.3-0.5 s of CPU, 120,000 page faults)."""
+    match = _DATA_LINE.search(raw)
+    if match is None:
+        return None
+    start = match.end()
+    try:
+        head = raw[:start].decode("utf-8", errors="strict")
+        relation, attributes, _, data_start = _read_header(head, path)
+    except (UnicodeDecodeError, ArffError):
+        return None
+    if data_start != len(head):
+        return None
+    kinds = [a.kind for a in attributes]
+    d = len(attributes)
+    tail = kinds[-1] != "numeric"
+    if any(k != "numeric" for k in kinds[: d - 1]) or (tail and kinds[-1] == "date") or (
+            tail and d == 1):
+        return None
+    if any(raw.find(char, start) >= 0 for char in (b"'", b'"', b"{", b"%", b"?")):
+        return None
+    labels: list[str] = []
+    converters = {d - 1: lambda text: labels.append(text) or 0.0} if tail else None
+    stream = io.BytesIO(raw)
+    stream.seek(start)
+    try:
+        with warnings.catch_warnings():  # an empty data section: the other paths say so
+            warnings.simplefilter("ignore", UserWarning)
+            x = np.loadtxt(stream, delimiter=",", dtype=np.float64, ndmin=2, comments=None,
+                           converters=converters, encoding="utf-8")
+    except (ValueError, UnicodeDecodeError):
+        return None
+    n_numeric = d - 1 if tail else d
+    if x.shape[1] != d or len(x) == 0 or (tail and len(labels) != len(x)):
+        return None
+    block = x[:, :n_numeric]  # the class column's zeros are left out (a view)
+    if np.isinf(block).any():
+        return None
+    columns = [block[:, j] for j in range(n_numeric)]
+    if tail:
+        stripped: dict[str, str] = {}
+        values = [stripped.get(v) or stripped.setdefault(v, v.strip()) for v in labels]
+        del labels
+        if kinds[-1] == "nominal":
+            allowed = set(attributes[-1].values)
+            if any(v not in allowed for v in set(values)):
+                return None
+        elif not all(values):
+            return None
+        columns.append(np.array(values, dtype=object))
+    return ArffData(relation, attributes, columns, block=block)
 
 
 def _read_header(text: str, path: Path) -> tuple[str, list[Attribute], int, int]:

@@ -110,3 +110,46 @@ def test_fast_and_line_by_line_paths_agree(tmp_path):
             assert col_a.tolist() == col_b.tolist()
         else:
             np.testing.assert_array_equal(col_a, col_b)
+
+
+@pytest.mark.parametrize("variant", ["plain", "crlf", "spaces", "numeric", "string", "blank"])
+def test_bytes_path_agrees_with_the_line_paths(tmp_path, variant):
+    """The usual table is read from the file's bytes (``_fast_bytes``); a comment line in
+    the data sends the same rows down the lines path, a quoted label down the line-by-line
+    one: all three give the same columns, bit for bit."""
+    from poseapp.learning.arff import _fast_bytes
+
+    rng = np.random.default_rng(1)
+    x = (rng.normal(size=(200, 3)) * 10.0 ** rng.integers(-8, 8, (200, 3))).astype(np.float32)
+    labels = rng.choice(["A", "B_2", "ñu"], 200)
+    kind = "string" if variant == "string" else "{A,B_2,ñu}"
+    head = "@relation r\n@attribute a numeric\n@attribute b real\n@attribute c numeric\n"
+    if variant == "numeric":
+        rows = [",".join(f"{v:.9g}" for v in row) for row in x.tolist()]
+    else:
+        head += f"@attribute class {kind}\n"
+        rows = [",".join(f"{v:.9g}" for v in row) + f",{lab}" for row, lab in zip(
+            x.tolist(), labels, strict=True)]
+    if variant == "spaces":
+        rows = [" " + r.replace(",", " , ") + " " for r in rows]
+    if variant == "blank":
+        rows.insert(50, "")
+    end = "\r\n" if variant == "crlf" else "\n"
+    body = head + "@data" + end + end.join(rows) + end
+    paths = {}
+    for name, text in (("bytes", body),
+                       ("lines", body.replace("@data" + end, "@data" + end + "% note" + end)),
+                       ("slow", body.replace(",A" + end, ",'A'" + end))):
+        paths[name] = tmp_path / f"{name}.arff"
+        paths[name].write_bytes(text.encode("utf-8"))
+    raw = paths["bytes"].read_bytes()
+    assert _fast_bytes(raw, paths["bytes"]) is not None
+    assert _fast_bytes(paths["lines"].read_bytes(), paths["lines"]) is None
+    read = {name: read_arff(p) for name, p in paths.items()}
+    for other in ("lines", "slow"):
+        assert read["bytes"].names == read[other].names
+        for col_a, col_b in zip(read["bytes"].columns, read[other].columns, strict=True):
+            if col_a.dtype == object:
+                assert col_a.tolist() == col_b.tolist()
+            else:
+                np.testing.assert_array_equal(col_a, col_b)

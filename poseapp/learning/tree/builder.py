@@ -22,8 +22,8 @@ MIN_SAMPLES_LEAF = 2
 SPLIT_GAIN_TOLERANCE = 0.2
 #: The margin ignores this fraction of outlying frames on each side of the threshold.
 MARGIN_QUANTILE = 0.02
-_BLOCK_CELLS = 1 << 19  # frames x features evaluated at once (bounds a node's memory)
-_MIN_BLOCK = 16
+_BLOCK_CELLS = 1 << 18  # frames x features evaluated at once (bounds a node's memory)
+_MIN_BLOCK = 1
 #: Fast gains (running sums) differ from C4.5's exact sums by far less than this (bits);
 #: every split within it of a decision boundary is recomputed exactly.
 _SLACK = 1e-7
@@ -118,10 +118,10 @@ def subset_sorted(order: np.ndarray, values: np.ndarray | None,
     inside[rows] = True
     local = np.full(order.shape[1], -1, dtype=order.dtype)
     local[rows] = np.arange(len(rows), dtype=order.dtype)
-    keep = inside[order].ravel()
+    at = np.flatnonzero(np.take(inside, order))  # np.take: faster than indexing by int32
     shape = (order.shape[0], len(rows))
-    sub = local[np.compress(keep, order.ravel()).reshape(shape)]
-    return sub, (None if values is None else np.compress(keep, values.ravel()).reshape(shape))
+    sub = np.take(local, np.take(order.ravel(), at)).reshape(shape)
+    return sub, (None if values is None else np.take(values.ravel(), at).reshape(shape))
 
 
 def _index_type(n: int) -> type:
@@ -204,7 +204,7 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
     entropy: list[float] = []
 
     def new_node(rows: np.ndarray) -> int:
-        counts = np.bincount(y[rows], minlength=k)
+        counts = np.bincount(np.take(y, rows), minlength=k)
         n = len(rows)
         left_of.append(-1)
         right_of.append(-1)
@@ -273,7 +273,7 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
             continue
         j, thr, left_larger = split
         j = int(active[j])
-        column = xt[j, rows]
+        column = np.take(xt[j], rows)
         go_left = (column <= thr) | (np.isnan(column) & left_larger)
         rows_left, rows_right = rows[go_left], rows[~go_left]
         if alpha > 0 and _pruned_anyway(entropy[node] * float(n) / float(n_all),
@@ -290,7 +290,7 @@ def grow_tree(x: np.ndarray, y: np.ndarray, k: int, group: np.ndarray | None = N
         if not (sides[0][2] or sides[1][2]):
             continue  # two leaves: no sorted orders to split
         is_left[rows_left] = True
-        mask = is_left[order].ravel()
+        mask = np.take(is_left, order).ravel()
         is_left[rows_left] = False
         # the positions of each side once, then np.take of both flat arrays: 1.3x faster
         # than np.compress of each (which finds the positions again), 3x faster than
@@ -381,13 +381,16 @@ def _best_split(xt: np.ndarray, rows: np.ndarray, order: np.ndarray, sorted_x: n
         # the ranks come from one stable (radix) sort of the classes of each column. In that
         # class order the steps are the same for every feature without missing values
         # (``moved``, once per node); a feature with some has its own known totals.
-        by_class = np.argsort(ys, axis=1, kind="stable")
+        # row by row: 2.6 instead of 3.0 ns a frame for the sort, 2.1 instead of 2.9 for
+        # the scatter (a row view indexed in 1-D)
+        by_class = np.empty((b, n), dtype=np.intp)
         delta = np.empty((b, n))
         for jj in range(b):
-            delta[jj, by_class[jj]] = moved
+            by_class[jj] = np.argsort(ys[jj], kind="stable")
+            delta[jj][by_class[jj]] = moved
         for jj in partial:
             after = total[jj][class_of] - rank - 1
-            delta[jj, by_class[jj]] = step[rank] - step[np.maximum(after, 0)]
+            delta[jj][by_class[jj]] = step[rank] - step[np.maximum(after, 0)]
         # n * gain = clog(m) - clog(n_left) - clog(n_right) + the running sum of the steps
         score = np.cumsum(delta, axis=1, out=delta)[:, :-1]  # in place: one pass less
         if len(partial):
