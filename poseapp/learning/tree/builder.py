@@ -73,7 +73,7 @@ def presort(x: np.ndarray) -> np.ndarray:
 def presort_values(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`presort` and the sorted values themselves (d, n): ``np.take_along_axis(x.T,
     order, axis=1)``, which the sort computes anyway and :func:`grow_tree` needs at its root
-    (``values=``; 0.17 s on 100,000 x 120 when gathered again)."""
+    (``sorted_values=``; 0.17 s on 100,000 x 120 when gathered again)."""
     xt = np.ascontiguousarray(np.asarray(x).T)
     d, n = xt.shape
     out = np.empty((d, n), dtype=_index_type(n))
