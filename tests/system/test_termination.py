@@ -11,11 +11,10 @@ import signal
 import subprocess
 import sys
 import time
-import uuid
 from pathlib import Path
 
 import pytest
-from conftest import require_program
+from tmuxkit import EXITED, Tmux
 
 POSEAPP = [sys.executable, "-m", "poseapp"]
 
@@ -74,41 +73,25 @@ def test_headless_recognize_killed_prints_its_summary(tmp_path, pose_model):
 
 
 def test_tui_teach_killed_restores_the_terminal_and_says_how_to_go_on(tmp_path):
-    tmux = require_program("tmux")
-    name = f"poseapp-term-{uuid.uuid4().hex[:8]}"
     out = tmp_path / "session"
     command = (f"{shlex.quote(sys.executable)} -m poseapp teach -o {shlex.quote(str(out))}; "
-               f"echo EXIT=$?; sleep 60")
-    env = {**os.environ, "TERM": "xterm-256color"}
-    subprocess.run([tmux, "new-session", "-d", "-s", name, "-x", "80", "-y", "24",
-                    "-c", str(tmp_path), command], check=True, env=env)
+               f"echo {EXITED}$?; sleep 60")
+    term = Tmux(command, str(tmp_path))
     try:
         wait_for_file_lines(out / "frames.jsonl", 40)
-        deadline = time.monotonic() + 60  # and the screen is up (its handlers installed)
-        while "f1 help" not in subprocess.run(
-                [tmux, "capture-pane", "-p", "-t", name], capture_output=True, text=True,
-                check=False).stdout:
-            assert time.monotonic() < deadline, "the teach screen never showed its footer"
-            time.sleep(0.2)
-        pid = subprocess.run([tmux, "list-panes", "-t", name, "-F", "#{pane_pid}"],
-                             capture_output=True, text=True, check=True).stdout.strip()
+        term.wait_for("f1 help", timeout=60)  # and the screen is up (its handlers installed)
         # The pane runs the shell; its child is poseapp.
-        children = subprocess.run(["pgrep", "-P", pid], capture_output=True, text=True,
-                                  check=True).stdout.split()
+        children = subprocess.run(["pgrep", "-P", str(term.pane_pid())], capture_output=True,
+                                  text=True, check=True).stdout.split()
         os.kill(int(children[0]), signal.SIGTERM)
-        deadline = time.monotonic() + 60
-        screen = ""
-        while time.monotonic() < deadline and "EXIT=" not in screen:
-            time.sleep(0.2)
-            screen = subprocess.run([tmux, "capture-pane", "-p", "-J", "-t", name],
-                                    capture_output=True, text=True, check=False).stdout
-        assert "EXIT=1" in screen, screen
+        screen = term.wait_for(EXITED, timeout=60, joined=True)
+        assert f"{EXITED}1" in screen, screen
         assert "Traceback" not in screen
         assert f"poseapp teach --resume {out}" in screen.replace("\n", "")
         assert (out / "summary.json").exists()
         assert len((out / "frames.jsonl").read_text(encoding="utf-8").splitlines()) >= 40
     finally:
-        subprocess.run([tmux, "kill-session", "-t", name], capture_output=True, check=False)
+        term.close()
 
 
 def test_tui_recognize_sends_pose_events_out_too(tmp_path, pose_model):
@@ -116,40 +99,25 @@ def test_tui_recognize_sends_pose_events_out_too(tmp_path, pose_model):
     events go and a real loopback socket receives the pose records the screen shows."""
     import socket
 
-    tmux = require_program("tmux")
     model_path = tmp_path / "model.json"
     pose_model.save(model_path)
     receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     receiver.bind(("127.0.0.1", 0))
     receiver.settimeout(90.0)  # a hang guard: a loaded machine starts the TUI in seconds
     port = receiver.getsockname()[1]
-    name = f"poseapp-out-{uuid.uuid4().hex[:8]}"
     command = (f"{shlex.quote(sys.executable)} -m poseapp recognize --no-voice "
                f"--model {shlex.quote(str(model_path))} --events-out udp://127.0.0.1:{port}; "
-               f"echo EXIT=$?; sleep 60")
-    env = {**os.environ, "TERM": "xterm-256color"}
-    subprocess.run([tmux, "new-session", "-d", "-s", name, "-x", "120", "-y", "40",
-                    "-c", str(tmp_path), command], check=True, env=env)
+               f"echo {EXITED}$?; sleep 60")
+    term = Tmux(command, str(tmp_path), size=(120, 40))
     try:
         record = json.loads(receiver.recv(65536))
         assert record["event"] == "pose" and record["label"] in pose_model.classes_
         # The event is sent from the session thread; the screen may not have been drawn
         # yet: wait for the line (a condition), 30 s as a hang guard.
-        wanted = f"pose events also go to udp://127.0.0.1:{port}"
-        deadline = time.monotonic() + 30
-        screen = ""
-        while time.monotonic() < deadline and wanted not in screen:
-            screen = subprocess.run([tmux, "capture-pane", "-p", "-J", "-t", name],
-                                    capture_output=True, text=True, check=False).stdout
-            time.sleep(0.2)
-        assert wanted in screen, screen
-        subprocess.run([tmux, "send-keys", "-t", name, "C-q"], check=True)
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and "EXIT=" not in screen:
-            time.sleep(0.2)
-            screen = subprocess.run([tmux, "capture-pane", "-p", "-J", "-t", name],
-                                    capture_output=True, text=True, check=False).stdout
-        assert "EXIT=0" in screen and "Traceback" not in screen, screen
+        term.wait_for(f"pose events also go to udp://127.0.0.1:{port}", joined=True)
+        term.keys("C-q")
+        screen = term.wait_for(EXITED, timeout=60, joined=True)
+        assert f"{EXITED}0" in screen and "Traceback" not in screen, screen
     finally:
         receiver.close()
-        subprocess.run([tmux, "kill-session", "-t", name], capture_output=True, check=False)
+        term.close()

@@ -9,67 +9,15 @@ steerable simulator, speech is typed (no Vosk model for Spanish here: the notice
 from __future__ import annotations
 
 import json
-import os
 import shlex
 import subprocess
 import sys
 import time
-import uuid
 
 import pytest
-from conftest import require_program
+from tmuxkit import EXITED, Tmux
 
 SIZE = (80, 24)
-EXITED = "POSEAPP-EXITED-"  # printed by the pane's shell when the program ends, with its code
-
-
-class Tmux:
-    """One detached tmux session running a command; keys in, screen text out."""
-
-    def __init__(self, command: str, cwd: str, size: tuple[int, int] = SIZE) -> None:
-        self.tmux = require_program("tmux")
-        self.name = f"poseapp-test-{uuid.uuid4().hex[:8]}"
-        env = {**os.environ, "TERM": "xterm-256color"}
-        subprocess.run([self.tmux, "new-session", "-d", "-s", self.name, "-x", str(size[0]),
-                        "-y", str(size[1]), "-c", cwd, command], check=True, env=env)
-
-    def keys(self, *keys: str) -> None:
-        subprocess.run([self.tmux, "send-keys", "-t", self.name, *keys], check=True)
-
-    def text(self, *keys: str) -> None:
-        """Literal text, all at once (machine typing speed)."""
-        subprocess.run([self.tmux, "send-keys", "-t", self.name, "-l", *keys], check=True)
-
-    def screen(self) -> str:
-        out = subprocess.run([self.tmux, "capture-pane", "-p", "-t", self.name],
-                             check=False, capture_output=True, text=True)
-        return out.stdout
-
-    def history(self) -> str:
-        """The whole pane, scrollback included (what a crash printed before the screen)."""
-        out = subprocess.run([self.tmux, "capture-pane", "-p", "-J", "-S", "-", "-t", self.name],
-                             check=False, capture_output=True, text=True)
-        return out.stdout or f"(no pane: {out.stderr.strip()})"
-
-    def wait_for(self, *needles: str, timeout: float = 30.0) -> str:
-        """The screen once it shows every one of ``needles``."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            shown = self.screen()
-            if all(needle in shown for needle in needles):
-                return shown
-            if EXITED in shown:  # the program ended: no use waiting
-                break
-            time.sleep(0.2)
-        raise AssertionError(f"{needles!r} never appeared; the pane:\n{self.history()}")
-
-    def alive(self) -> bool:
-        return subprocess.run([self.tmux, "has-session", "-t", self.name],
-                              capture_output=True, check=False).returncode == 0
-
-    def close(self) -> None:
-        subprocess.run([self.tmux, "kill-session", "-t", self.name], capture_output=True,
-                       check=False)
 
 
 @pytest.fixture
