@@ -559,7 +559,8 @@ class TeachSession:
         self._save_model(model)
         for warning in model.training_summary.get("warnings", []):
             self.warn(warning["message"])
-        changed = quick is None or quick.describe() != model.describe()
+        changed = quick is None or (quick.describe(heading=False)
+                                    != model.describe(heading=False))
         self._record(self._trained_record(records.CrossValidated, model, changed=changed))
 
     def _save_model(self, model: Any) -> None:

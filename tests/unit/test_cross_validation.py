@@ -80,4 +80,8 @@ def test_quick_tree_without_cross_validation_is_the_unpruned_tree():
     quick = PoseModel(cross_validate=False).fit(batch)
     assert quick.training_summary["cross_validation"] is None
     assert [w["kind"] for w in quick.training_summary["warnings"]] == ["not_cross_validated"]
-    assert quick.describe() == PoseModel(ccp_alpha=0.0).fit(batch).describe()
+    full = PoseModel(ccp_alpha=0.0).fit(batch)
+    assert quick.describe(heading=False) == full.describe(heading=False)
+    assert quick.describe().splitlines()[0] == (
+        "poseapp decision tree (C4.5-like, unpruned first tree, not cross-validated yet)")
+    assert full.describe().splitlines()[0] == "poseapp decision tree (C4.5-like, unpruned, cross-validated)"

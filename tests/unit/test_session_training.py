@@ -136,7 +136,8 @@ def test_validate_later_saves_the_tree_then_the_cross_validated_model(tmp_path):
     assert session.validation_pending and "cross_validated" not in emitted.kinds()
     first = PoseModel.load(out / store.MODEL)  # the one tree, already on disk
     assert first.training_summary["cross_validation"] is None
-    assert first.describe() == PoseModel(ccp_alpha=0.0).fit(store.load_session(out)[0]).describe()
+    again = PoseModel(ccp_alpha=0.0).fit(store.load_session(out)[0])
+    assert first.describe(heading=False) == again.describe(heading=False)
     session.complete_training()
     assert not session.validation_pending and emitted.kinds()[-1] == "cross_validated"
     assert PoseModel.load(out / store.MODEL).training_summary["cross_validation"] is not None

@@ -49,7 +49,7 @@ from poseapp.learning.novelty import (
     novelty_from_json,
 )
 from poseapp.learning.tree.builder import grow_tree, presort_values, split_tolerance
-from poseapp.learning.tree.export import export_dot, export_text
+from poseapp.learning.tree.export import export_dot, export_text, tree_heading
 from poseapp.learning.tree.pruning import compact, pruned_nodes
 from poseapp.skeleton import Frame, FrameBatch
 
@@ -415,9 +415,13 @@ class PoseModel:
         return model
 
     # ---------------------------------------------------------------- reading the tree
-    def describe(self) -> str:
-        """The tree as J48 prints it: indented tests, leaves ``LABEL (frames/errors)``."""
-        return export_text(self._check_fitted(), self.feature_names, list(self.classes_))
+    def describe(self, heading: bool = True) -> str:
+        """The tree as J48 prints it: indented tests, leaves ``LABEL (frames/errors)``, under
+        a heading that says whether it is pruned and cross-validated (``heading=False``:
+        the tree alone, e.g. to compare two fits' trees)."""
+        text = export_text(self._check_fitted(), self.feature_names, list(self.classes_),
+                           tree_heading(self.training_summary))
+        return text if heading else text.split("\n\n", 1)[1]
 
     def to_dot(self) -> str:
         """Graphviz dot of the tree (``dot -Tpng tree.dot -o tree.png``)."""

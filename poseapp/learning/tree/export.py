@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from poseapp.learning.modelfile import TreeArrays
 
-__all__ = ["export_text", "export_dot", "format_threshold"]
+__all__ = ["export_text", "export_dot", "format_threshold", "tree_heading"]
 
 
 def format_threshold(value: float) -> str:
@@ -16,8 +17,37 @@ def format_threshold(value: float) -> str:
     return "0" if text in ("-0", "") else text
 
 
-def export_text(tree: TreeArrays, feature_names: Sequence[str], classes: Sequence[str]) -> str:
-    """The tree as J48 prints it: indented tests, leaves ``LABEL (frames/errors)``."""
+def tree_heading(summary: Mapping[str, Any] | None) -> str:
+    """The first line of :func:`export_text` for a model's ``training_summary``: whether
+    the tree is pruned and whether it was cross-validated, as far as the summary says.
+
+    - ``pruned, cross-validated``: grouped cross-validation estimated its accuracy;
+    - ``unpruned first tree, not cross-validated yet``: the quick tree shown the moment
+      teaching ends (``cross_validate=False``);
+    - ``unpruned, too little data to cross-validate``;
+    - no summary (a tree on its own): no claim about either.
+    """
+    summary = summary or {}
+    if not summary:
+        return "poseapp decision tree (C4.5-like)"
+    alpha = summary.get("ccp_alpha") or 0.0
+    pruned = "pruned" if float(alpha) > 0 else "unpruned"
+    kinds = {w.get("kind") for w in summary.get("warnings") or () if isinstance(w, Mapping)}
+    if summary.get("cross_validation"):
+        state = f"{pruned}, cross-validated"
+    elif "not_cross_validated" in kinds:
+        state = f"{pruned} first tree, not cross-validated yet"
+    elif "no_cross_validation" in kinds:
+        state = f"{pruned}, too little data to cross-validate"
+    else:
+        state = f"{pruned}, not cross-validated"
+    return f"poseapp decision tree (C4.5-like, {state})"
+
+
+def export_text(tree: TreeArrays, feature_names: Sequence[str], classes: Sequence[str],
+                heading: str | None = None) -> str:
+    """The tree as J48 prints it: indented tests, leaves ``LABEL (frames/errors)``, under
+    ``heading`` (by default :func:`tree_heading` of no summary: no claim about pruning)."""
     lines: list[str] = []
 
     def leaf(node: int) -> str:
@@ -48,7 +78,8 @@ def export_text(tree: TreeArrays, feature_names: Sequence[str], classes: Sequenc
         stack += reversed(todo)
     if tree.is_leaf[0]:
         lines.append(f": {leaf(0)}")
-    header = ["poseapp decision tree (C4.5-like, pruned)", "-" * 42, ""]
+    title = heading or tree_heading(None)
+    header = [title, "-" * len(title), ""]
     footer = ["", f"Number of Leaves  : \t{tree.n_leaves}", "",
               f"Size of the tree : \t{tree.n_nodes}"]
     return "\n".join(header + lines + footer)
