@@ -3,8 +3,10 @@ never cut off), the simulator's steering keys, and the live-session timer."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
+from rich.cells import cell_len
 from rich.text import Text
 from textual.binding import Binding
 from textual.screen import Screen
@@ -13,6 +15,7 @@ from textual.widgets import Static
 from poseapp.tui.drivers import SessionDriver, SimulatorControl
 from poseapp.tui.messages import SessionRecord
 from poseapp.tui.widgets import NoticeBar, SkeletonView, TopView
+from poseapp.tui.widgets.fitted import Fitted, first_fit, pack
 
 #: Screen refresh while frames move: frames are pulled and the views redrawn this often (Hz).
 REFRESH_HZ = 24
@@ -82,13 +85,12 @@ class LiveScreen(PoseScreen):
         self.query_one("#top", TopView).show(latest)
         source = self.driver.frames
         if getattr(source, "notice", None):  # a camera: who it tracks, pictures dropped
-            update_static(self.query_one("#body-pose", Static),
-                          Text(f"{source.description}: {source.stats.line()}", style="dim"))
+            line = Text(f"{source.description}: {source.stats.line()}", style="dim")
+            self.query_one("#body-pose", Fitted).set_content(line)  # (drawn if it changed)
         return latest
 
     def _steered(self, label: str) -> None:
-        self.query_one("#body-pose", Static).update(
-            Text.assemble(("simulated body: ", "dim"), label))
+        self.query_one("#body-pose", Fitted).set_content(simulated_body(label))
 
     def action_position(self, position: str) -> None:
         if self.control is not None:
@@ -118,11 +120,25 @@ def body_views(control: SimulatorControl | None) -> Any:
         top = TopView(id="top")
         top.border_title = "from above"
         yield top
-        yield Static(Text.assemble(("simulated body: ", "dim"), control.label)
-                     if control else "", id="body-pose")
+        yield Fitted(simulated_body(control.label) if control else Text(), id="body-pose")
         if control is not None:
-            yield Static(Text(SIMULATOR_LEGEND, "dim", no_wrap=True, overflow="ellipsis"),
-                         id="legend")
+            yield Fitted(simulator_legend, id="legend")
+
+
+def simulated_body(label: str) -> Callable[[int], Text]:
+    """The steered body's pose, worded for the room: ``simulated body: STAND_TURNED_LEFT``,
+    shorter when narrow, wrapped when even that does not fit."""
+    return lambda width: first_fit(width, [
+        Text.assemble(("simulated body: ", "dim"), label),
+        Text.assemble(("simulated: ", "dim"), label)])
+
+
+def simulator_legend(width: int) -> Text:
+    """The steering keys: one line when there is room, else each key group whole, packed
+    into as few lines as fit."""
+    if cell_len(SIMULATOR_LEGEND) <= width:
+        return Text(SIMULATOR_LEGEND, "dim")
+    return Text("\n".join(pack(SIMULATOR_LEGEND.split(" · "), width)), "dim")
 
 
 def update_static(static: Static, content: Text) -> None:

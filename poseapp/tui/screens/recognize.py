@@ -3,15 +3,15 @@ and the announcements, each person in one colour and under one name everywhere."
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
+from rich.cells import cell_len
 from rich.text import Text
 from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
-from textual.widgets import Footer, RichLog, Static
+from textual.widgets import Footer, RichLog
 
 from poseapp import records
 from poseapp.tui.drivers import RecognizeDriver, SimulatorControl
@@ -19,13 +19,24 @@ from poseapp.tui.messages import RecognizeEnded, SessionRecord
 from poseapp.tui.phrases import label_phrase
 from poseapp.tui.screens.common import SIMULATOR_BINDINGS, LiveScreen, body_views
 from poseapp.tui.widgets import NoticeBar, PersonPanel, person_name, user_style
+from poseapp.tui.widgets.fitted import Fitted, elide_path, first_fit
 from poseapp.tui.widgets.header import ScreenHeader
 
 
-def short_path(path: str, keep: int = 2) -> str:
-    """The last ``keep`` parts of a path (the folder and the file), "…/" before them."""
-    parts = Path(path).parts
-    return str(Path(*parts[-keep:])) if len(parts) <= keep else "…/" + "/".join(parts[-keep:])
+def model_line(path: str, phrases: list[str], width: int) -> Text:
+    """``model PATH · N poses: …`` for ``width`` cells: the poses listed when the line holds
+    them (each pose also has a bar under "people", and the box lists them while nobody is
+    in view), the path whole when it fits, else with folders elided from its middle."""
+    count = f" · {len(phrases)} poses"
+
+    def line(shown: str, tail: str) -> Text:
+        return Text.assemble(("model ", "dim"), (shown or "?", "bold"), (count, "dim"), tail)
+
+    listed = line(path, ": " + ", ".join(phrases)) if phrases else line(path, "")
+    short = line(path, (", listed under people", "dim")) if phrases else listed
+    room = width - cell_len(short.plain) + cell_len(path)
+    return first_fit(width, [listed, short, line(elide_path(path, room), (
+        ", listed under people", "dim") if phrases else "")])
 
 
 class RecognizeScreen(LiveScreen):
@@ -57,11 +68,12 @@ class RecognizeScreen(LiveScreen):
     def compose(self) -> ComposeResult:
         yield ScreenHeader()
         yield NoticeBar(self.notices)
-        yield Static(self._model_line(), id="model-line")
+        yield Fitted(self._model_line, id="model-line")
         with Horizontal(id="main"):
             yield from body_views(self.control)
             with Vertical(id="side"):
-                yield VerticalScroll(id="users", can_focus=False)
+                with VerticalScroll(id="users", can_focus=False):
+                    yield Fitted(self._nobody, id="nobody")
                 log = RichLog(id="announcements", markup=False, wrap=True, min_width=20,
                               max_lines=500)
                 log.can_focus = False
@@ -81,11 +93,20 @@ class RecognizeScreen(LiveScreen):
         self.driver.close()
         self.app.pop_screen()
 
-    def _model_line(self) -> Text:
-        poses = ", ".join(label_phrase(c, self.language) for c in self.poses)
-        return Text.assemble(("model ", "dim"), (short_path(self.model_name) or "?", "bold"),
-                             (f" · {len(self.poses)} poses: ", "dim"), poses,
-                             no_wrap=True, overflow="ellipsis")
+    def _phrases(self) -> list[str]:
+        return [label_phrase(c, self.language) for c in self.poses]
+
+    def _model_line(self, width: int) -> Text:
+        return model_line(self.model_name, self._phrases(), width)
+
+    def _nobody(self, width: int) -> Text:
+        """The people box while nobody is in view: the poses the model knows."""
+        text = Text("nobody in view yet", "italic")
+        if self.poses:
+            text.append(f"\nthe model knows {len(self.poses)} poses:", "dim")
+            for phrase in self._phrases():
+                text.append(f"\n· {phrase}")
+        return text
 
     def on_mount(self) -> None:
         self.query_one("#announcements").border_title = "announcements"
@@ -108,6 +129,9 @@ class RecognizeScreen(LiveScreen):
             if user not in latest:
                 panel.remove()
                 del shown[user]
+        nobody = self.query_one("#nobody", Fitted)
+        if nobody.display != (not shown):
+            nobody.display = not shown
         snap = self.driver.snapshot
         if snap is not self._snapshot:
             self._snapshot = snap
@@ -127,7 +151,8 @@ class RecognizeScreen(LiveScreen):
             model = self.driver.model
             if model is not None and not self.poses:
                 self.poses = sorted(str(c) for c in model.classes_)
-                self.query_one("#model-line", Static).update(self._model_line())
+                self.query_one("#model-line", Fitted).set_content(self._model_line)
+                self.query_one("#nobody", Fitted).set_content(self._nobody)
         elif isinstance(rec, records.Pose):
             self._last_pose[rec.user] = rec
             for panel in self.query(f"#user-{rec.user}").results(PersonPanel):

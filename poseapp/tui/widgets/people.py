@@ -6,11 +6,13 @@ from dataclasses import dataclass
 
 from rich.cells import cell_len, set_cell_size
 from rich.text import Text
+from textual.geometry import Size
 from textual.widgets import Static
 
 from poseapp.events import UNKNOWN
 from poseapp.tui.phrases import NONE_OF_THEM, label_phrase
 from poseapp.tui.widgets.body import user_style
+from poseapp.tui.widgets.fitted import wrap_lines
 
 BAR_CELLS = 12
 #: The shortest bar beside its phrase; a narrower panel puts the bar under it.
@@ -47,6 +49,8 @@ class PersonPanel(Static):
         self._shown: str | None = None
         #: The width the bars were last laid out for.
         self.drawn_width = 0
+        self._reserved_width = -1
+        self._reserved = [1, 0]  # lines kept for the headline and for the sentence
 
     def update_from(self, *, label: str | None = None, confidence: float | None = None,
                     sentence: str | None = None, lost: bool | None = None,
@@ -70,29 +74,58 @@ class PersonPanel(Static):
     def _show(self) -> None:
         text = self.describe()
         if text.markup != self._shown:
+            lines = text.plain.count("\n")
+            layout = self._shown is None or lines != self._shown.count("\n")
             self._shown = text.markup
-            self.update(text)
+            self.update(text, layout=layout)  # (a layout pass only when the height changes)
 
-    def describe(self) -> Text:
+    def _headline(self, label: str | None, confidence: float) -> Text:
         style = user_style(self.user)
-        # one line each (a panel keeps its height while it is laid out: no layout passes
-        # that move the people below it); the bar rows show every phrase whole
-        text = Text(no_wrap=True, overflow="ellipsis", end="")
+        text = Text(end="")
         text.append(f"{person_name(self.user)}  ", style)
         if self.lost:
             text.append("tracking lost", "italic")
-            return text
-        if self.label is None:
+        elif label is None:
             text.append("watching…", "italic")
         else:
-            text.append(label_phrase(self.label, self.language), style)
-            text.append(f"  {self.confidence:.0%}")
+            text.append(label_phrase(label, self.language), style)
+            text.append(f"  {confidence:.0%}")
+        return text
+
+    def get_content_height(self, container: Size, viewport: Size, width: int) -> int:
+        """The lines :meth:`describe` takes at ``width`` (known to the layout before the
+        panel is drawn at that width: its height changes with the width)."""
+        return self.describe(width).plain.count("\n") + 1 if width else 0
+
+    def describe(self, width: int | None = None) -> Text:
+        """The panel's lines, each whole at its width: the headline (name, announced pose,
+        confidence) and the last sentence wrapped, every bar row on one line. The headline
+        and the sentence keep the room the longest of theirs took (a panel's height changes
+        only when a longer one comes: the people below it do not jump at every pose)."""
+        if width is None:
+            self.drawn_width = width = self.content_size.width  # (0: before its layout)
+        width = width or 40
+        if width != self._reserved_width:  # the room each part keeps, at this width
+            self._reserved_width = width
+            longest = max((len(wrap_lines(self._headline(label, 1.0), width))
+                           for label in [None, *self.pose_classes, UNKNOWN]), default=1)
+            self._reserved = [longest, 0]
+        lines = wrap_lines(self._headline(self.label, self.confidence), width)
+        if self.lost:
+            return Text("\n", no_wrap=True, end="").join(lines)
         if self.sentence:
-            text.append(f"\n“{self.sentence}”", "italic")
+            said = wrap_lines(Text(f"“{self.sentence}”", "italic"), width)
+            self._reserved[1] = max(self._reserved[1], len(said))
+        else:
+            said = []
+        room = sum(self._reserved)
+        lines += said
+        lines += [Text("")] * (room - len(lines))  # (blank lines under the sentence)
+        text = Text("\n", no_wrap=True, end="").join(lines)
+        style = user_style(self.user)
         rows = [(name, NONE_OF_THEM if name == UNKNOWN else label_phrase(name, self.language))
                 for name in [*self.pose_classes, UNKNOWN]]
-        self.drawn_width = self.content_size.width  # (0: before its first layout)
-        layout = bar_layout(self.drawn_width or 40, [phrase for _n, phrase in rows])
+        layout = bar_layout(width, [phrase for _n, phrase in rows])
         top = max(self.scores, key=self.scores.get) if self.scores else None
         for name, phrase in rows:
             if name == UNKNOWN:
