@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import os
 import statistics
 import tempfile
@@ -152,7 +153,7 @@ async def idle_costs(workdir: Path, grammar, seconds: float) -> dict[str, float]
 
 
 async def refreshes_while_training(workdir: Path, grammar, frames: list, said: list,
-                                   child: str, speed: float) -> dict[str, float]:
+                                   child: str, speed: float) -> dict[str, float | str]:
     """An 18 poses x 20 s session replayed at ``speed`` with its transcript; the screen's
     refreshes from "para" to the tree on screen, and the app's 24 Hz probe timer from
     "para" to the cross-validated figures (the results screen has no timer of its own).
@@ -169,6 +170,13 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
     from poseapp.tui.screens import TeachScreen
 
     warm_up()
+    collections: list[tuple[float, float]] = []  # full garbage collections: (start, ms)
+
+    def collected(phase: str, info: dict, started: list = [0.0]) -> None:  # noqa: B006
+        if phase == "start":
+            started[0] = time.perf_counter()
+        elif info["generation"] == 2:
+            collections.append((started[0], (time.perf_counter() - started[0]) * 1000))
 
     def as_before(batch, feature_set, language):
         """What the session did before this round, in its own thread: re-read the folder,
@@ -223,6 +231,7 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
                 and app.screen.is_mounted:
             marks["mounted"] = now
 
+    gc.callbacks.append(collected)
     try:
         async with app.run_test(size=SIZE) as pilot:
             app.set_interval(1 / 24, probe)
@@ -232,6 +241,7 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
             await pilot.pause(0.2)
     finally:
         TeachScreen.refresh_frame = original  # type: ignore[method-assign]
+        gc.callbacks.remove(collected)
     stop, tree, done = marks["stop"], marks["result"], marks[end]
 
     def rate(stamps: list[float], a: float, b: float) -> tuple[float, float]:
@@ -262,7 +272,9 @@ async def refreshes_while_training(workdir: Path, grammar, frames: list, said: l
                      "timer_longest_gap_ms_tree_to_validated": after_gap,
                      "  (it starts this many ms after the tree)": gap_start(probes, tree, done),
                      "results screen mounted, ms after the tree": (
-                         marks.get("mounted", tree) - tree) * 1000})
+                         marks.get("mounted", tree) - tree) * 1000,
+                     "full garbage collections in it (ms each)": " ".join(
+                         f"{ms:.0f}" for t, ms in collections if stop <= t <= done) or "none"})
     return rows
 
 

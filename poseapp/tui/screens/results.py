@@ -15,6 +15,7 @@ parts are laid out once into plain text, each view is filled the first time it i
 
 from __future__ import annotations
 
+import gc
 from typing import Any
 
 from textual import on
@@ -34,6 +35,9 @@ __all__ = ["ResultScreen", "per_pose_accuracy", "summary_text"]
 
 #: Cells the parts are laid out narrower than the screen (padding, a scroll bar).
 _MARGIN = 4
+#: Longest the automatic garbage collection waits for the screen to be built and filled
+#: (a guard: it resumes as soon as the cross-validated model is shown).
+GC_HOLD_SECONDS = 10.0
 
 
 class ResultScreen(PoseScreen):
@@ -70,6 +74,8 @@ class ResultScreen(PoseScreen):
         self._width = 0  # the width the parts were laid out at
         self._filled: set[str] = set()  # the views shown since the training last changed
         self._steps: list[tuple[str, Any]] = []  # the overview's parts still to show
+        self._gc_held = False
+        self._hold_gc()  # (pushed as soon as it is made: on_mount sets the guard's timer)
 
     @property
     def warnings(self) -> list[str]:
@@ -89,6 +95,35 @@ class ResultScreen(PoseScreen):
             with TabPane("features", id="tab-features"), VerticalScroll():
                 yield Static(id="glossary")
         yield Footer(compact=True)
+
+    # -- garbage collection while the screen is built --------------------------------------
+
+    def _hold_gc(self) -> None:
+        """No automatic garbage collection while this screen is built and filled in.
+
+        After a teaching session the heap holds the session's frames and records: a full
+        collection then takes 50-170 ms (measured at load 4), and building a screen
+        allocates enough to start one, which stalled the refreshes right when the results
+        appear. Collection resumes once the cross-validated model is shown (or the screen
+        goes, or after :data:`GC_HOLD_SECONDS`), when the screen is still."""
+        if not self._gc_held and gc.isenabled():
+            gc.disable()
+            self._gc_held = True
+
+    def _release_gc(self) -> None:
+        if self._gc_held:
+            self._gc_held = False
+            gc.enable()
+
+    def _release_gc_when_filled(self) -> None:
+        if not self._steps and not self.record.get("pending"):
+            self._release_gc()
+
+    def on_mount(self) -> None:
+        self.set_timer(GC_HOLD_SECONDS, self._release_gc)
+
+    def on_unmount(self) -> None:
+        self._release_gc()
 
     def on_resize(self) -> None:
         if self._part_width() != self._width:
@@ -137,6 +172,7 @@ class ResultScreen(PoseScreen):
     def _next_step(self) -> None:
         if not self.is_attached:  # left (c, g, q) before it was filled in: nothing to show
             self._steps.clear()
+            self._release_gc()
             return
         if self._steps:
             part, text = self._steps.pop(0)
@@ -144,9 +180,11 @@ class ResultScreen(PoseScreen):
                 self._set(f"#{part}", text)
             except NoMatches:  # the screen is being taken down
                 self._steps.clear()
+                self._release_gc()
                 return
             if self._steps:
                 self.call_after_refresh(self._next_step)
+        self._release_gc_when_filled()
 
     def _fill(self, pane: str) -> None:
         """Lay out a view the first time it is shown (after a change of the training)."""
