@@ -317,7 +317,8 @@ async def test_tui_says_one_person_and_shows_the_dropped_pictures(camera):
                 await pilot.pause(0.05)
             await pilot.pause()
             assert "tracks one person" in str(app.screen.query_one("#notice").render())
-            status = str(app.screen.query_one("#body-pose", Static).render())
+            # (the status line wraps to the screen's width: its words, joined again)
+            status = " ".join(str(app.screen.query_one("#body-pose", Static).render()).split())
             assert "dropped" in status and f"{source.stats.dropped} dropped" in status
             panels = list(app.screen.query(UserPanel))
             assert [p.user for p in panels] == [1]
