@@ -72,7 +72,9 @@ async def type_phrase(pilot, text: str) -> None:
     assert box.value == "" and not box.is_open and not box.has_focus
 
 
-async def wait_for(pilot, condition, timeout: float = 30.0) -> None:
+async def wait_for(pilot, condition, timeout: float = 90.0) -> None:
+    """Until ``condition()`` holds; ``timeout`` is a hang guard only (a training child fed
+    50x a session's frames took over 30 s to reach the screen at load 8-10)."""
     deadline = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > deadline:
