@@ -59,3 +59,14 @@ def test_wrapping_counts_cells_not_letters():
     lines = wrap_lines(text, 12)
     assert all(cell_len(line.plain) <= 12 for line in lines)
     assert " ".join(line.plain for line in lines) == text.plain
+
+
+def test_a_person_in_no_taught_pose_has_no_confidence_in_the_headline():
+    """The tracker gives an untaught pose no probability (0 %); its bar says how sure."""
+    from poseapp.events import UNKNOWN
+    from poseapp.tui.widgets.people import UserPanel
+
+    panel = UserPanel(1, ["SIT_LOOKING_FORWARD"], "es")
+    panel.label, panel.confidence = UNKNOWN, 0.0
+    assert panel._headline(UNKNOWN, 0.0).plain == "person 1  none of the taught poses"
+    assert panel._headline("SIT_LOOKING_FORWARD", 0.9).plain.endswith("  90%")

@@ -89,7 +89,8 @@ class PersonPanel(Static):
             text.append("watching…", "italic")
         else:
             text.append(label_phrase(label, self.language), style)
-            text.append(f"  {confidence:.0%}")
+            if label != UNKNOWN:  # (an untaught pose has no confidence: its bar says how sure)
+                text.append(f"  {confidence:.0%}")
         return text
 
     def get_content_height(self, container: Size, viewport: Size, width: int) -> int:
