@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import pytest
 from test_studio import SMALL, studio_app
-from tuikit import grammar_fixture, type_phrase, wait_for  # noqa: F401 (fixtures)
+from test_training_tui import teach_two_poses
+from tuikit import grammar_fixture, wait_for  # noqa: F401 (fixtures)
 
 
 async def test_leaving_the_results_screen_before_it_is_filled_in(tmp_path, grammar):
@@ -16,16 +17,7 @@ async def test_leaving_the_results_screen_before_it_is_filled_in(tmp_path, gramm
 
     app, driver = studio_app(tmp_path / "s", grammar)
     async with app.run_test(size=SMALL) as pilot:
-        driver.advance(0.5)
-        await type_phrase(pilot, "de pie girado al frente")
-        driver.advance(6.0)
-        await type_phrase(pilot, "cambio")
-        await pilot.press("s")
-        driver.advance(1.5)
-        await type_phrase(pilot, "sentado girado al frente")
-        driver.advance(6.0)
-        await type_phrase(pilot, "para")
-        driver.advance(1.0)
+        await teach_two_poses(pilot, driver)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))
         results = app.screen
         results._show_all()  # a training arrives: its parts are queued, one per refresh...
