@@ -12,6 +12,7 @@ from tuikit import (  # noqa: F401 (fixtures)
     model_fixture,
     simulator,
     stick_figure,
+    teach_poses,
     type_phrase,
     wait_for,
 )
@@ -28,14 +29,7 @@ async def test_pose_cards_at_80x24_show_the_whole_phrase_and_enum_name(tmp_path,
     driver = teach_driver(tmp_path / "s", grammar, simulator(), manual_clock=True)
     app = teach_app(driver)
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.pause()
-        control = app.screen.control
-        for label in LONG:
-            control.sim.set_pose(label)
-            driver.advance(1.0)
-            await type_phrase(pilot, grammar.phrase(label))
-            driver.advance(3.0)
-            await pilot.pause()
+        await teach_poses(pilot, driver, grammar, LONG)
         await pilot.pause()
         cards = {label: app.screen.query_one(f"#card-{label}") for label in LONG}
         texts = {label: str(card.render()) for label, card in cards.items()}

@@ -13,6 +13,7 @@ from tuikit import (  # noqa: F401 (fixtures)
     open_view,
     shown,
     simulator,
+    teach_poses,
     type_phrase,
     wait_for,
 )
@@ -165,14 +166,7 @@ async def test_teaching_many_poses_scrolls_the_cards_and_trains(tmp_path, gramma
     app = teach_app(driver)
     labels = ALL_LABELS[:8]
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.pause()
-        control = app.screen.control
-        for label in labels:
-            control.sim.set_pose(label)
-            driver.advance(1.0)
-            await type_phrase(pilot, grammar.phrase(label))
-            driver.advance(3.0)
-            await pilot.pause()
+        await teach_poses(pilot, driver, grammar, labels)
         await type_phrase(pilot, "para")
         driver.advance(4.0)
         await wait_for(pilot, lambda: isinstance(app.screen, ResultScreen))

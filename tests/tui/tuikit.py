@@ -72,6 +72,19 @@ async def type_phrase(pilot, text: str) -> None:
     assert box.value == "" and not box.is_open and not box.has_focus
 
 
+async def teach_poses(pilot, driver, grammar, labels) -> None:
+    """Each of ``labels`` in turn: the simulated body takes the pose, its phrase is typed and
+    held 3 s (the teach screen's simulator on ``driver``'s manual clock)."""
+    await pilot.pause()
+    control = pilot.app.screen.control
+    for label in labels:
+        control.sim.set_pose(label)
+        driver.advance(1.0)
+        await type_phrase(pilot, grammar.phrase(label))
+        driver.advance(3.0)
+        await pilot.pause()
+
+
 async def wait_for(pilot, condition, timeout: float = 90.0) -> None:
     """Until ``condition()`` holds; ``timeout`` is a hang guard only (a training child fed
     50x a session's frames took over 30 s to reach the screen at load 8-10)."""
