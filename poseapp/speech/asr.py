@@ -41,6 +41,7 @@ from typing import Any
 from poseapp import defaults
 from poseapp.errors import PoseappError
 from poseapp.events import Hypothesis, SpeechStart, Utterance
+from poseapp.paths import cache_dir
 
 #: Kaldi severities: warning -1, error -2, assert -3. Below all of them = silent.
 VOSK_SILENT_LEVEL = -10
@@ -155,8 +156,7 @@ def model_conf_with(conf_text: str, delays: EndpointDelays) -> str:
 
 def tuned_cache_dir() -> Path:
     """Where tuned model views live: ``$XDG_CACHE_HOME/poseapp/vosk`` (~/.cache/...)."""
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "poseapp" / "vosk"
+    return cache_dir("vosk")
 
 
 def tuned_model_dir(path: str | Path, delays: EndpointDelays) -> Path:

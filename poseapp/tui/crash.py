@@ -12,16 +12,12 @@ import time
 import traceback
 from pathlib import Path
 
-
-def crash_folder() -> Path:
-    """``$XDG_CACHE_HOME/poseapp/crashes`` (~/.cache/... when unset)."""
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "poseapp" / "crashes"
+from poseapp.paths import cache_dir
 
 
 def write_report(error: BaseException, folder: Path | None = None) -> Path | None:
     """The traceback of ``error`` in a new file under ``folder``; None if it cannot be written."""
-    folder = crash_folder() if folder is None else folder
+    folder = cache_dir("crashes") if folder is None else folder
     text = "".join(traceback.format_exception(error))
     try:
         folder.mkdir(parents=True, exist_ok=True)
