@@ -21,6 +21,7 @@ import sys
 import threading
 import traceback
 from collections.abc import Iterator
+from multiprocessing.connection import wait
 from typing import Any
 
 from poseapp.errors import PoseappError
@@ -112,6 +113,12 @@ class ChildTraining:
         if self._done:
             raise StopIteration
         try:
+            # Waiting for the pipe alone is not enough: a child killed before it took its end
+            # of the pipe (the forkserver hands it over with the frames) leaves a copy open in
+            # this process, and the pipe never reads as closed. The process's sentinel says.
+            wait([self._conn, self.process.sentinel])
+            if not self._conn.poll():
+                raise EOFError
             kind, value = self._conn.recv()
         except (EOFError, OSError):
             self.close()
